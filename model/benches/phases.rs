@@ -1,0 +1,41 @@
+use std::time::Instant;
+use burn::optim::{AdamConfig, GradientsParams};
+use mtlrp_model::bench::SyntheticData;
+use mtlrp_model::*;
+
+fn main() {
+    let lrp = std::env::args().any(|a| a == "lrp");
+    let data = SyntheticData::new(80, 100, 768, 0);
+    let tr = data.transitions();
+    let device = ndarray_autodiff_device();
+    let stats = NormStats::fit(&data.observations, 768, &tr.observation_rows());
+    let cfg = if lrp { EncoderConfig::Lrp(LrpConfig::new()) } else { EncoderConfig::Gated(GatedConfig::new()) };
+    let mut model = cfg.init(&stats, 0, &device);
+    let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
+    let loss = LossConfig::new();
+    let idx: Vec<usize> = (0..8000).collect();
+    let mut t = [0.0f64; 5];
+    let steps = 400;
+    for s in 0..steps {
+        let i = &idx[(s * 100 * 7) % 7900..][..100];
+        let t0 = Instant::now();
+        let batch = Batch::gather(&tr, i, &stats, &device);
+        let t1 = Instant::now();
+        let terms = loss_terms(&model, &batch, &loss);
+        let t2 = Instant::now();
+        let g = terms.total.backward();
+        let t3 = Instant::now();
+        let grads = GradientsParams::from_grads(g, &model);
+        model = optim.step(0.005, model, grads);
+        let t4 = Instant::now();
+        if s >= 50 {
+            t[0] += (t1 - t0).as_secs_f64();
+            t[1] += (t2 - t1).as_secs_f64();
+            t[2] += (t3 - t2).as_secs_f64();
+            t[3] += (t4 - t3).as_secs_f64();
+        }
+    }
+    let n = (steps - 50) as f64;
+    println!("per step µs: gather {:.0}  forward+loss {:.0}  backward {:.0}  adam {:.0}  => epoch {:.4}s",
+        t[0] / n * 1e6, t[1] / n * 1e6, t[2] / n * 1e6, t[3] / n * 1e6, (t[0]+t[1]+t[2]+t[3]) / n * 80.0);
+}

@@ -1,0 +1,204 @@
+//! One type over both networks, so that training, evaluation and checkpoints treat MT-LRP and
+//! LRP alike. An [`Encoder`] is its input normalisation followed by its network.
+
+use std::path::{Path, PathBuf};
+
+use burn::config::Config;
+use burn::module::{Module, ModuleVisitor, Param};
+use burn::store::RecordError;
+use burn::tensor::{Device, Tensor, TensorData};
+
+use crate::gated::{Gated, GatedConfig};
+use crate::linear::{Lrp, LrpConfig};
+use crate::normalization::{NormStats, Normalization};
+
+/// File name of the encoder's burnpack record inside a checkpoint folder.
+pub const RECORD_FILE: &str = "encoder.bpk";
+
+/// Which network, and its shape.
+#[derive(Config, Debug, PartialEq)]
+pub enum EncoderConfig {
+    /// MT-LRP: gate χ and gating tensor G (Eq. 2).
+    Gated(GatedConfig),
+    /// LRP: one linear map, no gate.
+    Lrp(LrpConfig),
+}
+
+/// The network behind an encoder.
+#[derive(Module, Debug)]
+pub enum Net {
+    /// MT-LRP.
+    Gated(Gated),
+    /// LRP.
+    Lrp(Lrp),
+}
+
+/// Normalisation + network. Its record holds both (see [`Normalization`]).
+#[derive(Module, Debug)]
+pub struct Encoder {
+    /// Per-pixel mean / global std of the training observations; never trained.
+    pub normalization: Normalization,
+    /// MT-LRP or LRP.
+    pub net: Net,
+}
+
+/// What an encoder computes for a batch of R observations.
+#[derive(Debug, Clone)]
+pub struct EncoderOutput {
+    /// s = φ(o), `[R, M]`.
+    pub states: Tensor<2>,
+    /// χ(o), `[R, T]` (T = 1 and χ = 1 for LRP).
+    pub gates: Tensor<2>,
+    /// log χ(o) from a log-softmax, `[R, T]` (never the log of a rounded zero).
+    pub log_gates: Tensor<2>,
+}
+
+impl EncoderConfig {
+    /// N.
+    pub fn n_inputs(&self) -> usize {
+        match self {
+            Self::Gated(c) => c.n_inputs,
+            Self::Lrp(c) => c.n_inputs,
+        }
+    }
+
+    /// T (1 for LRP).
+    pub fn n_gates(&self) -> usize {
+        match self {
+            Self::Gated(c) => c.n_gates,
+            Self::Lrp(_) => 1,
+        }
+    }
+
+    /// M.
+    pub fn state_dim(&self) -> usize {
+        match self {
+            Self::Gated(c) => c.state_dim,
+            Self::Lrp(c) => c.state_dim,
+        }
+    }
+
+    /// A fresh encoder with Glorot weights drawn after seeding the device's generator with
+    /// `seed`, and the given input statistics (`NormStats::fit` on the training data, or
+    /// `NormStats::identity`). Weights are drawn at once (Burn initialises lazily otherwise),
+    /// so the same seed gives the same weights as long as nothing else draws from the
+    /// backend's generator at the same time.
+    pub fn init(&self, stats: &NormStats, seed: u64, device: &Device) -> Encoder {
+        assert_eq!(stats.mean.len(), self.n_inputs(), "normalisation size ≠ N");
+        device.seed(seed);
+        let net = match self {
+            Self::Gated(c) => Net::Gated(c.init(device)),
+            Self::Lrp(c) => Net::Lrp(c.init(device)),
+        };
+        let encoder = Encoder {
+            normalization: Normalization::new(stats, device),
+            net,
+        };
+        encoder.visit(&mut Materialize);
+        encoder
+    }
+
+    /// Load `dir/encoder.bpk` into an encoder of this shape on `device`. A record of another
+    /// kind or shape is an error, not a panic.
+    pub fn load(&self, dir: &Path, device: &Device) -> Result<Encoder, RecordError> {
+        let path = dir.join(RECORD_FILE);
+        let record = burn::store::ModuleRecord::load(&path)
+            .map_err(|e| RecordError::Io(format!("{}: {e}", path.display())))?;
+        let blank = self.init(&NormStats::identity(self.n_inputs()), 0, device);
+        blank.try_load_record(record)
+    }
+}
+
+/// Forces lazily initialised parameters to draw their values now.
+struct Materialize;
+
+impl ModuleVisitor for Materialize {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        let _ = param.val();
+    }
+}
+
+impl Encoder {
+    /// Encode raw observations `[R, N]` (values as recorded, e.g. in [0, 1]).
+    pub fn forward(&self, observations: Tensor<2>) -> EncoderOutput {
+        self.forward_normalized(self.normalization.forward(observations))
+    }
+
+    /// Encode inputs that are already normalised with this encoder's statistics (the
+    /// training loop normalises on the CPU while it gathers a minibatch).
+    pub fn forward_normalized(&self, x: Tensor<2>) -> EncoderOutput {
+        match &self.net {
+            Net::Gated(net) => net.forward(x),
+            Net::Lrp(net) => net.forward(x),
+        }
+    }
+
+    /// Σ |φ's weights|: G for MT-LRP, W for LRP.
+    pub fn phi_l1(&self) -> Tensor<1> {
+        match &self.net {
+            Net::Gated(net) => net.phi_l1(),
+            Net::Lrp(net) => net.phi_l1(),
+        }
+    }
+
+    /// The configuration this encoder has the shape of.
+    pub fn config(&self) -> EncoderConfig {
+        match &self.net {
+            Net::Gated(net) => {
+                let [n, t, m] = net.dims();
+                EncoderConfig::Gated(
+                    GatedConfig::new()
+                        .with_n_inputs(n)
+                        .with_n_gates(t)
+                        .with_state_dim(m),
+                )
+            }
+            Net::Lrp(net) => {
+                let [n, m] = net.dims();
+                EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(n).with_state_dim(m))
+            }
+        }
+    }
+
+    /// N.
+    pub fn n_inputs(&self) -> usize {
+        self.config().n_inputs()
+    }
+
+    /// T (1 for LRP).
+    pub fn n_gates(&self) -> usize {
+        self.config().n_gates()
+    }
+
+    /// M.
+    pub fn state_dim(&self) -> usize {
+        self.config().state_dim()
+    }
+
+    /// Write the record to `dir/encoder.bpk` (the folder must exist); returns the path.
+    pub fn save(&self, dir: &Path) -> Result<PathBuf, RecordError> {
+        let path = dir.join(RECORD_FILE);
+        self.clone().save_file(&path)?;
+        Ok(path)
+    }
+
+    /// States and gate probabilities of `n_rows` raw observations (row-major, N per row),
+    /// computed without autodiff in chunks of `chunk` rows. Returns (states `[n_rows × M]`,
+    /// χ `[n_rows × T]`), row-major.
+    pub fn encode(&self, observations: &[f32], chunk: usize) -> (Vec<f32>, Vec<f32>) {
+        let model = self.valid();
+        let n = self.n_inputs();
+        let device = model.normalization.mean.val().device();
+        let (mut states, mut gates) = (Vec::new(), Vec::new());
+        for rows in observations.chunks(chunk.max(1) * n) {
+            let x = Tensor::<2>::from_data(
+                TensorData::new(rows.to_vec(), [rows.len() / n, n]),
+                &device,
+            );
+            let out = model.forward(x);
+            states.extend(out.states.into_data().try_to_vec::<f32>().expect("f32 states"));
+            gates.extend(out.gates.into_data().try_to_vec::<f32>().expect("f32 gates"));
+        }
+        (states, gates)
+    }
+}

@@ -1,0 +1,319 @@
+//! The training loop: seeded minibatches, Adam, per-epoch loss records, and a typed stop when
+//! the loss stops being finite.
+//!
+//! Validation split: by whole episodes, chosen at random from the seed. Transitions of one
+//! episode are strongly correlated (consecutive frames), and task coherence is defined by
+//! episodes, so a split by transitions would validate on near-copies of training pairs.
+//! `floor(validation_fraction · episodes)` episodes are held out, at least one episode always
+//! trains, and with fewer than 1 / validation_fraction episodes nothing is held out (the
+//! records then have no validation values).
+//!
+//! Minibatches: each epoch shuffles the training transitions (seeded) and cuts
+//! `floor(n / B)` full batches; the < B left over sit out that epoch (a different few each
+//! epoch). With fewer than B transitions an epoch is one batch of all of them. Validation
+//! uses fixed batches of B in data order, so its values are comparable across epochs.
+
+use std::collections::BTreeSet;
+use std::time::Instant;
+
+use burn::config::Config;
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::tensor::{Device, Tensor};
+use rand::rngs::StdRng;
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use serde::{Deserialize, Serialize};
+
+use crate::batch::{Batch, Transitions};
+use crate::encoder::{Encoder, EncoderConfig};
+use crate::loss::{loss_terms, to_f64, LossConfig, LossValues, N_TERMS};
+
+/// Optimiser and minibatch settings.
+#[derive(Config, Debug, PartialEq)]
+pub struct TrainConfig {
+    /// Adam's learning rate (paper: 0.005).
+    #[config(default = 0.005)]
+    pub learning_rate: f64,
+    /// B, transitions per minibatch (paper: 100).
+    #[config(default = 100)]
+    pub batch_size: usize,
+    /// Passes over the training transitions.
+    #[config(default = 10)]
+    pub epochs: usize,
+    /// Seeds the validation split, the shuffles and (in [`train_new`]) the initial weights.
+    #[config(default = 0)]
+    pub seed: u64,
+    /// Fraction of episodes held out for validation (0 = none).
+    #[config(default = 0.1)]
+    pub validation_fraction: f64,
+    /// Adam's ε. Burn's default is 1e-5; 1e-8 is PyTorch's and Lasagne's (the paper's).
+    #[config(default = 1e-8)]
+    pub adam_epsilon: f32,
+}
+
+/// Mean loss terms of one epoch.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpochRecord {
+    /// 1-based epoch number.
+    pub epoch: usize,
+    /// Adam steps taken in this epoch.
+    pub steps: usize,
+    /// Mean over this epoch's minibatches, each evaluated before its update.
+    pub train: LossValues,
+    /// Mean over the validation batches after the epoch; `None` without validation data.
+    pub validation: Option<LossValues>,
+    /// Wall-clock seconds of the epoch, validation included.
+    pub seconds: f64,
+}
+
+/// What a training run will do, told to the observer before the first epoch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TrainPlan {
+    /// Number of epochs.
+    pub epochs: usize,
+    /// Adam steps per epoch.
+    pub steps_per_epoch: usize,
+    /// Training transitions.
+    pub n_train: usize,
+    /// Validation transitions.
+    pub n_validation: usize,
+}
+
+/// Progress reports (the CLI draws a progress bar from them). Both methods default to no-ops.
+pub trait TrainObserver {
+    /// Called once, before the first epoch.
+    fn on_start(&mut self, _plan: &TrainPlan) {}
+    /// Called after every epoch.
+    fn on_epoch(&mut self, _record: &EpochRecord) {}
+}
+
+/// An observer that ignores everything.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Silent;
+
+impl TrainObserver for Silent {}
+
+/// A trained encoder and its learning curve.
+#[derive(Debug)]
+pub struct Trained {
+    /// The encoder after the last epoch (on the autodiff device; `.valid()` drops autodiff).
+    pub encoder: Encoder,
+    /// One record per epoch.
+    pub history: Vec<EpochRecord>,
+}
+
+/// Why training stopped without a result.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    /// The transitions are inconsistent or too few.
+    #[error("invalid training data: {0}")]
+    InvalidData(String),
+    /// The training loss became NaN or infinite.
+    #[error("training loss became non-finite in epoch {epoch} ({values:?})")]
+    NonFinite {
+        /// The epoch in which it happened (1-based).
+        epoch: usize,
+        /// Mean terms of that epoch.
+        values: LossValues,
+        /// The encoder at the start of that epoch, the last one with a finite loss.
+        last_good: Box<Encoder>,
+        /// Records of the epochs that completed.
+        history: Vec<EpochRecord>,
+    },
+}
+
+/// Fit the input normalisation on the training split, initialise `config` with Glorot
+/// weights from `train.seed`, and train it.
+pub fn train_new(
+    config: &EncoderConfig,
+    data: &Transitions,
+    loss: &LossConfig,
+    train_config: &TrainConfig,
+    device: &Device,
+    observer: &mut dyn TrainObserver,
+) -> Result<Trained, TrainError> {
+    check_data(data, config.n_inputs())?;
+    let split = Split::new(data, train_config);
+    let stats = data.fit_normalization(&split.train);
+    let device = device.clone().autodiff();
+    let encoder = config.init(&stats, train_config.seed, &device);
+    train(encoder, data, loss, train_config, observer)
+}
+
+/// Train `encoder` on `data`, on the encoder's own device (with autodiff added); its
+/// normalisation is kept as it is.
+pub fn train(
+    encoder: Encoder,
+    data: &Transitions,
+    loss: &LossConfig,
+    train_config: &TrainConfig,
+    observer: &mut dyn TrainObserver,
+) -> Result<Trained, TrainError> {
+    check_data(data, encoder.n_inputs())?;
+    let mut model = with_gradients(encoder);
+    let device = model.normalization.mean.val().device();
+    let split = Split::new(data, train_config);
+    let b = train_config.batch_size.max(1).min(split.train.len());
+    let plan = TrainPlan {
+        epochs: train_config.epochs,
+        steps_per_epoch: split.train.len() / b,
+        n_train: split.train.len(),
+        n_validation: split.validation.len(),
+    };
+    observer.on_start(&plan);
+
+    let mut optim = AdamConfig::new()
+        .with_epsilon(train_config.adam_epsilon)
+        .init();
+    let stats = model.normalization.stats();
+    let mut rng = StdRng::seed_from_u64(train_config.seed ^ 0x5eed_0f_ba7c4e5);
+    let mut order = split.train.clone();
+    let mut history = Vec::with_capacity(train_config.epochs);
+
+    for epoch in 1..=train_config.epochs {
+        let start = Instant::now();
+        let last_good = model.clone();
+        order.shuffle(&mut rng);
+        let mut sum = Sum::default();
+        for indices in order.chunks_exact(b) {
+            let batch = Batch::gather(data, indices, &stats, &device);
+            let terms = loss_terms(&model, &batch, loss);
+            sum.add(terms.vector.clone(), terms.total.clone());
+            let grads = GradientsParams::from_grads(terms.total.backward(), &model);
+            model = optim.step(train_config.learning_rate, model, grads);
+        }
+        let train_values = sum.mean();
+        if !train_values.is_finite() {
+            return Err(TrainError::NonFinite {
+                epoch,
+                values: train_values,
+                last_good: Box::new(last_good),
+                history,
+            });
+        }
+        let record = EpochRecord {
+            epoch,
+            steps: plan.steps_per_epoch,
+            train: train_values,
+            validation: validate(&model, data, &split.validation, b, &stats, loss),
+            seconds: start.elapsed().as_secs_f64(),
+        };
+        observer.on_epoch(&record);
+        history.push(record);
+    }
+    Ok(Trained {
+        encoder: model,
+        history,
+    })
+}
+
+/// The encoder on an autodiff device with gradients on its trainable parameters. One that
+/// lives on a device without autodiff (e.g. loaded for inference) goes through
+/// `Module::train`, which re-activates the gradients of the parameters that had them (the
+/// normalisation stays frozen).
+fn with_gradients(encoder: Encoder) -> Encoder {
+    if encoder.normalization.mean.val().is_autodiff() {
+        encoder
+    } else {
+        encoder.train()
+    }
+}
+
+fn check_data(data: &Transitions, n_inputs: usize) -> Result<(), TrainError> {
+    data.validate().map_err(TrainError::InvalidData)?;
+    if data.n_inputs != n_inputs {
+        return Err(TrainError::InvalidData(format!(
+            "observations have {} values, the encoder expects {n_inputs}",
+            data.n_inputs
+        )));
+    }
+    if data.len() < 2 {
+        return Err(TrainError::InvalidData(format!(
+            "{} transitions: the pair priors need at least 2",
+            data.len()
+        )));
+    }
+    Ok(())
+}
+
+/// Mean terms over fixed validation batches, evaluated without autodiff.
+fn validate(
+    model: &Encoder,
+    data: &Transitions,
+    indices: &[usize],
+    b: usize,
+    stats: &crate::normalization::NormStats,
+    loss: &LossConfig,
+) -> Option<LossValues> {
+    if indices.is_empty() {
+        return None;
+    }
+    let model = model.valid();
+    let device = model.normalization.mean.val().device();
+    let mut sum = Sum::default();
+    for chunk in indices.chunks(b) {
+        let batch = Batch::gather(data, chunk, stats, &device);
+        let terms = loss_terms(&model, &batch, loss);
+        sum.add(terms.vector, terms.total);
+    }
+    Some(sum.mean())
+}
+
+/// Running sum of loss terms, kept on the device (no read-back per step).
+#[derive(Default)]
+struct Sum {
+    terms: Option<(Tensor<1>, Tensor<1>)>,
+    count: usize,
+}
+
+impl Sum {
+    fn add(&mut self, vector: Tensor<1>, total: Tensor<1>) {
+        let (v, t) = (vector.without_autodiff(), total.without_autodiff());
+        self.terms = Some(match self.terms.take() {
+            None => (v, t),
+            Some((sv, st)) => (sv + v, st + t),
+        });
+        self.count += 1;
+    }
+
+    fn mean(self) -> LossValues {
+        let Some((v, t)) = self.terms else {
+            return LossValues::default();
+        };
+        let n = self.count as f64;
+        let terms: Vec<f64> = to_f64(v).iter().map(|x| x / n).collect();
+        debug_assert_eq!(terms.len(), N_TERMS);
+        LossValues::from_parts(&terms, to_f64(t)[0] / n)
+    }
+}
+
+/// Transition indices for training and for validation.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Split {
+    /// Indices of training transitions, in data order.
+    pub train: Vec<usize>,
+    /// Indices of validation transitions, in data order.
+    pub validation: Vec<usize>,
+}
+
+impl Split {
+    /// The split by whole episodes described in the module docs.
+    pub fn new(data: &Transitions, config: &TrainConfig) -> Self {
+        let mut episodes: Vec<i64> = data
+            .episodes
+            .iter()
+            .copied()
+            .collect::<BTreeSet<_>>()
+            .into_iter()
+            .collect();
+        let wanted =
+            (config.validation_fraction.clamp(0.0, 1.0) * episodes.len() as f64).floor() as usize;
+        let n_val = wanted.min(episodes.len().saturating_sub(1));
+        episodes.shuffle(&mut StdRng::seed_from_u64(config.seed));
+        let held_out: BTreeSet<i64> = episodes[..n_val].iter().copied().collect();
+        let (validation, train) =
+            (0..data.len()).partition(|&i| held_out.contains(&data.episodes[i]));
+        Self { train, validation }
+    }
+}

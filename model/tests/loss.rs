@@ -1,0 +1,124 @@
+//! Each loss term against numbers worked out by hand / by plain f64 loops.
+
+mod common;
+
+use burn::tensor::{Tensor, TensorData};
+use common::*;
+use mtlrp_model::pairs::PairMasks;
+use mtlrp_model::priors::robotic_priors;
+use mtlrp_model::task_coherence::task_coherence as tc;
+use mtlrp_model::{loss_terms, ndarray_device, Batch, LossConfig, Transitions};
+
+fn t2(rows: &[[f64; 2]]) -> Tensor<2> {
+    let v: Vec<f32> = rows.iter().flatten().map(|&x| x as f32).collect();
+    Tensor::from_data(TensorData::new(v, [rows.len(), 2]), &ndarray_device())
+}
+
+const S: [[f64; 2]; 4] = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]];
+const S1: [[f64; 2]; 4] = [[0.5, 0.0], [1.0, 1.0], [0.0, 1.0], [2.0, 1.0]];
+
+#[test]
+fn robotic_priors_match_hand_values() {
+    // Δs = (0.5,0), (0,1), (0,0), (1,0); transitions 0, 1, 3 share action 0.
+    let masks = PairMasks::new(&[0, 0, 1, 0], &[1.0, 2.0, 0.0, 1.0], &[0, 0, 1, 1], &ndarray_device());
+    let p = robotic_priors(t2(&S), t2(&S1), &masks, 1e-10);
+    let e1 = (-1.0f64).exp();
+    let e2 = (-2.0f64).exp();
+    // (0.25 + 1 + 0 + 1) / 4
+    assert_close(scalar(p.temporal.clone()), 0.5625, 1e-6, "temporal");
+    // ‖Δs‖ = 0.5, 1, 1 on the 6 ordered same-action pairs: 4 · 0.25 / 6
+    assert_close(scalar(p.proportionality.clone()), 1.0 / 6.0, 1e-6, "proportionality");
+    // same action, other reward: (0,1), (1,0), (1,3), (3,1), all at ‖s_j − s_i‖² = 1
+    assert_close(scalar(p.causality.clone()), e1, 1e-6, "causality");
+    // (0,1): e⁻¹·1.25, (0,3): e⁻²·0.25, (1,3): e⁻¹·2, each twice, over 6 pairs
+    let rep = (1.25 * e1 + 0.25 * e2 + 2.0 * e1) / 3.0;
+    assert_close(scalar(p.repeatability.clone()), rep, 1e-6, "repeatability");
+
+    // The same numbers from the f64 loop reference.
+    let v = |x: &[[f64; 2]; 4]| x.iter().map(|r| r.to_vec()).collect::<Vec<_>>();
+    let want = priors(&v(&S), &v(&S1), &[0, 0, 1, 0], &[1.0, 2.0, 0.0, 1.0]);
+    let got = [p.temporal, p.proportionality, p.causality, p.repeatability].map(scalar);
+    for k in 0..4 {
+        assert_close(got[k], want[k], 1e-6, "prior vs loop");
+    }
+}
+
+#[test]
+fn task_coherence_matches_hand_values() {
+    let chi: [[f64; 2]; 3] = [[0.9, 0.1], [0.8, 0.2], [0.1, 0.9]];
+    let log_chi: Vec<[f64; 2]> = chi.iter().map(|r| [r[0].ln(), r[1].ln()]).collect();
+    let masks = PairMasks::new(&[0, 1, 2], &[0.0; 3], &[7, 7, 9], &ndarray_device());
+    let terms = tc(t2(&chi), t2(&log_chi), &masks);
+    // consistency over (0,1), (1,0): H(p0,p1) = −(.9 ln .8 + .1 ln .2), H(p1,p0) = −(.8 ln .9 + .2 ln .1)
+    let h01 = -(0.9 * 0.8f64.ln() + 0.1 * 0.2f64.ln());
+    let h10 = -(0.8 * 0.9f64.ln() + 0.2 * 0.1f64.ln());
+    assert_close(h01, 0.361_773, 1e-5, "hand H(p0,p1)");
+    assert_close(scalar(terms.consistency), (h01 + h10) / 2.0, 1e-6, "consistency");
+    // separation over the 4 ordered pairs between episodes 7 and 9
+    let v: Vec<Vec<f64>> = chi.iter().map(|r| r.to_vec()).collect();
+    let want = task_coherence(&v, &[7, 7, 9]);
+    let h = |i: usize, j: usize| cross_entropy(&v[i], &v[j]);
+    let sep = [(0, 2), (2, 0), (1, 2), (2, 1)].iter().map(|&(i, j)| (-h(i, j)).exp()).sum::<f64>() / 4.0;
+    assert_close(want[1], sep, 1e-12, "loop reference");
+    assert_close(scalar(terms.separation), sep, 1e-6, "separation");
+}
+
+#[test]
+fn terms_without_qualifying_pairs_are_zero_not_nan() {
+    // All actions differ (no proportionality/causality/repeatability pair) and all
+    // transitions share one episode (no separation pair).
+    let masks = PairMasks::new(&[0, 1, 2, 3], &[1.0, 2.0, 3.0, 4.0], &[5; 4], &ndarray_device());
+    let p = robotic_priors(t2(&S), t2(&S1), &masks, 1e-10);
+    for (name, t) in [("prop", p.proportionality), ("caus", p.causality), ("rep", p.repeatability)] {
+        assert_eq!(scalar(t), 0.0, "{name}");
+    }
+    let chi = [[0.5, 0.5]; 4];
+    let log_chi = [[0.5f64.ln(); 2]; 4];
+    assert_eq!(scalar(tc(t2(&chi), t2(&log_chi), &masks).separation), 0.0);
+    // Every transition in its own episode: no consistency pair.
+    let masks = PairMasks::new(&[0; 4], &[0.0; 4], &[0, 1, 2, 3], &ndarray_device());
+    assert_eq!(scalar(tc(t2(&chi), t2(&log_chi), &masks).consistency), 0.0);
+    // Same action, same reward everywhere: causality has no pair either.
+    let p = robotic_priors(t2(&S), t2(&S1), &masks, 1e-10);
+    assert_eq!(scalar(p.causality), 0.0);
+}
+
+#[test]
+fn a_zero_state_change_keeps_finite_terms_and_gradients() {
+    let device = ndarray_device().autodiff();
+    let s = t2(&S).autodiff().require_grad();
+    let masks = PairMasks::new(&[0; 4], &[0.0; 4], &[0; 4], &device);
+    let p = robotic_priors(s.clone(), s.clone(), &masks, 1e-10);
+    let total = p.temporal + p.proportionality + p.causality + p.repeatability;
+    let grads = total.backward();
+    let g = to_vec(s.grad(&grads).unwrap());
+    assert!(g.iter().all(|x| x.is_finite()), "{g:?}");
+}
+
+#[test]
+fn whole_loss_matches_the_f64_reference() {
+    let device = ndarray_device();
+    let params = Params::random(6, 3, 2, 1);
+    let plain = PlainBatch::random(8, 6, 2);
+    let (obs, rows) = plain.interleaved();
+    let data = Transitions {
+        observations: &obs,
+        n_inputs: 6,
+        rows: &rows,
+        actions: &plain.actions,
+        rewards: &plain.rewards,
+        episodes: &plain.episodes,
+    };
+    let encoder = params.encoder(&device);
+    let indices: Vec<usize> = (0..8).collect();
+    let batch = Batch::gather(&data, &indices, &encoder.normalization.stats(), &device);
+    let terms = loss_terms(&encoder, &batch, &LossConfig::new());
+    let (want, want_total) = full_loss(&params, &plain);
+    let got = terms.values();
+    let got_terms = got.as_array();
+    for (k, name) in mtlrp_model::TERM_NAMES.iter().enumerate() {
+        assert!(want[k] != 0.0, "{name} should have pairs in this batch");
+        assert_close(got_terms[k], want[k], 1e-5, name);
+    }
+    assert_close(got.total, want_total, 1e-5, "total");
+}

@@ -1,0 +1,346 @@
+//! Experience datasets and their `.npz` files, in the layout of the original robotic-priors
+//! slot-car data: one row per time step,
+//!
+//! | array | dtype | shape | meaning |
+//! | --- | --- | --- | --- |
+//! | `observations` | float32 | [n, d] | the image at t, in [0, 1]; for our simulator d = 768, row-major, channel last: index (y·16 + x)·3 + c |
+//! | `actions` | int64 | [n] | the action taken at t |
+//! | `rewards` | float32 | [n] | the reward that followed the action at t − 1 (`rewards[t+1]` follows `actions[t]`); 0 on an episode's first row |
+//! | `episode_starts` | bool | [n] | whether row t begins an episode |
+//! | `positions` | float32 | [n, 2] | ground truth, optional: the controlled car's (x, y) on the image plane |
+//! | `tasks` | int64 | [n] | ground truth, optional: the episode's task |
+//! | `progress` | float32 | [n] | ground truth, optional: the controlled car's lap progress |
+//!
+//! A transition (o_t, a_t, r_{t+1}, o_{t+1}) exists for every row t whose successor is in the
+//! same episode. Files written by numpy (`np.savez`, `np.savez_compressed`) load; int32 actions
+//! or tasks and float64 observations or rewards are accepted and converted.
+
+use ndarray::{Array1, Array2, ArrayView1, Ix1, Ix2};
+use ndarray_npy::{NpzReader, NpzWriter};
+use std::fs::File;
+use std::io::{BufReader, Read, Seek};
+use std::path::Path;
+
+use crate::atomic::write_atomic;
+use crate::env::GroundTruth;
+use crate::error::{Error, Result};
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dataset {
+    pub observations: Array2<f32>,
+    pub actions: Array1<i64>,
+    pub rewards: Array1<f32>,
+    pub episode_starts: Array1<bool>,
+    pub ground_truth: Option<GroundTruthArrays>,
+}
+
+/// Ground truth kept for evaluation; absent from a user's own data.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GroundTruthArrays {
+    pub positions: Array2<f32>,
+    pub tasks: Array1<i64>,
+    pub progress: Option<Array1<f32>>,
+}
+
+/// One transition, borrowing its observations from the dataset.
+#[derive(Debug, Clone)]
+pub struct Transition<'a> {
+    /// Row of o_t; o_{t+1} is row t + 1.
+    pub row: usize,
+    pub observation: ArrayView1<'a, f32>,
+    pub action: i64,
+    /// r_{t+1}: the reward that followed `action`.
+    pub reward: f32,
+    pub next_observation: ArrayView1<'a, f32>,
+    /// Index of the episode (0-based, in file order).
+    pub episode: usize,
+}
+
+impl Dataset {
+    pub fn len(&self) -> usize {
+        self.actions.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Width of an observation row.
+    pub fn observation_len(&self) -> usize {
+        self.observations.ncols()
+    }
+
+    /// Episode index of every row. Row 0 begins an episode whether or not it is marked.
+    pub fn episode_ids(&self) -> Vec<usize> {
+        let mut id = 0;
+        self.episode_starts
+            .iter()
+            .enumerate()
+            .map(|(t, &start)| {
+                if start && t > 0 {
+                    id += 1;
+                }
+                id
+            })
+            .collect()
+    }
+
+    pub fn n_episodes(&self) -> usize {
+        self.episode_ids().last().map_or(0, |last| last + 1)
+    }
+
+    /// Rows t that begin a transition: t + 1 exists and does not start a new episode.
+    pub fn transition_rows(&self) -> Vec<usize> {
+        (0..self.len().saturating_sub(1)).filter(|&t| !self.episode_starts[t + 1]).collect()
+    }
+
+    /// Every transition in file order, without copying observations.
+    pub fn transitions(&self) -> impl Iterator<Item = Transition<'_>> + '_ {
+        let episodes = self.episode_ids();
+        self.transition_rows().into_iter().map(move |t| Transition {
+            row: t,
+            observation: self.observations.row(t),
+            action: self.actions[t],
+            reward: self.rewards[t + 1],
+            next_observation: self.observations.row(t + 1),
+            episode: episodes[t],
+        })
+    }
+
+    /// Writes the dataset as a compressed `.npz`, atomically: a reader never sees half a file,
+    /// and a failed write leaves any earlier file in place. Same dataset → same bytes.
+    pub fn write_npz(&self, path: &Path) -> Result<()> {
+        write_atomic(path, |w| self.write_npz_to(w))
+    }
+
+    fn write_npz_to<W: std::io::Write + Seek>(&self, writer: &mut W) -> Result<(), String> {
+        // A fixed timestamp (the zip epoch) keeps files byte-identical across runs.
+        let options = zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Deflated)
+            .last_modified_time(zip::DateTime::default());
+        let mut npz = NpzWriter::new_with_options(writer, options);
+        let e = |e: ndarray_npy::WriteNpzError| e.to_string();
+        npz.add_array("observations", &self.observations).map_err(e)?;
+        npz.add_array("actions", &self.actions).map_err(e)?;
+        npz.add_array("rewards", &self.rewards).map_err(e)?;
+        npz.add_array("episode_starts", &self.episode_starts).map_err(e)?;
+        if let Some(gt) = &self.ground_truth {
+            npz.add_array("positions", &gt.positions).map_err(e)?;
+            npz.add_array("tasks", &gt.tasks).map_err(e)?;
+            if let Some(progress) = &gt.progress {
+                npz.add_array("progress", progress).map_err(e)?;
+            }
+        }
+        npz.finish().map_err(e)?;
+        Ok(())
+    }
+
+    /// Reads and checks a `.npz` dataset.
+    pub fn read_npz(path: &Path) -> Result<Dataset> {
+        let file = File::open(path).map_err(|e| Error::io(path, e))?;
+        let npz_err = |e: ndarray_npy::ReadNpzError| Error::Npz { path: path.to_path_buf(), message: e.to_string() };
+        let mut npz = NpzReader::new(BufReader::new(file)).map_err(npz_err)?;
+        let names = npz.names().map_err(npz_err)?;
+        let mut reader = ArrayReader { npz: &mut npz, names: &names, path };
+        let observations = reader.float_2d("observations")?;
+        let actions = reader.int_1d("actions")?;
+        let rewards = reader.float_1d("rewards")?;
+        let episode_starts = reader.bool_1d("episode_starts")?;
+        let ground_truth = if reader.has("positions") || reader.has("tasks") {
+            Some(GroundTruthArrays {
+                positions: reader.float_2d("positions")?,
+                tasks: reader.int_1d("tasks")?,
+                progress: if reader.has("progress") { Some(reader.float_1d("progress")?) } else { None },
+            })
+        } else {
+            None
+        };
+        let dataset = Dataset { observations, actions, rewards, episode_starts, ground_truth };
+        dataset.check(path)?;
+        Ok(dataset)
+    }
+
+    /// Checks lengths, values and episodes; errors name `path` and the array.
+    pub fn check(&self, path: &Path) -> Result<()> {
+        let n = self.observations.nrows();
+        let err = |array: &str, message: String| Err(Error::dataset(path, array, message));
+        if n == 0 || self.observations.ncols() == 0 {
+            return err(
+                "observations",
+                format!(
+                    "is empty (shape {:?}); a dataset needs at least one episode of two steps",
+                    self.observations.shape()
+                ),
+            );
+        }
+        for (name, len) in [
+            ("actions", self.actions.len()),
+            ("rewards", self.rewards.len()),
+            ("episode_starts", self.episode_starts.len()),
+        ] {
+            if len != n {
+                return err(name, format!("has {len} rows but `observations` has {n}"));
+            }
+        }
+        if let Some(t) = self.observations.iter().position(|v| !v.is_finite()) {
+            return err("observations", format!("row {} holds a non-finite value", t / self.observations.ncols()));
+        }
+        if let Some(t) = self.rewards.iter().position(|v| !v.is_finite()) {
+            return err("rewards", format!("row {t} holds a non-finite value"));
+        }
+        if let Some(t) = self.actions.iter().position(|&a| a < 0) {
+            return err("actions", format!("row {t} holds {}, expected an action index ≥ 0", self.actions[t]));
+        }
+        self.check_episodes(path)?;
+        if let Some(gt) = &self.ground_truth {
+            if gt.positions.shape() != [n, 2] {
+                return err("positions", format!("has shape {:?}, expected [{n}, 2]", gt.positions.shape()));
+            }
+            if gt.tasks.len() != n {
+                return err("tasks", format!("has {} rows but `observations` has {n}", gt.tasks.len()));
+            }
+            if gt.progress.as_ref().is_some_and(|p| p.len() != n) {
+                return err("progress", format!("does not have {n} rows like `observations`"));
+            }
+        }
+        Ok(())
+    }
+
+    fn check_episodes(&self, path: &Path) -> Result<()> {
+        let ids = self.episode_ids();
+        let mut start = 0;
+        for t in 1..=ids.len() {
+            if t == ids.len() || ids[t] != ids[t - 1] {
+                if t - start < 2 {
+                    let message = format!(
+                        "episode {} (rows {start}..{t}) has {} step; every episode needs at least 2",
+                        ids[start],
+                        t - start
+                    );
+                    return Err(Error::dataset(path, "episode_starts", message));
+                }
+                start = t;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Reads named arrays of an open `.npz`, converting accepted dtypes.
+struct ArrayReader<'a, R: Read + Seek> {
+    npz: &'a mut NpzReader<R>,
+    names: &'a [String],
+    path: &'a Path,
+}
+
+impl<R: Read + Seek> ArrayReader<'_, R> {
+    fn has(&self, name: &str) -> bool {
+        self.names.iter().any(|n| n == name)
+    }
+
+    fn require(&self, name: &str) -> Result<()> {
+        if self.has(name) {
+            return Ok(());
+        }
+        let message = format!("is missing (the file has: {})", self.names.join(", "));
+        Err(Error::dataset(self.path, name, message))
+    }
+
+    fn wrong_type(&self, name: &str, expected: &str, e: ndarray_npy::ReadNpzError) -> Error {
+        Error::dataset(self.path, name, format!("expected {expected}: {e}"))
+    }
+
+    fn float_2d(&mut self, name: &str) -> Result<Array2<f32>> {
+        self.require(name)?;
+        if let Ok(a) = self.npz.by_name::<_, Ix2>(name) {
+            return Ok(a);
+        }
+        let a: Array2<f64> =
+            self.npz.by_name(name).map_err(|e| self.wrong_type(name, "a 2-D float32 or float64 array", e))?;
+        Ok(a.mapv(|v| v as f32))
+    }
+
+    fn float_1d(&mut self, name: &str) -> Result<Array1<f32>> {
+        self.require(name)?;
+        if let Ok(a) = self.npz.by_name::<_, Ix1>(name) {
+            return Ok(a);
+        }
+        let a: Array1<f64> =
+            self.npz.by_name(name).map_err(|e| self.wrong_type(name, "a 1-D float32 or float64 array", e))?;
+        Ok(a.mapv(|v| v as f32))
+    }
+
+    fn int_1d(&mut self, name: &str) -> Result<Array1<i64>> {
+        self.require(name)?;
+        if let Ok(a) = self.npz.by_name::<_, Ix1>(name) {
+            return Ok(a);
+        }
+        let a: Array1<i32> =
+            self.npz.by_name(name).map_err(|e| self.wrong_type(name, "a 1-D int64 or int32 array", e))?;
+        Ok(a.mapv(i64::from))
+    }
+
+    fn bool_1d(&mut self, name: &str) -> Result<Array1<bool>> {
+        self.require(name)?;
+        if let Ok(a) = self.npz.by_name::<_, Ix1>(name) {
+            return Ok(a);
+        }
+        let a: Array1<i64> = self
+            .int_1d(name)
+            .map_err(|_| Error::dataset(self.path, name, "expected a 1-D bool (or 0/1 integer) array"))?;
+        Ok(a.mapv(|v| v != 0))
+    }
+}
+
+/// Accumulates rows as episodes run, then becomes a [`Dataset`].
+#[derive(Debug, Default)]
+pub struct DatasetBuilder {
+    width: usize,
+    observations: Vec<f32>,
+    actions: Vec<i64>,
+    rewards: Vec<f32>,
+    episode_starts: Vec<bool>,
+    positions: Vec<f32>,
+    tasks: Vec<i64>,
+    progress: Vec<f32>,
+}
+
+impl DatasetBuilder {
+    pub fn push(&mut self, pixels: &[f32], action: usize, reward: f64, episode_start: bool, truth: &GroundTruth) {
+        if self.actions.is_empty() {
+            self.width = pixels.len();
+        }
+        assert_eq!(pixels.len(), self.width, "observation width changed within a dataset");
+        self.observations.extend_from_slice(pixels);
+        self.actions.push(action as i64);
+        self.rewards.push(reward as f32);
+        self.episode_starts.push(episode_start);
+        self.positions.extend(truth.position.iter().map(|&v| v as f32));
+        self.tasks.push(truth.task as i64);
+        self.progress.push(truth.progress as f32);
+    }
+
+    pub fn len(&self) -> usize {
+        self.actions.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.actions.is_empty()
+    }
+
+    pub fn finish(self) -> Dataset {
+        let n = self.actions.len();
+        let shape_err = "builder rows have consistent lengths";
+        Dataset {
+            observations: Array2::from_shape_vec((n, self.width), self.observations).expect(shape_err),
+            actions: Array1::from(self.actions),
+            rewards: Array1::from(self.rewards),
+            episode_starts: Array1::from(self.episode_starts),
+            ground_truth: Some(GroundTruthArrays {
+                positions: Array2::from_shape_vec((n, 2), self.positions).expect(shape_err),
+                tasks: Array1::from(self.tasks),
+                progress: Some(Array1::from(self.progress)),
+            }),
+        }
+    }
+}

@@ -1,0 +1,49 @@
+//! Errors a user can act on. Each names the file and, where there is one, the key or array.
+//! Bad input exits with code 2, a failure while running with code 1 (see [`Error::exit_code`]).
+
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error("{}: cannot read or write: {source}", path.display())]
+    Io { path: PathBuf, source: std::io::Error },
+
+    #[error("{}: invalid config: {message}", path.display())]
+    ConfigParse { path: PathBuf, message: String },
+
+    #[error("{}: key `{key}`: expected {expected}, found {found}", path.display())]
+    ConfigValue { path: PathBuf, key: String, expected: String, found: String },
+
+    #[error("{}: array `{array}`: {message}", path.display())]
+    Dataset { path: PathBuf, array: String, message: String },
+
+    #[error("{}: writing failed: {message}", path.display())]
+    Write { path: PathBuf, message: String },
+
+    #[error("{}: not a readable .npz file: {message}", path.display())]
+    Npz { path: PathBuf, message: String },
+
+    #[error("invalid argument {arg}: {message}")]
+    Argument { arg: String, message: String },
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    pub fn io(path: &Path, source: std::io::Error) -> Self {
+        Error::Io { path: path.to_path_buf(), source }
+    }
+
+    pub fn dataset(path: &Path, array: &str, message: impl Into<String>) -> Self {
+        Error::Dataset { path: path.to_path_buf(), array: array.to_string(), message: message.into() }
+    }
+
+    /// 2 for input the user must fix, 1 for a failure at run time.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => 2,
+            Error::Io { .. } | Error::Write { .. } => 1,
+            _ => 2,
+        }
+    }
+}

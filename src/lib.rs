@@ -1,0 +1,18 @@
+//! mtlrp: multi-task learning with robotic priors (Raffin et al., "Unsupervised learning of
+//! state representations for multiple tasks"), on a multi-task slot-car racing simulator.
+//!
+//! Data flows one way: [`env`] → [`collect`] → [`dataset`] → training (crate `mtlrp-model`)
+//! → checkpoint → RL → results → [`report`].
+
+pub mod atomic;
+pub mod calibrate;
+pub mod collect;
+pub mod config;
+pub mod dataset;
+pub mod env;
+pub mod error;
+pub mod policy;
+pub mod report;
+pub mod rollout;
+
+pub use error::{Error, Result};

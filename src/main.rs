@@ -1,0 +1,146 @@
+//! The `mtlrp` command line: argument parsing and printing, nothing else.
+
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use mtlrp::calibrate::{calibrate, Calibration};
+use mtlrp::collect::collect;
+use mtlrp::config::Config;
+use mtlrp::policy::RandomPolicy;
+use mtlrp::report::frames::render_frames;
+use mtlrp::Error;
+
+#[derive(Parser)]
+#[command(
+    name = "mtlrp",
+    version,
+    about = "Multi-task state representation learning with robotic priors (MT-LRP) on slot-car racing"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Collect experience with a uniformly random policy and write DIR/dataset.npz.
+    Collect {
+        /// Scenario config (TOML).
+        #[arg(long)]
+        config: PathBuf,
+        /// Episodes per task (default: the config's collect.episodes_per_task).
+        #[arg(long)]
+        episodes_per_task: Option<usize>,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Report what the random agent, every constant velocity and the oracle earn.
+    Calibrate {
+        #[arg(long)]
+        config: PathBuf,
+        /// Rounds of one episode per task for each policy.
+        #[arg(long, default_value_t = 250)]
+        rounds: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write PNGs of observations (magnified), high-resolution frames and an episode strip.
+    Render {
+        #[arg(long)]
+        config: PathBuf,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code() as u8)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<(), Error> {
+    match cli.command {
+        Command::Collect { config, episodes_per_task, seed, out } => {
+            let cfg = Config::load(&config)?;
+            let episodes = episodes_per_task.unwrap_or(cfg.collect.episodes_per_task);
+            if episodes == 0 {
+                return Err(Error::Argument {
+                    arg: "--episodes-per-task".into(),
+                    message: "must be at least 1".into(),
+                });
+            }
+            let bar = progress_bar((episodes * cfg.env.n_cars) as u64, "collecting");
+            let policy = RandomPolicy { n_actions: cfg.env.velocities.len() };
+            let (dataset, report) = collect(&cfg.env, policy, cfg.collect.epsilon, episodes, seed, |_| bar.inc(1));
+            bar.finish_and_clear();
+            let path = out.join("dataset.npz");
+            dataset.write_npz(&path)?;
+            let s = &report.summary;
+            println!("wrote {} ({} rows, {} tasks)", path.display(), report.rows, report.tasks);
+            println!(
+                "episodes {}  mean reward {:.2} ± {:.2} (s.e.)  crash rate {:.4} per step  time {:.2} s",
+                s.episodes, s.mean_reward, s.sem_reward, s.crash_rate, report.seconds
+            );
+            Ok(())
+        }
+        Command::Calibrate { config, rounds, seed, json } => {
+            let cfg = Config::load(&config)?;
+            let result = calibrate(&cfg.env, rounds.max(1), seed);
+            if json {
+                println!("{}", serde_json::to_string_pretty(&result).expect("calibration serialises"));
+            } else {
+                print_calibration(&config, &result);
+            }
+            Ok(())
+        }
+        Command::Render { config, seed, out } => {
+            let cfg = Config::load(&config)?;
+            for path in render_frames(&cfg.env, seed, &out)? {
+                println!("wrote {}", path.display());
+            }
+            Ok(())
+        }
+    }
+}
+
+fn progress_bar(len: u64, what: &str) -> ProgressBar {
+    // indicatif draws nothing when stderr is not a terminal.
+    let bar = ProgressBar::new(len);
+    let style =
+        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} {per_sec} eta {eta}").expect("valid template");
+    bar.set_style(style.progress_chars("=> "));
+    bar.set_message(what.to_string());
+    bar
+}
+
+fn print_calibration(config: &Path, c: &Calibration) {
+    println!("{}: {:.1} % of the lap in limited corners", config.display(), 100.0 * c.limited_fraction);
+    println!("{:<16} {:>9} {:>7} {:>11} {:>9}", "policy", "episodes", "mean", "s.e.", "crashes/step");
+    let row = |name: String, s: &mtlrp::rollout::Summary| {
+        println!("{:<16} {:>9} {:>7.2} {:>11.2} {:>9.4}", name, s.episodes, s.mean_reward, s.sem_reward, s.crash_rate);
+    };
+    row("random".into(), &c.random);
+    for (v, s) in &c.constant {
+        row(format!("constant {v:.2}"), s);
+    }
+    row("oracle".into(), &c.oracle);
+    println!(
+        "best constant: {:.2} ({:.2}); oracle / best constant = {:.2}",
+        c.best_constant.0, c.best_constant.1.mean_reward, c.oracle_over_best_constant
+    );
+}

@@ -1,0 +1,3 @@
+//! Figures and result files.
+
+pub mod frames;

@@ -1,0 +1,89 @@
+//! The `mtlrp` binary end to end: collect, render, and clear errors on bad configs.
+
+use assert_cmd::Command;
+use std::path::{Path, PathBuf};
+
+fn config(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("configs").join(name)
+}
+
+fn mtlrp() -> Command {
+    Command::cargo_bin("mtlrp").unwrap()
+}
+
+#[test]
+fn collect_writes_8000_rows_for_two_tasks_and_prints_a_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = mtlrp()
+        .args(["collect", "--config"])
+        .arg(config("two-cars-static.toml"))
+        .args(["--episodes-per-task", "40", "--seed", "1", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("8000 rows") && stdout.contains("episodes 80"), "{stdout}");
+    assert!(stdout.contains("mean reward") && stdout.contains("crash rate"), "{stdout}");
+    let d = mtlrp::dataset::Dataset::read_npz(&dir.path().join("dataset.npz")).unwrap();
+    assert_eq!(d.len(), 8000);
+    assert_eq!(d.observation_len(), 768);
+}
+
+#[test]
+fn render_writes_readable_pngs() {
+    let dir = tempfile::tempdir().unwrap();
+    mtlrp()
+        .args(["render", "--config"])
+        .arg(config("three-cars-static.toml"))
+        .arg("--out")
+        .arg(dir.path())
+        .assert()
+        .success();
+    for (name, min_width) in [("frames.png", 4 * 16 * 16), ("frames-high.png", 4 * 128), ("strip.png", 20 * 16)] {
+        let img = image::open(dir.path().join(name)).unwrap();
+        assert!(img.width() as usize >= min_width, "{name}: width {}", img.width());
+        assert!(img.height() as usize >= 3 * 16, "{name}: one row per task");
+    }
+}
+
+/// Runs `collect` on a config with `body` and returns (exit code, stderr).
+fn collect_with(body: &str) -> (i32, String, PathBuf) {
+    let dir = tempfile::tempdir().unwrap().keep();
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, body).unwrap();
+    let out = mtlrp().args(["collect", "--config"]).arg(&path).arg("--out").arg(dir.join("out")).output().unwrap();
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned(), dir)
+}
+
+#[test]
+fn bad_configs_exit_2_naming_file_and_key_without_panicking_or_writing() {
+    let cases = [
+        ("[env]\nn_cars = 2\nspeed = 3\n", "speed"),
+        ("[env]\nn_cars = \"two\"\n", "n_cars"),
+        ("[env]\nn_cars = 0\n", "env.n_cars"),
+        ("[env]\nn_cars = 5\n", "env.n_cars"),
+        ("[collect]\nepsilon = 1.5\n", "collect.epsilon"),
+        ("[collect]\nepsilon = -0.1\n", "collect.epsilon"),
+        ("[env]\nvelocities = []\n", "env.velocities"),
+        ("[env]\ncue = \"flashing\"\n", "cue"),
+        ("[model]\ngates = 5\n", "model"),
+        ("[env.track]\nwidth = 0.3\n", "env.track.width"),
+        ("[env]\nlap_length = 0.1\n", "env.lap_length"),
+        ("[env\nn_cars = 2\n", "bad.toml"),
+    ];
+    for (body, key) in cases {
+        let (code, stderr, dir) = collect_with(body);
+        assert_eq!(code, 2, "{body:?}: {stderr}");
+        assert!(stderr.contains("bad.toml") && stderr.contains(key), "{body:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{body:?}: {stderr}");
+        assert!(!dir.join("out").exists(), "{body:?}: nothing is written");
+    }
+}
+
+#[test]
+fn a_missing_config_is_a_clear_error() {
+    let out = mtlrp().args(["collect", "--config", "/nonexistent/c.toml", "--out", "/tmp/x"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/c.toml"));
+}

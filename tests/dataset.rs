@@ -1,0 +1,152 @@
+//! Datasets: the `.npz` layout, numpy interoperability, transitions and determinism.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use mtlrp::collect::collect;
+use mtlrp::config::EnvConfig;
+use mtlrp::dataset::Dataset;
+use mtlrp::policy::RandomPolicy;
+use ndarray::{array, Array1, Array2};
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name)
+}
+
+fn small_dataset(seed: u64) -> Dataset {
+    let cfg = EnvConfig::default();
+    collect(&cfg, RandomPolicy { n_actions: 10 }, 0.3, 3, seed, |_| {}).0
+}
+
+#[test]
+fn a_file_written_by_numpy_loads_with_its_values() {
+    let d = Dataset::read_npz(&fixture("numpy_dataset.npz")).unwrap();
+    assert_eq!(d.observations.shape(), &[6, 4]);
+    assert_eq!(d.observations[[5, 3]], 23.0 / 24.0);
+    assert_eq!(d.actions, array![0i64, 3, 9, 1, 1, 2], "int32 actions are widened");
+    assert_eq!(d.rewards, array![0.0f32, 0.01, -10.0, 0.0, 0.02, 0.02], "float64 rewards are narrowed");
+    assert_eq!(d.n_episodes(), 2);
+    assert!(d.ground_truth.is_none());
+    let t: Vec<(usize, i64, f32, usize)> = d.transitions().map(|t| (t.row, t.action, t.reward, t.episode)).collect();
+    // rewards[t + 1] follows actions[t]; no transition crosses the episode boundary at row 3.
+    assert_eq!(t, vec![(0, 0, 0.01, 0), (1, 3, -10.0, 0), (3, 1, 0.02, 1), (4, 1, 0.02, 1)]);
+}
+
+#[test]
+fn write_then_read_gives_the_same_dataset() {
+    let d = small_dataset(3);
+    assert_eq!(d.len(), 3 * 2 * 100);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("d.npz");
+    d.write_npz(&path).unwrap();
+    assert_eq!(Dataset::read_npz(&path).unwrap(), d);
+}
+
+#[test]
+fn the_same_seed_gives_a_byte_identical_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |seed: u64, name: &str| {
+        let path = dir.path().join(name);
+        small_dataset(seed).write_npz(&path).unwrap();
+        std::fs::read(path).unwrap()
+    };
+    let a = write(8, "a.npz");
+    assert_eq!(a, write(8, "b.npz"));
+    assert_ne!(a, write(9, "c.npz"));
+}
+
+#[test]
+fn transitions_borrow_observations_and_skip_episode_ends() {
+    let d = small_dataset(1);
+    let transitions: Vec<_> = d.transitions().collect();
+    assert_eq!(transitions.len(), d.n_episodes() * 99);
+    for t in &transitions {
+        assert_eq!(t.observation.as_ptr(), d.observations.row(t.row).as_ptr(), "no copy");
+        assert_eq!(t.next_observation.as_ptr(), d.observations.row(t.row + 1).as_ptr());
+        assert_eq!(t.reward, d.rewards[t.row + 1]);
+    }
+    let gt = d.ground_truth.as_ref().unwrap();
+    // One episode per task per round.
+    assert_eq!(gt.tasks.iter().step_by(100).copied().collect::<Vec<_>>(), vec![0, 1, 0, 1, 0, 1]);
+}
+
+#[test]
+fn numpy_loads_our_files() {
+    let d = small_dataset(2);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("ours.npz");
+    d.write_npz(&path).unwrap();
+    let script = r#"
+import sys, numpy as np
+d = np.load(sys.argv[1])
+assert d["observations"].dtype == np.float32 and d["observations"].shape == (600, 768)
+assert d["actions"].dtype == np.int64 and d["episode_starts"].dtype == np.bool_
+assert d["rewards"].dtype == np.float32 and d["positions"].shape == (600, 2)
+print(int(d["actions"].sum()), int(d["episode_starts"].sum()), float(d["observations"].sum()))
+"#;
+    let out = match Command::new("python3").arg("-c").arg(script).arg(&path).output() {
+        Ok(out) => out,
+        Err(e) => panic!("python3 is needed for this test: {e}"),
+    };
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    if stderr.contains("No module named 'numpy'") && std::env::var_os("CI").is_none() {
+        eprintln!("SKIPPED numpy_loads_our_files: numpy is not installed (pip install numpy); CI installs it");
+        return;
+    }
+    assert!(out.status.success(), "numpy failed: {stderr}");
+    let printed = String::from_utf8_lossy(&out.stdout);
+    let fields: Vec<&str> = printed.split_whitespace().collect();
+    assert_eq!(fields[0], d.actions.sum().to_string());
+    assert_eq!(fields[1], "6");
+    let ours: f64 = d.observations.iter().map(|&v| v as f64).sum();
+    let theirs: f64 = fields[2].parse().unwrap();
+    assert!((ours - theirs).abs() < 1e-3 * ours.abs(), "{ours} vs {theirs}");
+}
+
+fn write_arrays(path: &Path, obs: Array2<f32>, actions: Array1<i64>, rewards: Array1<f32>, starts: Array1<bool>) {
+    let d = Dataset { observations: obs, actions, rewards, episode_starts: starts, ground_truth: None };
+    d.write_npz(path).unwrap();
+}
+
+#[test]
+fn bad_datasets_are_refused_naming_file_and_array() {
+    let dir = tempfile::tempdir().unwrap();
+    let case = |name: &str, obs: Array2<f32>, actions: Array1<i64>, rewards: Array1<f32>, starts: Array1<bool>| {
+        let path = dir.path().join(name);
+        write_arrays(&path, obs, actions, rewards, starts);
+        let msg = Dataset::read_npz(&path).unwrap_err().to_string();
+        assert!(msg.contains(name), "{msg}");
+        msg
+    };
+    let obs = Array2::<f32>::zeros((4, 3));
+    let msg =
+        case("short.npz", obs.clone(), array![0, 1, 2], array![0.0, 0.0, 0.0, 0.0], array![true, false, false, false]);
+    assert!(msg.contains("`actions`") && msg.contains("3 rows"), "{msg}");
+    let mut nan = obs.clone();
+    nan[[2, 1]] = f32::NAN;
+    let msg = case("nan.npz", nan, array![0, 1, 2, 3], array![0.0, 0.0, 0.0, 0.0], array![true, false, false, false]);
+    assert!(msg.contains("`observations`") && msg.contains("row 2"), "{msg}");
+    let msg = case(
+        "episode.npz",
+        obs.clone(),
+        array![0, 1, 2, 3],
+        array![0.0, 0.0, 0.0, 0.0],
+        array![true, false, true, true],
+    );
+    assert!(msg.contains("`episode_starts`") && msg.contains("at least 2"), "{msg}");
+    let msg =
+        case("negative.npz", obs, array![0, -1, 2, 3], array![0.0, 0.0, 0.0, 0.0], array![true, false, false, false]);
+    assert!(msg.contains("`actions`") && msg.contains("-1"), "{msg}");
+
+    let missing = dir.path().join("missing.npz");
+    let mut npz = ndarray_npy::NpzWriter::new(std::fs::File::create(&missing).unwrap());
+    npz.add_array("observations", &Array2::<f32>::zeros((2, 2))).unwrap();
+    npz.finish().unwrap();
+    let msg = Dataset::read_npz(&missing).unwrap_err().to_string();
+    assert!(msg.contains("missing.npz") && msg.contains("`actions`") && msg.contains("missing"), "{msg}");
+
+    let garbage = dir.path().join("garbage.npz");
+    std::fs::write(&garbage, b"not a zip file").unwrap();
+    let msg = Dataset::read_npz(&garbage).unwrap_err().to_string();
+    assert!(msg.contains("garbage.npz") && msg.contains(".npz"), "{msg}");
+}
