@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 use crate::error::Error;
+use crate::rl::knn_td::RlConfig;
 
 /// A whole config file.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -13,6 +14,7 @@ use crate::error::Error;
 pub struct Config {
     pub env: EnvConfig,
     pub collect: CollectConfig,
+    pub rl: RlConfig,
 }
 
 /// Which visual cue tells the tasks apart (paper §5.1).
@@ -167,7 +169,8 @@ impl Config {
     pub fn validate(&self, path: &Path) -> Result<(), Error> {
         let check = Checker { path };
         self.env.validate(&check)?;
-        self.collect.validate(&check)
+        self.collect.validate(&check)?;
+        validate_rl(&self.rl, &check)
     }
 }
 
@@ -299,6 +302,24 @@ impl TrackConfig {
         }
         Ok(())
     }
+}
+
+fn validate_rl(rl: &RlConfig, check: &Checker) -> Result<(), Error> {
+    check.require(rl.k >= 1, "rl.k", "at least 1 neighbour", rl.k)?;
+    check.require((0.0..1.0).contains(&rl.gamma), "rl.gamma", "a discount factor in [0, 1)", rl.gamma)?;
+    check.require(
+        (1..=64).contains(&rl.grid_size),
+        "rl.grid_size",
+        "from 1 to 64 points per dimension",
+        rl.grid_size,
+    )?;
+    check.require(rl.n_prototypes >= 1, "rl.n_prototypes", "at least 1", rl.n_prototypes)?;
+    check.require(rl.max_sweeps >= 1, "rl.max_sweeps", "at least 1", rl.max_sweeps)?;
+    check.require(rl.tolerance > 0.0 && rl.tolerance.is_finite(), "rl.tolerance", "a positive number", rl.tolerance)?;
+    let c = rl.prior_weight;
+    check.require(c >= 0.0 && c.is_finite(), "rl.prior_weight", "a weight ≥ 0", c)?;
+    let n = rl.test_episodes_per_task;
+    check.require(n >= 1, "rl.test_episodes_per_task", "at least 1", n)
 }
 
 impl CollectConfig {

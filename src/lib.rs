@@ -9,10 +9,12 @@ pub mod calibrate;
 pub mod collect;
 pub mod config;
 pub mod dataset;
+pub mod encoders;
 pub mod env;
 pub mod error;
 pub mod policy;
 pub mod report;
+pub mod rl;
 pub mod rollout;
 
 pub use error::{Error, Result};

@@ -138,6 +138,11 @@ impl SlotCarEnv {
         GroundTruth { position: self.car_position(car), progress: self.progress[car], task: self.task }
     }
 
+    /// Puts the controlled car at `progress` (for figures that sweep the lap).
+    pub fn place_controlled(&mut self, progress: f64) {
+        self.progress[self.layout.controlled] = progress.rem_euclid(1.0);
+    }
+
     /// Lap progress of every car (index = car), for tests and figures.
     pub fn car_progress(&self) -> &[f64] {
         &self.progress
