@@ -319,7 +319,8 @@ fn validate_rl(rl: &RlConfig, check: &Checker) -> Result<(), Error> {
     let c = rl.prior_weight;
     check.require(c >= 0.0 && c.is_finite(), "rl.prior_weight", "a weight ≥ 0", c)?;
     let n = rl.test_episodes_per_task;
-    check.require(n >= 1, "rl.test_episodes_per_task", "at least 1", n)
+    check.require(n >= 1, "rl.test_episodes_per_task", "at least 1", n)?;
+    check.require(rl.pca_components >= 1, "rl.pca_components", "at least 1", rl.pca_components)
 }
 
 impl CollectConfig {

@@ -8,8 +8,10 @@ use std::process::ExitCode;
 use mtlrp::calibrate::{calibrate, Calibration};
 use mtlrp::collect::collect;
 use mtlrp::config::Config;
+use mtlrp::dataset::Dataset;
 use mtlrp::policy::RandomPolicy;
 use mtlrp::report::frames::render_frames;
+use mtlrp::rl::stage::{run_baseline, Baseline, RlReport};
 use mtlrp::Error;
 
 #[derive(Parser)]
@@ -52,6 +54,30 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Learn kNN-TD policies on a representation of a dataset and evaluate them greedily.
+    Rl {
+        #[arg(long)]
+        config: PathBuf,
+        /// Dataset (.npz) to learn from.
+        #[arg(long)]
+        data: PathBuf,
+        /// A baseline representation (or policy) instead of an encoder checkpoint.
+        #[arg(long, value_enum)]
+        baseline: Baseline,
+        /// Greedy test episodes per task (default: the config's rl.test_episodes_per_task).
+        #[arg(long)]
+        test_episodes: Option<usize>,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output folder: eval.json, agent.json, velocity-along-lap.png (2-D states).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Measure the speed of a stage and print JSON.
+    Bench {
+        #[command(subcommand)]
+        what: BenchCommand,
+    },
     /// Write PNGs of observations (magnified), high-resolution frames and an episode strip.
     Render {
         #[arg(long)]
@@ -60,6 +86,18 @@ enum Command {
         seed: u64,
         #[arg(long)]
         out: PathBuf,
+    },
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// Seconds to learn a policy from 8 000 random transitions for M = 2, 20 and 768.
+    Rl {
+        #[arg(long, default_value = "configs/two-cars-static.toml")]
+        config: PathBuf,
+        /// Repetitions per size (the median is reported).
+        #[arg(long, default_value_t = 5)]
+        repeats: usize,
     },
 }
 
@@ -108,6 +146,22 @@ fn run(cli: Cli) -> Result<(), Error> {
             }
             Ok(())
         }
+        Command::Rl { config, data, baseline, test_episodes, seed, out } => {
+            let mut cfg = Config::load(&config)?;
+            if let Some(n) = test_episodes {
+                cfg.rl.test_episodes_per_task = n.max(1);
+            }
+            let dataset = Dataset::read_npz(&data)?;
+            let report = run_baseline(baseline, &dataset, &cfg.env, &cfg.rl, seed, &out)?;
+            print_rl(&report, &out);
+            Ok(())
+        }
+        Command::Bench { what: BenchCommand::Rl { config, repeats } } => {
+            let cfg = Config::load(&config)?;
+            let result = mtlrp::rl::bench::bench_rl(&cfg, repeats.max(1));
+            println!("{}", serde_json::to_string_pretty(&result).expect("bench serialises"));
+            Ok(())
+        }
         Command::Render { config, seed, out } => {
             let cfg = Config::load(&config)?;
             for path in render_frames(&cfg.env, seed, &out)? {
@@ -142,5 +196,24 @@ fn print_calibration(config: &Path, c: &Calibration) {
     println!(
         "best constant: {:.2} ({:.2}); oracle / best constant = {:.2}",
         c.best_constant.0, c.best_constant.1.mean_reward, c.oracle_over_best_constant
+    );
+}
+
+fn print_rl(r: &RlReport, out: &Path) {
+    let e = &r.evaluation;
+    println!(
+        "{}: mean test reward {:.2} ± {:.2} over {} episodes (per task: {})  crash rate {:.4}",
+        r.method,
+        e.overall.mean_reward,
+        e.overall.sem_reward,
+        e.overall.episodes,
+        e.per_task.iter().map(|m| format!("{m:.2}")).collect::<Vec<_>>().join(", "),
+        e.overall.crash_rate
+    );
+    println!(
+        "encode {:.3} s, learn {:.3} s; wrote {}",
+        r.encode_seconds,
+        r.learn_seconds,
+        out.join("eval.json").display()
     );
 }

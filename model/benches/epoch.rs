@@ -4,13 +4,8 @@ use mtlrp_model::bench::bench_epoch;
 use mtlrp_model::{ndarray_device, EncoderConfig, GatedConfig, LrpConfig};
 
 fn main() {
-    let epochs = std::env::args()
-        .skip(1)
-        .find_map(|a| a.parse().ok())
-        .unwrap_or(12);
-    let only = std::env::args()
-        .skip(1)
-        .find(|a| !a.starts_with('-') && a.parse::<usize>().is_err());
+    let epochs = std::env::args().skip(1).find_map(|a| a.parse().ok()).unwrap_or(12);
+    let only = std::env::args().skip(1).find(|a| !a.starts_with('-') && a.parse::<usize>().is_err());
     let device = ndarray_device();
     for (name, config) in [
         ("MT-LRP T=5 M=2", EncoderConfig::Gated(GatedConfig::new())),

@@ -1,7 +1,10 @@
-use std::time::Instant;
+//! `cargo bench -p mtlrp-model --bench phases [-- lrp]`: microseconds per training step spent
+//! gathering the batch, in forward + loss, in backward and in Adam (synthetic data, B = 100).
+
 use burn::optim::{AdamConfig, GradientsParams};
 use mtlrp_model::bench::SyntheticData;
 use mtlrp_model::*;
+use std::time::Instant;
 
 fn main() {
     let lrp = std::env::args().any(|a| a == "lrp");
@@ -16,26 +19,34 @@ fn main() {
     let idx: Vec<usize> = (0..8000).collect();
     let mut t = [0.0f64; 5];
     let steps = 400;
-    for s in 0..steps {
-        let i = &idx[(s * 100 * 7) % 7900..][..100];
-        let t0 = Instant::now();
-        let batch = Batch::gather(&tr, i, &stats, &device);
-        let t1 = Instant::now();
-        let terms = loss_terms(&model, &batch, &loss);
-        let t2 = Instant::now();
-        let g = terms.total.backward();
-        let t3 = Instant::now();
-        let grads = GradientsParams::from_grads(g, &model);
-        model = optim.step(0.005, model, grads);
-        let t4 = Instant::now();
-        if s >= 50 {
-            t[0] += (t1 - t0).as_secs_f64();
-            t[1] += (t2 - t1).as_secs_f64();
-            t[2] += (t3 - t2).as_secs_f64();
-            t[3] += (t4 - t3).as_secs_f64();
+    rayon::scope(|_| {
+        for s in 0..steps {
+            let i = &idx[(s * 100 * 7) % 7900..][..100];
+            let t0 = Instant::now();
+            let batch = Batch::gather(&tr, i, &stats, &device);
+            let t1 = Instant::now();
+            let terms = loss_terms(&model, &batch, &loss);
+            let t2 = Instant::now();
+            let g = terms.total.backward();
+            let t3 = Instant::now();
+            let grads = GradientsParams::from_grads(g, &model);
+            model = optim.step(0.005, model, grads);
+            let t4 = Instant::now();
+            if s >= 50 {
+                t[0] += (t1 - t0).as_secs_f64();
+                t[1] += (t2 - t1).as_secs_f64();
+                t[2] += (t3 - t2).as_secs_f64();
+                t[3] += (t4 - t3).as_secs_f64();
+            }
         }
-    }
+    });
     let n = (steps - 50) as f64;
-    println!("per step µs: gather {:.0}  forward+loss {:.0}  backward {:.0}  adam {:.0}  => epoch {:.4}s",
-        t[0] / n * 1e6, t[1] / n * 1e6, t[2] / n * 1e6, t[3] / n * 1e6, (t[0]+t[1]+t[2]+t[3]) / n * 80.0);
+    println!(
+        "per step µs: gather {:.0}  forward+loss {:.0}  backward {:.0}  adam {:.0}  => epoch {:.4}s",
+        t[0] / n * 1e6,
+        t[1] / n * 1e6,
+        t[2] / n * 1e6,
+        t[3] / n * 1e6,
+        (t[0] + t[1] + t[2] + t[3]) / n * 80.0
+    );
 }

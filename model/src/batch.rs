@@ -38,7 +38,7 @@ impl Transitions<'_> {
     /// Check that the columns agree and every o_t, o_{t+1} is inside the matrix.
     pub fn validate(&self) -> Result<(), String> {
         let n = self.len();
-        if self.n_inputs == 0 || self.observations.len() % self.n_inputs != 0 {
+        if self.n_inputs == 0 || !self.observations.len().is_multiple_of(self.n_inputs) {
             return Err(format!(
                 "{} observation values are not a whole number of rows of {}",
                 self.observations.len(),
@@ -72,10 +72,7 @@ impl Transitions<'_> {
     /// `NormStats::fit` over [`Self::observation_rows`] of the transitions `subset`
     /// (indices into this set).
     pub fn fit_normalization(&self, subset: &[usize]) -> NormStats {
-        let mut rows: Vec<usize> = subset
-            .iter()
-            .flat_map(|&i| [self.rows[i], self.rows[i] + 1])
-            .collect();
+        let mut rows: Vec<usize> = subset.iter().flat_map(|&i| [self.rows[i], self.rows[i] + 1]).collect();
         rows.sort_unstable();
         rows.dedup();
         NormStats::fit(self.observations, self.n_inputs, &rows)
@@ -94,12 +91,7 @@ pub struct Batch {
 
 impl Batch {
     /// Transitions `indices` of `data`, normalised with `stats` while they are copied.
-    pub fn gather(
-        data: &Transitions,
-        indices: &[usize],
-        stats: &NormStats,
-        device: &Device,
-    ) -> Self {
+    pub fn gather(data: &Transitions, indices: &[usize], stats: &NormStats, device: &Device) -> Self {
         let (b, n) = (indices.len(), data.n_inputs);
         let mut inputs = vec![0.0f32; 2 * b * n];
         let (now, next) = inputs.split_at_mut(b * n);

@@ -34,9 +34,7 @@ impl SyntheticData {
     pub fn new(episodes: usize, steps: usize, n_inputs: usize, seed: u64) -> Self {
         let mut rng = StdRng::seed_from_u64(seed);
         let n_rows = episodes * (steps + 1);
-        let observations = (0..n_rows * n_inputs)
-            .map(|_| rng.random::<f32>())
-            .collect();
+        let observations = (0..n_rows * n_inputs).map(|_| rng.random::<f32>()).collect();
         let mut data = Self {
             observations,
             n_inputs,
@@ -51,8 +49,7 @@ impl SyntheticData {
                 let crash = rng.random::<f64>() < 0.05;
                 data.rows.push(e * (steps + 1) + t);
                 data.actions.push(a);
-                data.rewards
-                    .push(if crash { -10.0 } else { (a % 5) as f32 * 0.2 });
+                data.rewards.push(if crash { -10.0 } else { (a % 5) as f32 * 0.2 });
                 data.episodes.push(e as i64);
             }
         }
@@ -92,29 +89,13 @@ pub fn bench_epoch(config: &EncoderConfig, epochs: usize, device: &Device) -> Be
     let data = SyntheticData::new(80, 100, config.n_inputs(), 0);
     let transitions = data.transitions();
     let device = device.clone().autodiff();
-    let stats = NormStats::fit(
-        &data.observations,
-        data.n_inputs,
-        &transitions.observation_rows(),
-    );
+    let stats = NormStats::fit(&data.observations, data.n_inputs, &transitions.observation_rows());
     let encoder = config.init(&stats, 0, &device);
-    let train_config = TrainConfig::new()
-        .with_epochs(epochs)
-        .with_validation_fraction(0.0);
-    let trained = train(
-        encoder,
-        &transitions,
-        &LossConfig::new(),
-        &train_config,
-        &mut Silent,
-    )
-    .expect("synthetic data train");
+    let train_config = TrainConfig::new().with_epochs(epochs).with_validation_fraction(0.0);
+    let trained =
+        train(encoder, &transitions, &LossConfig::new(), &train_config, &mut Silent).expect("synthetic data train");
     let epoch_seconds: Vec<f64> = trained.history.iter().map(|r| r.seconds).collect();
-    let mut timed = if epoch_seconds.len() > 2 {
-        epoch_seconds[1..].to_vec()
-    } else {
-        epoch_seconds.clone()
-    };
+    let mut timed = if epoch_seconds.len() > 2 { epoch_seconds[1..].to_vec() } else { epoch_seconds.clone() };
     timed.sort_by(f64::total_cmp);
     BenchResult {
         median_seconds: timed[timed.len() / 2],

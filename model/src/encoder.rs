@@ -84,16 +84,8 @@ impl EncoderConfig {
     /// so the same seed gives the same weights as long as nothing else draws from the
     /// backend's generator at the same time.
     pub fn init(&self, stats: &NormStats, seed: u64, device: &Device) -> Encoder {
-        assert_eq!(stats.mean.len(), self.n_inputs(), "normalisation size ≠ N");
         device.seed(seed);
-        let net = match self {
-            Self::Gated(c) => Net::Gated(c.init(device)),
-            Self::Lrp(c) => Net::Lrp(c.init(device)),
-        };
-        let encoder = Encoder {
-            normalization: Normalization::new(stats, device),
-            net,
-        };
+        let encoder = self.build(stats, device);
         encoder.visit(&mut Materialize);
         encoder
     }
@@ -102,10 +94,21 @@ impl EncoderConfig {
     /// kind or shape is an error, not a panic.
     pub fn load(&self, dir: &Path, device: &Device) -> Result<Encoder, RecordError> {
         let path = dir.join(RECORD_FILE);
-        let record = burn::store::ModuleRecord::load(&path)
-            .map_err(|e| RecordError::Io(format!("{}: {e}", path.display())))?;
-        let blank = self.init(&NormStats::identity(self.n_inputs()), 0, device);
+        let record =
+            burn::store::ModuleRecord::load(&path).map_err(|e| RecordError::Io(format!("{}: {e}", path.display())))?;
+        // Lazy parameters: the record replaces them before anything is drawn (and the
+        // backend's generator is left alone).
+        let blank = self.build(&NormStats::identity(self.n_inputs()), device);
         blank.try_load_record(record)
+    }
+
+    fn build(&self, stats: &NormStats, device: &Device) -> Encoder {
+        assert_eq!(stats.mean.len(), self.n_inputs(), "normalisation size ≠ N");
+        let net = match self {
+            Self::Gated(c) => Net::Gated(c.init(device)),
+            Self::Lrp(c) => Net::Lrp(c.init(device)),
+        };
+        Encoder { normalization: Normalization::new(stats, device), net }
     }
 }
 
@@ -146,12 +149,7 @@ impl Encoder {
         match &self.net {
             Net::Gated(net) => {
                 let [n, t, m] = net.dims();
-                EncoderConfig::Gated(
-                    GatedConfig::new()
-                        .with_n_inputs(n)
-                        .with_n_gates(t)
-                        .with_state_dim(m),
-                )
+                EncoderConfig::Gated(GatedConfig::new().with_n_inputs(n).with_n_gates(t).with_state_dim(m))
             }
             Net::Lrp(net) => {
                 let [n, m] = net.dims();
@@ -191,10 +189,7 @@ impl Encoder {
         let device = model.normalization.mean.val().device();
         let (mut states, mut gates) = (Vec::new(), Vec::new());
         for rows in observations.chunks(chunk.max(1) * n) {
-            let x = Tensor::<2>::from_data(
-                TensorData::new(rows.to_vec(), [rows.len() / n, n]),
-                &device,
-            );
+            let x = Tensor::<2>::from_data(TensorData::new(rows.to_vec(), [rows.len() / n, n]), &device);
             let out = model.forward(x);
             states.extend(out.states.into_data().try_to_vec::<f32>().expect("f32 states"));
             gates.extend(out.gates.into_data().try_to_vec::<f32>().expect("f32 gates"));

@@ -35,6 +35,5 @@ pub use loss::{loss_terms, LossConfig, LossTerms, LossValues, TaskCoherence, TER
 pub use metrics::{gate_metrics, GateMetrics};
 pub use normalization::{NormStats, Normalization};
 pub use train::{
-    train, train_new, EpochRecord, Silent, Split, TrainConfig, TrainError, TrainObserver,
-    TrainPlan, Trained,
+    train, train_new, EpochRecord, Silent, Split, TrainConfig, TrainError, TrainObserver, TrainPlan, Trained,
 };

@@ -44,11 +44,7 @@ impl Lrp {
         let [rows, _] = x.dims();
         let device = x.device();
         let states = x.matmul(self.w.val().transpose());
-        EncoderOutput {
-            states,
-            gates: Tensor::ones([rows, 1], &device),
-            log_gates: Tensor::zeros([rows, 1], &device),
-        }
+        EncoderOutput { states, gates: Tensor::ones([rows, 1], &device), log_gates: Tensor::zeros([rows, 1], &device) }
     }
 
     /// Σ |W|: the L1 norm of φ's weights.

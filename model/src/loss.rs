@@ -57,9 +57,7 @@ impl FromStr for TaskCoherence {
             "consistency" => Ok(Self::Consistency),
             "separation" => Ok(Self::Separation),
             "both" => Ok(Self::Both),
-            other => Err(format!(
-                "unknown task coherence {other:?} (none | consistency | separation | both)"
-            )),
+            other => Err(format!("unknown task coherence {other:?} (none | consistency | separation | both)")),
         }
     }
 }
@@ -97,15 +95,8 @@ pub struct LossConfig {
 pub const N_TERMS: usize = 7;
 
 /// Names of the terms, in the order of [`LossTerms::vector`] and [`LossValues::as_array`].
-pub const TERM_NAMES: [&str; N_TERMS] = [
-    "temporal",
-    "proportionality",
-    "causality",
-    "repeatability",
-    "consistency",
-    "separation",
-    "l1",
-];
+pub const TERM_NAMES: [&str; N_TERMS] =
+    ["temporal", "proportionality", "causality", "repeatability", "consistency", "separation", "l1"];
 
 impl LossConfig {
     /// The weight of each term, in the order of [`TERM_NAMES`]. Task-coherence terms that are
@@ -120,15 +111,7 @@ impl LossConfig {
                 0.0
             }
         };
-        [
-            self.temporal,
-            self.proportionality,
-            self.causality,
-            self.repeatability,
-            tau(con),
-            tau(sep),
-            self.l1,
-        ]
+        [self.temporal, self.proportionality, self.causality, self.repeatability, tau(con), tau(sep), self.l1]
     }
 }
 
@@ -230,15 +213,11 @@ pub(crate) fn to_f64<const D: usize>(t: Tensor<D>) -> Vec<f64> {
 pub fn loss_terms(encoder: &Encoder, batch: &Batch, config: &LossConfig) -> LossTerms {
     let b = batch.len();
     let out = encoder.forward_normalized(batch.inputs.clone());
-    let s = out.states.clone().slice([0..b]);
-    let s_next = out.states.slice([b..2 * b]);
+    let s = out.states.clone().narrow(0, 0, b);
+    let s_next = out.states.narrow(0, b, b);
     let priors = robotic_priors(s, s_next, &batch.masks, config.norm_epsilon);
     // Task coherence looks at χ(o_t) only: o_{t+1} is the o_t of another transition.
-    let tau = task_coherence(
-        out.gates.slice([0..b]),
-        out.log_gates.slice([0..b]),
-        &batch.masks,
-    );
+    let tau = task_coherence(out.gates.narrow(0, 0, b), out.log_gates.narrow(0, 0, b), &batch.masks);
     let l1 = encoder.phi_l1();
     let vector = Tensor::cat(
         vec![
@@ -253,10 +232,7 @@ pub fn loss_terms(encoder: &Encoder, batch: &Batch, config: &LossConfig) -> Loss
         0,
     );
     let weights = config.weights(encoder.n_gates()).map(|w| w as f32);
-    let weights = Tensor::<1>::from_data(
-        TensorData::new(weights.to_vec(), [N_TERMS]),
-        &vector.device(),
-    );
+    let weights = Tensor::<1>::from_data(TensorData::new(weights.to_vec(), [N_TERMS]), &vector.device());
     let total = (vector.clone() * weights).sum();
     LossTerms {
         temporal: priors.temporal,

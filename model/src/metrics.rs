@@ -22,17 +22,10 @@ pub struct GateMetrics {
 
 /// Metrics of `gates` (row-major, `n_gates` probabilities per observation) against `tasks`.
 pub fn gate_metrics(gates: &[f32], n_gates: usize, tasks: &[i64]) -> GateMetrics {
-    assert_eq!(
-        gates.len(),
-        n_gates * tasks.len(),
-        "one χ row per task label"
-    );
+    assert_eq!(gates.len(), n_gates * tasks.len(), "one χ row per task label");
     let rows: Vec<&[f32]> = gates.chunks(n_gates.max(1)).collect();
     let assigned: Vec<usize> = rows.iter().map(|row| argmax(row)).collect();
-    let mean_entropy = mean(
-        rows.iter()
-            .map(|row| entropy(row.iter().map(|&p| p as f64))),
-    );
+    let mean_entropy = mean(rows.iter().map(|row| entropy(row.iter().map(|&p| p as f64))));
 
     let mut joint: BTreeMap<(usize, i64), usize> = BTreeMap::new();
     for (&g, &t) in assigned.iter().zip(tasks) {
@@ -41,11 +34,7 @@ pub fn gate_metrics(gates: &[f32], n_gates: usize, tasks: &[i64]) -> GateMetrics
     GateMetrics {
         purity: purity(&joint, tasks.len()),
         mean_entropy,
-        gates_used: joint
-            .keys()
-            .map(|&(g, _)| g)
-            .collect::<std::collections::BTreeSet<_>>()
-            .len(),
+        gates_used: joint.keys().map(|&(g, _)| g).collect::<std::collections::BTreeSet<_>>().len(),
         nmi: nmi(&joint, tasks.len()),
     }
 }

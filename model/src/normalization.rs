@@ -17,7 +17,7 @@ use burn::tensor::{Device, Tensor, TensorData};
 /// rounding noise, so the normalisation then only centres.
 const MIN_STD: f64 = 1e-8;
 
-/// `x ↦ (x − mean) / std` with a per-pixel mean `[N]` and one global std `[1]`.
+/// `x ↦ (x − mean) · (1 / std)` with a per-pixel mean `[N]` and one global std `[1]`.
 #[derive(Module, Debug)]
 pub struct Normalization {
     /// Per-pixel mean of the training observations, `[N]`.
@@ -38,10 +38,7 @@ pub struct NormStats {
 impl NormStats {
     /// Mean 0, std 1: leaves inputs as they are.
     pub fn identity(n_inputs: usize) -> Self {
-        Self {
-            mean: vec![0.0; n_inputs],
-            std: 1.0,
-        }
+        Self { mean: vec![0.0; n_inputs], std: 1.0 }
     }
 
     /// Statistics of the observation rows `rows` of the row-major matrix `observations`
@@ -53,30 +50,25 @@ impl NormStats {
         let row = |r: usize| &observations[r * n_inputs..(r + 1) * n_inputs];
         let mut sum = vec![0.0f64; n_inputs];
         for &r in rows {
-            sum.iter_mut()
-                .zip(row(r))
-                .for_each(|(s, &x)| *s += x as f64);
+            sum.iter_mut().zip(row(r)).for_each(|(s, &x)| *s += x as f64);
         }
         let mean: Vec<f64> = sum.iter().map(|s| s / rows.len() as f64).collect();
         let mut sq = 0.0f64;
         for &r in rows {
-            sq += row(r)
-                .iter()
-                .zip(&mean)
-                .map(|(&x, m)| (x as f64 - m).powi(2))
-                .sum::<f64>();
+            sq += row(r).iter().zip(&mean).map(|(&x, m)| (x as f64 - m).powi(2)).sum::<f64>();
         }
         let std = (sq / (rows.len() * n_inputs) as f64).sqrt();
-        Self {
-            mean: mean.iter().map(|&m| m as f32).collect(),
-            std: if std < MIN_STD { 1.0 } else { std as f32 },
-        }
+        Self { mean: mean.iter().map(|&m| m as f32).collect(), std: if std < MIN_STD { 1.0 } else { std as f32 } }
     }
 
     /// Normalise one row into `out` — the same arithmetic as [`Normalization::forward`].
+    ///
+    /// Multiplies by 1/std rather than dividing: the training loop normalises 2B rows per
+    /// step here, and a product vectorises to a fraction of a division's cost.
     pub fn apply_row(&self, row: &[f32], out: &mut [f32]) {
+        let inv_std = 1.0 / self.std;
         for ((o, &x), &m) in out.iter_mut().zip(row).zip(&self.mean) {
-            *o = (x - m) / self.std;
+            *o = (x - m) * inv_std;
         }
     }
 }
@@ -89,10 +81,7 @@ impl Normalization {
             let tensor = Tensor::<1>::from_data(TensorData::new(values, [len]), device);
             Param::from_tensor(tensor).set_require_grad(false)
         };
-        Self {
-            mean: constant(stats.mean.clone(), n),
-            std: constant(vec![stats.std], 1),
-        }
+        Self { mean: constant(stats.mean.clone(), n), std: constant(vec![stats.std], 1) }
     }
 
     /// Number of inputs N.
@@ -102,18 +91,13 @@ impl Normalization {
 
     /// The statistics as plain numbers.
     pub fn stats(&self) -> NormStats {
-        let mean = self
-            .mean
-            .val()
-            .into_data()
-            .try_to_vec::<f32>()
-            .expect("f32 mean");
+        let mean = self.mean.val().into_data().try_to_vec::<f32>().expect("f32 mean");
         let std = self.std.val().into_data().try_to_vec::<f32>().expect("f32 std")[0];
         NormStats { mean, std }
     }
 
     /// Normalise a batch of raw observations `[B, N]`.
     pub fn forward(&self, x: Tensor<2>) -> Tensor<2> {
-        (x - self.mean.val().unsqueeze_dim(0)) / self.std.val().unsqueeze_dim(0)
+        (x - self.mean.val().unsqueeze_dim(0)) * self.std.val().recip().unsqueeze_dim(0)
     }
 }

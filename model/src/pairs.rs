@@ -60,16 +60,11 @@ impl PairMasks {
     /// Masks of one minibatch; `rewards[i]` is r_{t+1} of transition i.
     pub fn new(actions: &[i64], rewards: &[f32], episodes: &[i64], device: &Device) -> Self {
         let b = actions.len();
-        assert!(
-            rewards.len() == b && episodes.len() == b,
-            "batch columns differ in length"
-        );
+        assert!(rewards.len() == b && episodes.len() == b, "batch columns differ in length");
         let same_a = |i: usize, j: usize| i != j && actions[i] == actions[j];
         Self {
             same_action: PairMask::new(b, device, same_a),
-            same_action_other_reward: PairMask::new(b, device, |i, j| {
-                same_a(i, j) && rewards[i] != rewards[j]
-            }),
+            same_action_other_reward: PairMask::new(b, device, |i, j| same_a(i, j) && rewards[i] != rewards[j]),
             same_episode: PairMask::new(b, device, |i, j| i != j && episodes[i] == episodes[j]),
             other_episode: PairMask::new(b, device, |i, j| episodes[i] != episodes[j]),
         }
@@ -77,19 +72,20 @@ impl PairMasks {
 }
 
 /// ‖x_i − x_j‖² for all pairs of rows of `x` `[B, D]`: `[B, B]`.
+///
+/// One matmul, [x_i, ‖x_i‖², 1] · [−2x_j, 1, ‖x_j‖²] = ‖x_i‖² + ‖x_j‖² − 2 x_i·x_j, rather than
+/// a `[B, B, D]` broadcast: on ndarray a broadcasting op over B²·D elements, and the
+/// reduction in its backward pass, cost several times a small matmul. (The rounding error,
+/// ~1e-7 ‖x‖², does not matter inside exp(−·) and a mean of squares.)
 pub fn pairwise_sq_dist(x: Tensor<2>) -> Tensor<2> {
-    let sq = x.clone().square().sum_dim(1);
-    pairwise_sq_dist_given(x, sq)
+    let sq = x.clone().square().sum_dim(1); // [B, 1]
+    let ones = Tensor::ones_like(&sq);
+    let left = Tensor::cat(vec![x.clone(), sq.clone(), ones.clone()], 1);
+    let right = Tensor::cat(vec![x.mul_scalar(-2.0), ones, sq], 1);
+    left.matmul(right.transpose())
 }
 
-/// [`pairwise_sq_dist`] when the squared row norms `x_sq` = ‖x_i‖² `[B, 1]` are at hand.
-///
-/// One matmul, [x_i, ‖x_i‖², 1] · [−2x_j, 1, ‖x_j‖²] = ‖x_i‖² + ‖x_j‖² − 2 x_i·x_j, rather
-/// than a `[B, B, D]` broadcast: on the CPU backends a broadcasting element-wise op over B²
-/// elements (and the reduction in its backward pass) costs several times a small matmul.
-pub fn pairwise_sq_dist_given(x: Tensor<2>, x_sq: Tensor<2>) -> Tensor<2> {
-    let ones = Tensor::ones_like(&x_sq);
-    let left = Tensor::cat(vec![x.clone(), x_sq.clone(), ones.clone()], 1);
-    let right = Tensor::cat(vec![x.mul_scalar(-2.0), ones, x_sq], 1);
-    left.matmul(right.transpose())
+/// (a_j − a_i)² for all pairs of a column `a` `[B, 1]`: `[B, B]`, element [i, j].
+pub fn pairwise_sq_diff(a: Tensor<2>) -> Tensor<2> {
+    (a.clone().transpose() - a).square()
 }

@@ -8,7 +8,7 @@
 
 use burn::tensor::Tensor;
 
-use crate::pairs::{pairwise_sq_dist, pairwise_sq_dist_given, PairMasks};
+use crate::pairs::{pairwise_sq_diff, pairwise_sq_dist, PairMasks};
 
 /// The four terms of Eq. 1 (unweighted), each a `[1]` tensor.
 #[derive(Debug, Clone)]
@@ -27,31 +27,20 @@ pub struct PriorTerms {
 ///
 /// `norm_eps` goes inside the square root of ‖Δs‖: the root's derivative is infinite at 0,
 /// and a transition whose state does not move is common (e.g. velocity-0 actions).
-pub fn robotic_priors(
-    s: Tensor<2>,
-    s_next: Tensor<2>,
-    masks: &PairMasks,
-    norm_eps: f64,
-) -> PriorTerms {
+pub fn robotic_priors(s: Tensor<2>, s_next: Tensor<2>, masks: &PairMasks, norm_eps: f64) -> PriorTerms {
     let [b, _] = s.dims();
     let ds = s_next - s.clone(); // Δs, [B, M]
     let ds_sq = ds.clone().square().sum_dim(1); // ‖Δs_i‖², [B, 1]
     let temporal = ds_sq.clone().sum().div_scalar(b as f64);
 
-    let ds_norm_sq = ds_sq.clone().add_scalar(norm_eps); // ‖Δs_i‖² + ε
-    let ds_norm = ds_norm_sq.clone().sqrt(); // ‖Δs_i‖, [B, 1]
-    let norm_diff_sq = pairwise_sq_dist_given(ds_norm, ds_norm_sq); // (‖Δs_j‖ − ‖Δs_i‖)²
+    let ds_norm = ds_sq.add_scalar(norm_eps).sqrt(); // ‖Δs_i‖, [B, 1]
+    let norm_diff_sq = pairwise_sq_diff(ds_norm); // (‖Δs_j‖ − ‖Δs_i‖)²
     let proportionality = masks.same_action.mean(norm_diff_sq);
 
     let similarity = pairwise_sq_dist(s).neg().exp(); // exp(−‖s_j − s_i‖²)
     let causality = masks.same_action_other_reward.mean(similarity.clone());
-    let ds_dist = pairwise_sq_dist_given(ds, ds_sq); // ‖Δs_j − Δs_i‖²
+    let ds_dist = pairwise_sq_dist(ds); // ‖Δs_j − Δs_i‖²
     let repeatability = masks.same_action.mean(similarity * ds_dist);
 
-    PriorTerms {
-        temporal,
-        proportionality,
-        causality,
-        repeatability,
-    }
+    PriorTerms { temporal, proportionality, causality, repeatability }
 }

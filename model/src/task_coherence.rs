@@ -21,11 +21,7 @@ pub struct TaskCoherenceTerms {
 
 /// Eqs. 5 and 6 for χ(o) `gates` `[B, T]` and log χ(o) `log_gates` `[B, T]` (from a
 /// log-softmax, so no log of a rounded zero).
-pub fn task_coherence(
-    gates: Tensor<2>,
-    log_gates: Tensor<2>,
-    masks: &PairMasks,
-) -> TaskCoherenceTerms {
+pub fn task_coherence(gates: Tensor<2>, log_gates: Tensor<2>, masks: &PairMasks) -> TaskCoherenceTerms {
     // One matmul gives every pair: neg_h[i, j] = Σ_k χ_k(o_i) log χ_k(o_j) = −H(χ(o_i), χ(o_j)).
     let neg_h = gates.matmul(log_gates.transpose());
     TaskCoherenceTerms {

@@ -29,6 +29,9 @@ use crate::batch::{Batch, Transitions};
 use crate::encoder::{Encoder, EncoderConfig};
 use crate::loss::{loss_terms, to_f64, LossConfig, LossValues, N_TERMS};
 
+/// Mixed into the seed of the shuffles, so that they do not replay the split's draws.
+const SHUFFLE_SEED: u64 = 0x5eed_0fba_7c4e_5a11;
+
 /// Optimiser and minibatch settings.
 #[derive(Config, Debug, PartialEq)]
 pub struct TrainConfig {
@@ -163,11 +166,9 @@ pub fn train(
     };
     observer.on_start(&plan);
 
-    let mut optim = AdamConfig::new()
-        .with_epsilon(train_config.adam_epsilon)
-        .init();
+    let mut optim = AdamConfig::new().with_epsilon(train_config.adam_epsilon).init();
     let stats = model.normalization.stats();
-    let mut rng = StdRng::seed_from_u64(train_config.seed ^ 0x5eed_0f_ba7c4e5);
+    let mut rng = StdRng::seed_from_u64(train_config.seed ^ SHUFFLE_SEED);
     let mut order = split.train.clone();
     let mut history = Vec::with_capacity(train_config.epochs);
 
@@ -176,21 +177,22 @@ pub fn train(
         let last_good = model.clone();
         order.shuffle(&mut rng);
         let mut sum = Sum::default();
-        for indices in order.chunks_exact(b) {
-            let batch = Batch::gather(data, indices, &stats, &device);
-            let terms = loss_terms(&model, &batch, loss);
-            sum.add(terms.vector.clone(), terms.total.clone());
-            let grads = GradientsParams::from_grads(terms.total.backward(), &model);
-            model = optim.step(train_config.learning_rate, model, grads);
-        }
+        // On a rayon worker thread, burn-ndarray's many small `rayon::scope`s (one per matmul)
+        // run inline instead of each handing a job to the pool and waiting for it.
+        model = rayon::scope(|_| {
+            let mut model = model;
+            for indices in order.chunks_exact(b) {
+                let batch = Batch::gather(data, indices, &stats, &device);
+                let terms = loss_terms(&model, &batch, loss);
+                sum.add(terms.vector.clone(), terms.total.clone());
+                let grads = GradientsParams::from_grads(terms.total.backward(), &model);
+                model = optim.step(train_config.learning_rate, model, grads);
+            }
+            model
+        });
         let train_values = sum.mean();
         if !train_values.is_finite() {
-            return Err(TrainError::NonFinite {
-                epoch,
-                values: train_values,
-                last_good: Box::new(last_good),
-                history,
-            });
+            return Err(TrainError::NonFinite { epoch, values: train_values, last_good: Box::new(last_good), history });
         }
         let record = EpochRecord {
             epoch,
@@ -202,10 +204,7 @@ pub fn train(
         observer.on_epoch(&record);
         history.push(record);
     }
-    Ok(Trained {
-        encoder: model,
-        history,
-    })
+    Ok(Trained { encoder: model, history })
 }
 
 /// The encoder on an autodiff device with gradients on its trainable parameters. One that
@@ -229,10 +228,7 @@ fn check_data(data: &Transitions, n_inputs: usize) -> Result<(), TrainError> {
         )));
     }
     if data.len() < 2 {
-        return Err(TrainError::InvalidData(format!(
-            "{} transitions: the pair priors need at least 2",
-            data.len()
-        )));
+        return Err(TrainError::InvalidData(format!("{} transitions: the pair priors need at least 2", data.len())));
     }
     Ok(())
 }
@@ -300,20 +296,12 @@ pub struct Split {
 impl Split {
     /// The split by whole episodes described in the module docs.
     pub fn new(data: &Transitions, config: &TrainConfig) -> Self {
-        let mut episodes: Vec<i64> = data
-            .episodes
-            .iter()
-            .copied()
-            .collect::<BTreeSet<_>>()
-            .into_iter()
-            .collect();
-        let wanted =
-            (config.validation_fraction.clamp(0.0, 1.0) * episodes.len() as f64).floor() as usize;
+        let mut episodes: Vec<i64> = data.episodes.iter().copied().collect::<BTreeSet<_>>().into_iter().collect();
+        let wanted = (config.validation_fraction.clamp(0.0, 1.0) * episodes.len() as f64).floor() as usize;
         let n_val = wanted.min(episodes.len().saturating_sub(1));
         episodes.shuffle(&mut StdRng::seed_from_u64(config.seed));
         let held_out: BTreeSet<i64> = episodes[..n_val].iter().copied().collect();
-        let (validation, train) =
-            (0..data.len()).partition(|&i| held_out.contains(&data.episodes[i]));
+        let (validation, train) = (0..data.len()).partition(|&i| held_out.contains(&data.episodes[i]));
         Self { train, validation }
     }
 }

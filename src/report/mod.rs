@@ -1,3 +1,4 @@
 //! Figures and result files.
 
 pub mod frames;
+pub mod plot;

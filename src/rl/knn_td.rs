@@ -46,6 +46,8 @@ pub struct RlConfig {
     pub prior_weight: f64,
     /// Greedy test episodes per task in an evaluation.
     pub test_episodes_per_task: usize,
+    /// Dimensions of the PCA baseline.
+    pub pca_components: usize,
 }
 
 impl Default for RlConfig {
@@ -60,6 +62,7 @@ impl Default for RlConfig {
             tolerance: 1e-4,
             prior_weight: 1.0,
             test_episodes_per_task: 1,
+            pca_components: 20,
         }
     }
 }

@@ -1,9 +1,11 @@
 //! The RL stage: kNN-TD policies on the states of any encoder, one policy per gate unit, and
 //! their greedy evaluation in the simulator.
 
+pub mod bench;
 pub mod knn_td;
 pub mod neighbors;
 pub mod prototypes;
+pub mod stage;
 
 use ndarray::{Array2, ArrayView2};
 use rand::rngs::ChaCha8Rng;
@@ -126,6 +128,23 @@ pub fn evaluate(env_cfg: &EnvConfig, policy: &mut dyn Policy, episodes_per_task:
     let mut env = SlotCarEnv::new(env_cfg);
     let episodes = run_rounds(&mut env, policy, episodes_per_task, seed, None, |_| {});
     Evaluation::of(&episodes, env.n_tasks())
+}
+
+/// Writes `velocity-along-lap.png`: the greedy velocity at each lap position, one line per task.
+pub fn write_velocity_profile(path: &std::path::Path, agent: &Agent, env_cfg: &EnvConfig) -> Result<()> {
+    let tasks = crate::env::scenario::n_tasks(env_cfg);
+    let mut series = Vec::with_capacity(tasks);
+    for task in 0..tasks {
+        let profile = greedy_along_lap(agent, env_cfg, task, 200)?;
+        let points = profile.rows().into_iter().map(|r| (r[0], r[1])).collect();
+        series.push(crate::report::plot::Series { name: format!("task {task}"), points, band: None });
+    }
+    let labels = crate::report::plot::Labels {
+        title: &format!("greedy velocity along the lap: {}", agent.encoder.name()),
+        x: "lap progress of the controlled car",
+        y: "commanded velocity",
+    };
+    crate::report::plot::line_chart(path, &labels, &series)
 }
 
 /// The greedy velocity index along the lap: `points` lap positions of task `task`'s controlled

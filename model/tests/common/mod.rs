@@ -25,17 +25,9 @@ pub struct Params {
 impl Params {
     pub fn random(n: usize, t: usize, m: usize, seed: u64) -> Self {
         let mut rng = StdRng::seed_from_u64(seed);
-        let mut draw = |k: usize, scale: f64| -> Vec<f64> {
-            (0..k).map(|_| (rng.random::<f64>() * 2.0 - 1.0) * scale).collect()
-        };
-        Self {
-            n,
-            t,
-            m,
-            w: draw(n * t, 0.8),
-            b: draw(t, 0.3),
-            g: draw(t * m * n, 0.5),
-        }
+        let mut draw =
+            |k: usize, scale: f64| -> Vec<f64> { (0..k).map(|_| (rng.random::<f64>() * 2.0 - 1.0) * scale).collect() };
+        Self { n, t, m, w: draw(n * t, 0.8), b: draw(t, 0.3), g: draw(t * m * n, 0.5) }
     }
 
     pub fn gated(&self, device: &Device) -> Gated {
@@ -60,9 +52,8 @@ impl Params {
     /// Eq. 2 as an explicit triple loop: (states [M], χ [T]) of one observation.
     pub fn forward(&self, o: &[f64]) -> (Vec<f64>, Vec<f64>) {
         let (n, t, m) = (self.n, self.t, self.m);
-        let logits: Vec<f64> = (0..t)
-            .map(|k| self.b[k] + (0..n).map(|j| o[j] * self.w[j * t + k]).sum::<f64>())
-            .collect();
+        let logits: Vec<f64> =
+            (0..t).map(|k| self.b[k] + (0..n).map(|j| o[j] * self.w[j * t + k]).sum::<f64>()).collect();
         let max = logits.iter().cloned().fold(f64::MIN, f64::max);
         let z: f64 = logits.iter().map(|l| (l - max).exp()).sum();
         let chi: Vec<f64> = logits.iter().map(|l| (l - max).exp() / z).collect();

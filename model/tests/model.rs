@@ -1,0 +1,195 @@
+//! The networks: Eq. 2, gradients, where L1 reaches, records.
+
+mod common;
+
+use burn::module::Module;
+use burn::optim::GradientsParams;
+use burn::tensor::{Tensor, TensorData};
+use common::*;
+use mtlrp_model::{
+    loss_terms, ndarray_autodiff_device, ndarray_device, Batch, EncoderConfig, GatedConfig, LossConfig, LrpConfig, Net,
+    NormStats, Transitions,
+};
+
+#[test]
+fn eq2_matches_an_explicit_triple_loop() {
+    let device = ndarray_device();
+    let p = Params::random(7, 3, 2, 11);
+    let plain = PlainBatch::random(5, 7, 12);
+    let out = p.gated(&device).forward(plain.inputs(&device));
+    let states = to_vec(out.states);
+    let gates = to_vec(out.gates);
+    let log_gates = to_vec(out.log_gates);
+    for (r, o) in plain.o.iter().chain(&plain.o_next).enumerate() {
+        let (s, chi) = p.forward(o);
+        for i in 0..2 {
+            assert_close(states[r * 2 + i], s[i], 1e-5, "s_i");
+        }
+        for k in 0..3 {
+            assert_close(gates[r * 3 + k], chi[k], 1e-5, "χ_k");
+            assert_close(log_gates[r * 3 + k], chi[k].ln(), 1e-5, "log χ_k");
+        }
+    }
+}
+
+/// A batch of 8 transitions in which every pair set is non-empty.
+fn setup(params: &Params) -> (PlainBatch, Vec<f32>, Vec<usize>) {
+    let plain = PlainBatch::random(8, params.n, 3);
+    let (obs, rows) = plain.interleaved();
+    (plain, obs, rows)
+}
+
+fn loss_at(params: &Params, plain: &PlainBatch, obs: &[f32], rows: &[usize]) -> f64 {
+    let device = ndarray_device();
+    let data = Transitions {
+        observations: obs,
+        n_inputs: params.n,
+        rows,
+        actions: &plain.actions,
+        rewards: &plain.rewards,
+        episodes: &plain.episodes,
+    };
+    let encoder = params.encoder(&device);
+    let idx: Vec<usize> = (0..rows.len()).collect();
+    let batch = Batch::gather(&data, &idx, &NormStats::identity(params.n), &device);
+    scalar(loss_terms(&encoder, &batch, &LossConfig::new()).total)
+}
+
+#[test]
+fn loss_gradient_matches_central_finite_differences() {
+    let params = Params::random(6, 3, 2, 5);
+    let (plain, obs, rows) = setup(&params);
+    let device = ndarray_autodiff_device();
+    let data = Transitions {
+        observations: &obs,
+        n_inputs: 6,
+        rows: &rows,
+        actions: &plain.actions,
+        rewards: &plain.rewards,
+        episodes: &plain.episodes,
+    };
+    let encoder = params.encoder(&device);
+    let idx: Vec<usize> = (0..8).collect();
+    let batch = Batch::gather(&data, &idx, &NormStats::identity(6), &device);
+    let grads = loss_terms(&encoder, &batch, &LossConfig::new()).total.backward();
+    let Net::Gated(net) = &encoder.net else { unreachable!() };
+    let g_grad = to_vec(net.g.val().grad(&grads).unwrap());
+    let w_grad = to_vec(net.gate.weight.val().grad(&grads).unwrap());
+    let b_grad = to_vec(net.gate.bias.as_ref().unwrap().val().grad(&grads).unwrap());
+
+    let h = 1e-2;
+    let check = |field: &str, k: usize, analytic: f64| {
+        let mut plus = params.clone();
+        let mut minus = params.clone();
+        let (p, m) = match field {
+            "g" => (&mut plus.g, &mut minus.g),
+            "w" => (&mut plus.w, &mut minus.w),
+            _ => (&mut plus.b, &mut minus.b),
+        };
+        p[k] += h;
+        m[k] -= h;
+        let fd = (loss_at(&plus, &plain, &obs, &rows) - loss_at(&minus, &plain, &obs, &rows)) / (2.0 * h);
+        let err = (fd - analytic).abs() / analytic.abs().max(0.05);
+        assert!(err < 1e-2, "{field}[{k}]: autodiff {analytic}, finite differences {fd}");
+    };
+    for k in [0, 7, 13, 22, 35] {
+        check("g", k, g_grad[k]);
+    }
+    for k in [0, 4, 9, 17] {
+        check("w", k, w_grad[k]);
+    }
+    for (k, &grad) in b_grad.iter().enumerate() {
+        check("b", k, grad);
+    }
+}
+
+#[test]
+fn l1_reaches_g_only() {
+    let params = Params::random(6, 3, 2, 8);
+    let (plain, obs, rows) = setup(&params);
+    let device = ndarray_autodiff_device();
+    let data = Transitions {
+        observations: &obs,
+        n_inputs: 6,
+        rows: &rows,
+        actions: &plain.actions,
+        rewards: &plain.rewards,
+        episodes: &plain.episodes,
+    };
+    let mut encoder = params.encoder(&device);
+    encoder.normalization = mtlrp_model::Normalization::new(&NormStats::fit(&obs, 6, &[0, 1, 2]), &device);
+    let idx: Vec<usize> = (0..8).collect();
+    let batch = Batch::gather(&data, &idx, &encoder.normalization.stats(), &device);
+    // Only the L1 term, with weight 1: every other weight 0.
+    let config = LossConfig::new()
+        .with_temporal(0.0)
+        .with_proportionality(0.0)
+        .with_causality(0.0)
+        .with_repeatability(0.0)
+        .with_task_coherence_weight(0.0)
+        .with_l1(1.0);
+    let grads = loss_terms(&encoder, &batch, &config).total.backward();
+    let Net::Gated(net) = &encoder.net else { unreachable!() };
+    let g_grad = to_vec(net.g.val().grad(&grads).unwrap());
+    let signs: Vec<f64> = params.g.iter().map(|x| x.signum()).collect();
+    assert_eq!(g_grad, signs, "∂L1/∂G = sign(G)");
+    let zero = |t: Option<Tensor<2>>| t.is_none_or(|t| to_vec(t).iter().all(|&x| x == 0.0));
+    assert!(zero(net.gate.weight.val().grad(&grads)), "χ's weight gets no L1 gradient");
+    let b = net.gate.bias.as_ref().unwrap().val().grad(&grads);
+    assert!(b.is_none_or(|t| to_vec(t).iter().all(|&x| x == 0.0)), "χ's bias gets none");
+    // The normalisation is not trainable at all.
+    assert!(encoder.normalization.mean.val().grad(&grads).is_none());
+    assert!(encoder.normalization.std.val().grad(&grads).is_none());
+    let params_with_grads = GradientsParams::from_grads(grads, &encoder);
+    assert_eq!(params_with_grads.len(), 3, "G, χ weight, χ bias; not the normalisation");
+}
+
+/// Burn's ndarray generator is global: tests that seed it and draw take turns.
+static RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+#[test]
+fn save_then_load_gives_bitwise_identical_states() {
+    let _rng = RNG.lock().unwrap();
+    let device = ndarray_autodiff_device();
+    let plain = PlainBatch::random(10, 12, 4);
+    let (obs, _) = plain.interleaved();
+    let stats = NormStats::fit(&obs, 12, &(0..20).collect::<Vec<_>>());
+    for config in [
+        EncoderConfig::Gated(GatedConfig::new().with_n_inputs(12).with_n_gates(4)),
+        EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(12)),
+    ] {
+        let encoder = config.init(&stats, 3, &device);
+        let dir = tempfile::tempdir().unwrap();
+        let path = encoder.save(dir.path()).unwrap();
+        assert!(path.ends_with("encoder.bpk") && path.exists());
+        // Load on the plain device (inference) and on the autodiff one.
+        for target in [ndarray_device(), device.clone()] {
+            let loaded = config.load(dir.path(), &target).unwrap();
+            assert_eq!(loaded.normalization.stats(), stats);
+            assert_eq!(loaded.config(), config);
+            let (s0, g0) = encoder.encode(&obs, 7);
+            let (s1, g1) = loaded.encode(&obs, 7);
+            assert_eq!(
+                s0.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                s1.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+            );
+            assert_eq!(g0, g1);
+        }
+        // A record does not load into an encoder of another shape or kind.
+        let other = EncoderConfig::Gated(GatedConfig::new().with_n_inputs(12).with_n_gates(5));
+        assert!(other.load(dir.path(), &device).is_err());
+        assert!(config.load(&dir.path().join("missing"), &device).is_err());
+    }
+}
+
+#[test]
+fn same_seed_same_weights() {
+    let _rng = RNG.lock().unwrap();
+    let device = ndarray_device();
+    let config = EncoderConfig::Gated(GatedConfig::new().with_n_inputs(10));
+    let a = config.init(&NormStats::identity(10), 9, &device);
+    let b = config.init(&NormStats::identity(10), 9, &device);
+    let x = Tensor::<2>::from_data(TensorData::new(vec![0.3f32; 20], [2, 10]), &device);
+    assert_eq!(to_vec(a.forward(x.clone()).states), to_vec(b.forward(x).states));
+    assert_eq!(a.num_params(), 10 * 5 + 5 + 5 * 2 * 10 + 10 + 1);
+}

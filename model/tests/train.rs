@@ -1,0 +1,151 @@
+//! The training loop on small synthetic problems.
+
+use std::sync::Mutex;
+
+use mtlrp_model::bench::SyntheticData;
+use mtlrp_model::{
+    ndarray_autodiff_device, ndarray_device, train, train_new, EncoderConfig, EpochRecord, GatedConfig, LossConfig,
+    LrpConfig, NormStats, Split, TrainConfig, TrainError, TrainObserver, TrainPlan, Transitions,
+};
+
+/// Burn's ndarray generator is global: tests that seed it and draw take turns.
+static RNG: Mutex<()> = Mutex::new(());
+
+fn config() -> EncoderConfig {
+    EncoderConfig::Gated(GatedConfig::new().with_n_inputs(48).with_n_gates(3))
+}
+
+fn train_config() -> TrainConfig {
+    TrainConfig::new().with_batch_size(50).with_epochs(8).with_seed(4).with_validation_fraction(0.34)
+}
+
+#[derive(Default)]
+struct Log {
+    plan: Option<TrainPlan>,
+    epochs: Vec<usize>,
+}
+
+impl TrainObserver for Log {
+    fn on_start(&mut self, plan: &TrainPlan) {
+        self.plan = Some(*plan);
+    }
+    fn on_epoch(&mut self, record: &EpochRecord) {
+        self.epochs.push(record.epoch);
+    }
+}
+
+#[test]
+fn a_short_run_lowers_the_loss_and_reports_every_epoch() {
+    let _rng = RNG.lock().unwrap();
+    let data = SyntheticData::new(6, 50, 48, 1);
+    let mut log = Log::default();
+    let trained =
+        train_new(&config(), &data.transitions(), &LossConfig::new(), &train_config(), &ndarray_device(), &mut log)
+            .unwrap();
+    let h = &trained.history;
+    assert_eq!(h.len(), 8);
+    assert_eq!(log.epochs, (1..=8).collect::<Vec<_>>());
+    // 6 episodes · 0.34 → 2 held out: 200 training transitions, 4 steps of 50.
+    let plan = log.plan.unwrap();
+    assert_eq!((plan.n_train, plan.n_validation, plan.steps_per_epoch), (200, 100, 4));
+    let (first, last) = (h[0].train.total, h[7].train.total);
+    assert!(last < 0.9 * first, "training loss {first} → {last}");
+    let (v0, v7) = (h[0].validation.unwrap().total, h[7].validation.unwrap().total);
+    assert!(v7 < v0, "validation loss {v0} → {v7}");
+    assert!(h.iter().all(|r| r.train.is_finite() && r.seconds > 0.0));
+}
+
+#[test]
+fn same_seed_same_history() {
+    let _rng = RNG.lock().unwrap();
+    let data = SyntheticData::new(6, 50, 48, 2);
+    let run = || {
+        train_new(
+            &config(),
+            &data.transitions(),
+            &LossConfig::new(),
+            &train_config().with_epochs(3),
+            &ndarray_device(),
+            &mut mtlrp_model::Silent,
+        )
+        .unwrap()
+        .history
+        .into_iter()
+        .map(|r| (r.train, r.validation))
+        .collect::<Vec<_>>()
+    };
+    assert_eq!(run(), run());
+}
+
+#[test]
+fn the_validation_split_keeps_episodes_whole() {
+    let data = SyntheticData::new(10, 20, 4, 3);
+    let split = Split::new(&data.transitions(), &TrainConfig::new().with_validation_fraction(0.3));
+    assert_eq!(split.validation.len(), 3 * 20);
+    assert_eq!(split.train.len() + split.validation.len(), 200);
+    let episodes = |idx: &[usize]| idx.iter().map(|&i| data.episodes[i]).collect::<std::collections::BTreeSet<_>>();
+    assert!(episodes(&split.train).is_disjoint(&episodes(&split.validation)));
+    // Too few episodes for the fraction: nothing held out.
+    let small = SyntheticData::new(2, 20, 4, 3);
+    assert!(Split::new(&small.transitions(), &TrainConfig::new()).validation.is_empty());
+}
+
+#[test]
+fn a_non_finite_loss_stops_with_the_last_good_encoder() {
+    let _rng = RNG.lock().unwrap();
+    let mut data = SyntheticData::new(2, 50, 8, 4);
+    data.observations[8 * 10] = f32::NAN;
+    let device = ndarray_autodiff_device();
+    let lrp = EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(8));
+    let encoder = lrp.init(&NormStats::identity(8), 0, &device);
+    let cfg = TrainConfig::new().with_validation_fraction(0.0).with_epochs(3);
+    match train(encoder, &data.transitions(), &LossConfig::new(), &cfg, &mut mtlrp_model::Silent) {
+        Err(TrainError::NonFinite { epoch, last_good, history, .. }) => {
+            assert_eq!(epoch, 1);
+            assert!(history.is_empty());
+            let (states, _) = last_good.encode(&data.observations[..8 * 4], 4);
+            assert!(states.iter().all(|x| x.is_finite()));
+        }
+        other => panic!("expected NonFinite, got {other:?}"),
+    }
+}
+
+#[test]
+fn bad_data_is_an_error() {
+    let data = SyntheticData::new(2, 10, 8, 5);
+    let mut t: Transitions = data.transitions();
+    let rows: Vec<usize> = vec![21; 20]; // row 21 is the last: it has no next row
+    t.rows = &rows;
+    let err = train_new(
+        &EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(8)),
+        &t,
+        &LossConfig::new(),
+        &TrainConfig::new(),
+        &ndarray_device(),
+        &mut mtlrp_model::Silent,
+    );
+    assert!(matches!(err, Err(TrainError::InvalidData(_))), "{err:?}");
+    let wrong_n = EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(9));
+    let err = train_new(
+        &wrong_n,
+        &data.transitions(),
+        &LossConfig::new(),
+        &TrainConfig::new(),
+        &ndarray_device(),
+        &mut mtlrp_model::Silent,
+    );
+    assert!(matches!(err, Err(TrainError::InvalidData(_))));
+}
+
+#[test]
+fn an_encoder_loaded_for_inference_can_train_further() {
+    let _rng = RNG.lock().unwrap();
+    let data = SyntheticData::new(4, 25, 16, 6);
+    let lrp = EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(16));
+    let encoder = lrp.init(&NormStats::identity(16), 1, &ndarray_device());
+    let before = encoder.encode(&data.observations[..16 * 3], 3).0;
+    let cfg = TrainConfig::new().with_validation_fraction(0.0).with_epochs(2).with_batch_size(25);
+    let trained = train(encoder, &data.transitions(), &LossConfig::new(), &cfg, &mut mtlrp_model::Silent).unwrap();
+    assert_eq!(trained.history[0].steps, 4);
+    assert_ne!(trained.encoder.encode(&data.observations[..16 * 3], 3).0, before, "weights moved");
+}
