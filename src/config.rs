@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 use crate::error::Error;
+use mtlrp_model::{EncoderConfig, GatedConfig, LossConfig, LrpConfig, TaskCoherence, TrainConfig};
 use crate::rl::knn_td::RlConfig;
 
 /// A whole config file.
@@ -14,6 +15,9 @@ use crate::rl::knn_td::RlConfig;
 pub struct Config {
     pub env: EnvConfig,
     pub collect: CollectConfig,
+    pub model: ModelConfig,
+    pub loss: LossSection,
+    pub train: TrainSection,
     pub rl: RlConfig,
 }
 
@@ -135,6 +139,130 @@ pub struct CornerConfig {
     pub speed_limit: Option<f64>,
 }
 
+/// Which encoder to learn (`[model]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelConfig {
+    /// `"mtlrp"` (gated network, Eq. 2) or `"lrp"` (one linear map).
+    pub method: Method,
+    /// T: gate units of MT-LRP (more than the number of tasks).
+    pub gates: usize,
+    /// M: state dimension of MT-LRP (per task).
+    pub state_dim: usize,
+    /// M of the LRP baseline (the paper reports LRP-4; LRP-2 too).
+    pub lrp_state_dim: usize,
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        ModelConfig { method: Method::Mtlrp, gates: 5, state_dim: 2, lrp_state_dim: 4 }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    Mtlrp,
+    Lrp,
+}
+
+/// The loss weights (`[loss]`, paper §5.1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LossSection {
+    /// `"none"`, `"consistency"`, `"separation"` or `"both"` (the ablation of Fig. 7).
+    pub task_coherence: TaskCoherence,
+    pub temporal: f64,
+    pub proportionality: f64,
+    pub causality: f64,
+    pub repeatability: f64,
+    /// ω_τ, on the task-coherence terms.
+    pub task_coherence_weight: f64,
+    /// L1 weight on φ's weights.
+    pub l1: f64,
+}
+
+impl Default for LossSection {
+    fn default() -> Self {
+        let d = LossConfig::new();
+        LossSection {
+            task_coherence: d.task_coherence,
+            temporal: d.temporal,
+            proportionality: d.proportionality,
+            causality: d.causality,
+            repeatability: d.repeatability,
+            task_coherence_weight: d.task_coherence_weight,
+            l1: d.l1,
+        }
+    }
+}
+
+impl LossSection {
+    pub fn to_model(&self) -> LossConfig {
+        LossConfig::new()
+            .with_task_coherence(self.task_coherence)
+            .with_temporal(self.temporal)
+            .with_proportionality(self.proportionality)
+            .with_causality(self.causality)
+            .with_repeatability(self.repeatability)
+            .with_task_coherence_weight(self.task_coherence_weight)
+            .with_l1(self.l1)
+    }
+}
+
+/// Training of the encoder (`[train]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainSection {
+    /// Passes over the training transitions.
+    pub epochs: usize,
+    /// Adam's learning rate.
+    pub lr: f64,
+    /// Transitions per minibatch (B; the pair terms are over B × B pairs).
+    pub batch_size: usize,
+    /// Fraction of episodes held out for the validation losses (0: none).
+    pub validation_fraction: f64,
+    /// Adam's ε (PyTorch's and Lasagne's 1e-8; Burn's default would be 1e-5).
+    pub adam_epsilon: f64,
+}
+
+impl Default for TrainSection {
+    fn default() -> Self {
+        let d = TrainConfig::new();
+        TrainSection {
+            epochs: d.epochs,
+            lr: d.learning_rate,
+            batch_size: d.batch_size,
+            validation_fraction: d.validation_fraction,
+            adam_epsilon: d.adam_epsilon as f64,
+        }
+    }
+}
+
+impl TrainSection {
+    pub fn to_model(&self, seed: u64) -> TrainConfig {
+        TrainConfig::new()
+            .with_epochs(self.epochs)
+            .with_learning_rate(self.lr)
+            .with_batch_size(self.batch_size)
+            .with_validation_fraction(self.validation_fraction)
+            .with_adam_epsilon(self.adam_epsilon as f32)
+            .with_seed(seed)
+    }
+}
+
+impl ModelConfig {
+    /// The network to train for `method` on observations of width `n_inputs`.
+    pub fn encoder(&self, method: Method, n_inputs: usize) -> EncoderConfig {
+        match method {
+            Method::Mtlrp => EncoderConfig::Gated(
+                GatedConfig::new().with_n_inputs(n_inputs).with_n_gates(self.gates).with_state_dim(self.state_dim),
+            ),
+            Method::Lrp => EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(n_inputs).with_state_dim(self.lrp_state_dim)),
+        }
+    }
+}
+
 /// Data collection.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -170,6 +298,7 @@ impl Config {
         let check = Checker { path };
         self.env.validate(&check)?;
         self.collect.validate(&check)?;
+        self.validate_learning(&check)?;
         validate_rl(&self.rl, &check)
     }
 }
@@ -301,6 +430,34 @@ impl TrackConfig {
             check.require(side >= radii, &format!("env.track.{name}"), &expected, side)?;
         }
         Ok(())
+    }
+}
+
+impl Config {
+    fn validate_learning(&self, check: &Checker) -> Result<(), Error> {
+        let m = &self.model;
+        check.require((1..=64).contains(&m.gates), "model.gates", "from 1 to 64 gate units", m.gates)?;
+        check.require((1..=64).contains(&m.state_dim), "model.state_dim", "from 1 to 64", m.state_dim)?;
+        check.require((1..=64).contains(&m.lrp_state_dim), "model.lrp_state_dim", "from 1 to 64", m.lrp_state_dim)?;
+        let l = &self.loss;
+        for (key, w) in [
+            ("loss.temporal", l.temporal),
+            ("loss.proportionality", l.proportionality),
+            ("loss.causality", l.causality),
+            ("loss.repeatability", l.repeatability),
+            ("loss.task_coherence_weight", l.task_coherence_weight),
+            ("loss.l1", l.l1),
+        ] {
+            check.require(w.is_finite() && w >= 0.0, key, "a finite weight ≥ 0", w)?;
+        }
+        let t = &self.train;
+        check.require(t.epochs >= 1, "train.epochs", "at least 1", t.epochs)?;
+        check.require(t.lr.is_finite() && t.lr > 0.0, "train.lr", "a positive learning rate", t.lr)?;
+        check.require(t.batch_size >= 2, "train.batch_size", "at least 2 (the priors compare pairs)", t.batch_size)?;
+        let v = t.validation_fraction;
+        check.require((0.0..1.0).contains(&v), "train.validation_fraction", "a fraction in [0, 1)", v)?;
+        let e = t.adam_epsilon;
+        check.require(e.is_finite() && e > 0.0, "train.adam_epsilon", "a positive number", e)
     }
 }
 

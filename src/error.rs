@@ -23,6 +23,12 @@ pub enum Error {
     #[error("{}: not a readable .npz file: {message}", path.display())]
     Npz { path: PathBuf, message: String },
 
+    #[error("{}: bad checkpoint: {message}", path.display())]
+    Checkpoint { path: PathBuf, message: String },
+
+    #[error("training failed: {0}")]
+    Training(String),
+
     #[error("invalid argument {arg}: {message}")]
     Argument { arg: String, message: String },
 }
@@ -42,7 +48,7 @@ impl Error {
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => 2,
-            Error::Io { .. } | Error::Write { .. } => 1,
+            Error::Io { .. } | Error::Write { .. } | Error::Training(_) => 1,
             _ => 2,
         }
     }

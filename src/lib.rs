@@ -6,6 +6,7 @@
 
 pub mod atomic;
 pub mod calibrate;
+pub mod checkpoint;
 pub mod collect;
 pub mod config;
 pub mod dataset;
@@ -16,5 +17,6 @@ pub mod policy;
 pub mod report;
 pub mod rl;
 pub mod rollout;
+pub mod training;
 
 pub use error::{Error, Result};

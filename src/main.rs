@@ -8,7 +8,14 @@ use std::process::ExitCode;
 use mtlrp::calibrate::{calibrate, Calibration};
 use mtlrp::collect::collect;
 use mtlrp::config::Config;
+use mtlrp::config::Method;
 use mtlrp::dataset::Dataset;
+use mtlrp::encoders::learned::LearnedEncoder;
+use mtlrp::encoders::EncoderInput;
+use mtlrp::report::inspect::inspect;
+use mtlrp::rl::stage::run_learned;
+use mtlrp::training::{bench_train, evaluate_loss, meta_for, save_trained, train_encoder, write_states, EpochBar};
+use mtlrp_model::ndarray_device;
 use mtlrp::policy::RandomPolicy;
 use mtlrp::report::frames::render_frames;
 use mtlrp::rl::stage::{run_baseline, Baseline, RlReport};
@@ -54,6 +61,51 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Train an MT-LRP (or LRP) encoder and write a checkpoint folder.
+    Train {
+        #[arg(long)]
+        config: PathBuf,
+        /// Dataset (.npz) to learn from.
+        #[arg(long)]
+        data: PathBuf,
+        /// Checkpoint folder to write (encoder.bpk, config.json, meta.json, train_log.csv, loss.png).
+        #[arg(long)]
+        out: PathBuf,
+        /// Encoder to train (default: the config's model.method).
+        #[arg(long, value_enum)]
+        method: Option<Method>,
+        /// Epochs (default: the config's train.epochs).
+        #[arg(long)]
+        epochs: Option<usize>,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// Encode a dataset with a checkpoint: states [n, M], gates χ [n, T], gate (argmax) [n].
+    Encode {
+        #[arg(long)]
+        encoder: PathBuf,
+        #[arg(long)]
+        data: PathBuf,
+        /// Output .npz.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Every loss term of a checkpoint on a dataset, as JSON.
+    Loss {
+        #[arg(long)]
+        encoder: PathBuf,
+        #[arg(long)]
+        data: PathBuf,
+    },
+    /// Fig. 4 (states), Fig. 6 (weights) and gates.json for a checkpoint on a dataset.
+    Inspect {
+        #[arg(long)]
+        encoder: PathBuf,
+        #[arg(long)]
+        data: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Learn kNN-TD policies on a representation of a dataset and evaluate them greedily.
     Rl {
         #[arg(long)]
@@ -61,9 +113,12 @@ enum Command {
         /// Dataset (.npz) to learn from.
         #[arg(long)]
         data: PathBuf,
+        /// An encoder checkpoint (MT-LRP: one policy per gate unit).
+        #[arg(long, conflicts_with = "baseline", required_unless_present = "baseline")]
+        encoder: Option<PathBuf>,
         /// A baseline representation (or policy) instead of an encoder checkpoint.
         #[arg(long, value_enum)]
-        baseline: Baseline,
+        baseline: Option<Baseline>,
         /// Greedy test episodes per task (default: the config's rl.test_episodes_per_task).
         #[arg(long)]
         test_episodes: Option<usize>,
@@ -91,6 +146,14 @@ enum Command {
 
 #[derive(Subcommand)]
 enum BenchCommand {
+    /// Seconds per MT-LRP training epoch (8 000 transitions, B = 100, T = 5, M = 2, N = 768).
+    Train {
+        /// Real data instead of synthetic.
+        #[arg(long)]
+        data: Option<PathBuf>,
+        #[arg(long, default_value_t = 11)]
+        epochs: usize,
+    },
     /// Seconds to learn a policy from 8 000 random transitions for M = 2, 20 and 768.
     Rl {
         #[arg(long, default_value = "configs/two-cars-static.toml")]
@@ -146,14 +209,70 @@ fn run(cli: Cli) -> Result<(), Error> {
             }
             Ok(())
         }
-        Command::Rl { config, data, baseline, test_episodes, seed, out } => {
+        Command::Train { config, data, out, method, epochs, seed } => {
+            let mut cfg = Config::load(&config)?;
+            if let Some(epochs) = epochs {
+                cfg.train.epochs = epochs.max(1);
+            }
+            let method = method.unwrap_or(cfg.model.method);
+            cfg.model.method = method;
+            let dataset = Dataset::read_npz(&data)?;
+            let mut bar = EpochBar::new();
+            let trained = train_encoder(&cfg, method, &dataset, seed, &ndarray_device(), &mut bar)?;
+            bar.0.finish_and_clear();
+            let meta = meta_for(&trained, method, &dataset, &cfg, seed);
+            save_trained(&out, &trained, &meta, &cfg)?;
+            let last = trained.history.last().expect("at least one epoch");
+            let seconds: f64 = trained.history.iter().map(|r| r.seconds).sum();
+            println!("wrote {} ({} epochs in {seconds:.2} s; final training loss {:.4})", out.display(), last.epoch, last.train.total);
+            if let Some(v) = &last.validation {
+                println!("validation loss {:.4}", v.total);
+            }
+            Ok(())
+        }
+        Command::Encode { encoder, data, out } => {
+            let encoder = LearnedEncoder::load(&encoder, &ndarray_device())?;
+            let dataset = Dataset::read_npz(&data)?;
+            let (states, gates) = encoder.states_and_gates(EncoderInput::of_dataset(&dataset))?;
+            write_states(&out, &states, &gates)?;
+            println!("wrote {} (states {:?}, gates {:?})", out.display(), states.dim(), gates.dim());
+            Ok(())
+        }
+        Command::Loss { encoder, data } => {
+            let encoder = LearnedEncoder::load(&encoder, &ndarray_device())?;
+            let dataset = Dataset::read_npz(&data)?;
+            let report = evaluate_loss(encoder.encoder(), &dataset, &encoder.checkpoint.config)?;
+            println!("{}", serde_json::to_string_pretty(&report).expect("serialises"));
+            Ok(())
+        }
+        Command::Inspect { encoder, data, out } => {
+            let encoder = LearnedEncoder::load(&encoder, &ndarray_device())?;
+            let dataset = Dataset::read_npz(&data)?;
+            for path in inspect(&encoder, &dataset, &out)? {
+                println!("wrote {}", path.display());
+            }
+            Ok(())
+        }
+        Command::Rl { config, data, encoder, baseline, test_episodes, seed, out } => {
             let mut cfg = Config::load(&config)?;
             if let Some(n) = test_episodes {
                 cfg.rl.test_episodes_per_task = n.max(1);
             }
             let dataset = Dataset::read_npz(&data)?;
-            let report = run_baseline(baseline, &dataset, &cfg.env, &cfg.rl, seed, &out)?;
+            let report = match (encoder, baseline) {
+                (Some(path), _) => {
+                    let encoder = LearnedEncoder::load(&path, &ndarray_device())?;
+                    run_learned(&encoder, &dataset, &cfg.env, &cfg.rl, seed, &out)?
+                }
+                (None, Some(baseline)) => run_baseline(baseline, &dataset, &cfg.env, &cfg.rl, seed, &out)?,
+                (None, None) => unreachable!("clap requires --encoder or --baseline"),
+            };
             print_rl(&report, &out);
+            Ok(())
+        }
+        Command::Bench { what: BenchCommand::Train { data, epochs } } => {
+            let result = bench_train(data.as_deref(), epochs.max(2))?;
+            println!("{}", serde_json::to_string_pretty(&result).expect("bench serialises"));
             Ok(())
         }
         Command::Bench { what: BenchCommand::Rl { config, repeats } } => {

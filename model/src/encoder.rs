@@ -4,7 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use burn::config::Config;
-use burn::module::{Module, ModuleVisitor, Param};
+use burn::module::{Module, ModuleVisitor, Param, ParamId};
+use burn::optim::GradientsParams;
 use burn::store::RecordError;
 use burn::tensor::{Device, Tensor, TensorData};
 
@@ -112,6 +113,15 @@ impl EncoderConfig {
     }
 }
 
+/// `grads[id] += grad` (or `= grad` when there is none yet).
+pub(crate) fn add_grad<const D: usize>(grads: &mut GradientsParams, id: ParamId, grad: Tensor<D>) {
+    let sum = match grads.remove::<D>(id) {
+        Some(other) => other + grad,
+        None => grad,
+    };
+    grads.register(id, sum);
+}
+
 /// Forces lazily initialised parameters to draw their values now.
 struct Materialize;
 
@@ -133,6 +143,32 @@ impl Encoder {
         match &self.net {
             Net::Gated(net) => net.forward(x),
             Net::Lrp(net) => net.forward(x),
+        }
+    }
+
+    /// Every linear map of the network as one `[N, K]` matrix (K = T + M·T for MT-LRP, M
+    /// for LRP): the forward pass is `head(x · fused_weights)`.
+    pub fn fused_weights(&self) -> Tensor<2> {
+        match &self.net {
+            Net::Gated(net) => net.fused_weights(),
+            Net::Lrp(net) => net.fused_weights(),
+        }
+    }
+
+    /// The rest of the network after the projections `z` = x · [`Self::fused_weights`].
+    pub fn head(&self, z: Tensor<2>) -> EncoderOutput {
+        match &self.net {
+            Net::Gated(net) => net.head(z),
+            Net::Lrp(net) => net.head(z),
+        }
+    }
+
+    /// Add the gradient with respect to [`Self::fused_weights`], given transposed
+    /// (`[K, N]`), to the parameters it is made of.
+    pub(crate) fn add_fused_weight_grads(&self, grad_t: Tensor<2>, grads: &mut GradientsParams) {
+        match &self.net {
+            Net::Gated(net) => net.add_fused_weight_grads(grad_t, grads),
+            Net::Lrp(net) => net.add_fused_weight_grads(grad_t, grads),
         }
     }
 

@@ -9,9 +9,10 @@ use burn::config::Config;
 use burn::module::{Initializer, Module, Param};
 use burn::nn::{Linear, LinearConfig};
 use burn::tensor::activation::log_softmax;
+use burn::optim::GradientsParams;
 use burn::tensor::{Device, Tensor};
 
-use crate::encoder::EncoderOutput;
+use crate::encoder::{add_grad, EncoderOutput};
 
 /// Shape of an MT-LRP network.
 #[derive(Config, Debug, PartialEq)]
@@ -55,19 +56,29 @@ impl GatedConfig {
 }
 
 impl Gated {
-    /// Eq. 2 on a batch of (already normalised) inputs `x` `[R, N]`.
+    /// Eq. 2 on a batch of (already normalised) inputs `x` `[R, N]`: the head applied to
+    /// x · [`Self::fused_weights`].
+    pub fn forward(&self, x: Tensor<2>) -> EncoderOutput {
+        self.head(x.matmul(self.fused_weights()))
+    }
+
+    /// [χ_pre's weight | G as N × M·T], `[N, T + M·T]`: every linear map of the network in one
+    /// matrix.
     ///
     /// Burn's cost here is per operation and per pass over x, not per flop, so ONE matmul of
-    /// x with [χ_pre's weight | G as N × M·T] gives the gate logits and all projections: the
-    /// backward pass then copies x transposed once (burn-ndarray's matmul makes its operands
-    /// contiguous), not twice. The gating sum over k is M small row sums on `[R, T]`.
-    pub fn forward(&self, x: Tensor<2>) -> EncoderOutput {
-        let [rows, _] = x.dims();
+    /// x with this matrix gives the gate logits and all projections. Column T + i·T + k is
+    /// G[k, i, :]: state dimension i's T projections side by side.
+    pub fn fused_weights(&self) -> Tensor<2> {
         let [t, m, n] = self.g.lazy_shape().dims::<3>();
-        // [N, M·T], column i·T + k = G[k, i, :]: state dimension i's T projections side by side.
         let g_flat = self.g.val().swap_dims(0, 1).reshape([m * t, n]).transpose();
-        let weights = Tensor::cat(vec![self.gate.weight.val(), g_flat], 1); // [N, T + M·T]
-        let z = x.matmul(weights);
+        Tensor::cat(vec![self.gate.weight.val(), g_flat], 1)
+    }
+
+    /// Eq. 2 from the projections `z` = x · [`Self::fused_weights`] `[R, T + M·T]`: the gate
+    /// (bias, softmax) and the gating sum over k, M small row sums on `[R, T]`.
+    pub fn head(&self, z: Tensor<2>) -> EncoderOutput {
+        let [rows, _] = z.dims();
+        let [t, m, _] = self.g.lazy_shape().dims::<3>();
         let bias = self.gate.bias.as_ref().expect("χ_pre has a bias").val();
         let logits = z.clone().slice([0..rows, 0..t]) + bias.unsqueeze_dim(0);
         let log_gates = log_softmax(logits, 1); // log χ, [R, T]
@@ -81,6 +92,18 @@ impl Gated {
             })
             .collect();
         EncoderOutput { states: Tensor::cat(states, 1), gates, log_gates }
+    }
+
+    /// Hand the gradient of the loss with respect to [`Self::fused_weights`], given
+    /// transposed (`[T + M·T, N]`), to χ_pre's weight and G in `grads`, adding it to what
+    /// is there (G's L1 gradient).
+    pub(crate) fn add_fused_weight_grads(&self, grad_t: Tensor<2>, grads: &mut GradientsParams) {
+        let [t, m, n] = self.g.lazy_shape().dims::<3>();
+        let gate_grad = grad_t.clone().narrow(0, 0, t).transpose(); // [N, T]
+        // Rows T + i·T + k are G[k, i, :] (see `fused_weights`).
+        let g_grad = grad_t.narrow(0, t, m * t).reshape([m, t, n]).swap_dims(0, 1); // [T, M, N]
+        add_grad(grads, self.gate.weight.id, gate_grad);
+        add_grad(grads, self.g.id, g_grad);
     }
 
     /// Σ |G|: the L1 norm of φ's weights (not χ's: see `crate::loss`).

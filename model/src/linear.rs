@@ -2,9 +2,10 @@
 
 use burn::config::Config;
 use burn::module::{Initializer, Module, Param};
+use burn::optim::GradientsParams;
 use burn::tensor::{Device, Tensor};
 
-use crate::encoder::EncoderOutput;
+use crate::encoder::{add_grad, EncoderOutput};
 
 /// Shape of an LRP network.
 #[derive(Config, Debug, PartialEq)]
@@ -38,13 +39,30 @@ impl LrpConfig {
 }
 
 impl Lrp {
-    /// States of (already normalised) inputs `x` `[R, N]`. With no gate, χ is the one-unit
-    /// distribution (1): `gates` are ones and `log_gates` zeros, constants without gradient.
+    /// States of (already normalised) inputs `x` `[R, N]`: the head applied to
+    /// x · [`Self::fused_weights`].
     pub fn forward(&self, x: Tensor<2>) -> EncoderOutput {
-        let [rows, _] = x.dims();
-        let device = x.device();
-        let states = x.matmul(self.w.val().transpose());
-        EncoderOutput { states, gates: Tensor::ones([rows, 1], &device), log_gates: Tensor::zeros([rows, 1], &device) }
+        self.head(x.matmul(self.fused_weights()))
+    }
+
+    /// Wᵀ, `[N, M]`.
+    pub fn fused_weights(&self) -> Tensor<2> {
+        self.w.val().transpose()
+    }
+
+    /// The output for the projections `z` = x Wᵀ `[R, M]`, which are the states. With no
+    /// gate, χ is the one-unit distribution (1): `gates` are ones and `log_gates` zeros,
+    /// constants without gradient.
+    pub fn head(&self, z: Tensor<2>) -> EncoderOutput {
+        let [rows, _] = z.dims();
+        let device = z.device();
+        EncoderOutput { states: z, gates: Tensor::ones([rows, 1], &device), log_gates: Tensor::zeros([rows, 1], &device) }
+    }
+
+    /// Hand the gradient of the loss with respect to [`Self::fused_weights`], given
+    /// transposed (`[M, N]`, W's own layout), to W in `grads`, adding it to what is there.
+    pub(crate) fn add_fused_weight_grads(&self, grad_t: Tensor<2>, grads: &mut GradientsParams) {
+        add_grad(grads, self.w.id, grad_t);
     }
 
     /// Σ |W|: the L1 norm of φ's weights.

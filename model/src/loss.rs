@@ -17,7 +17,7 @@ use burn::tensor::{Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 use crate::batch::Batch;
-use crate::encoder::Encoder;
+use crate::encoder::{Encoder, EncoderOutput};
 use crate::priors::robotic_priors;
 use crate::task_coherence::task_coherence;
 
@@ -211,8 +211,14 @@ pub(crate) fn to_f64<const D: usize>(t: Tensor<D>) -> Vec<f64> {
 
 /// The loss of one minibatch (Eq. 3). o_t and o_{t+1} go through the encoder in one pass.
 pub fn loss_terms(encoder: &Encoder, batch: &Batch, config: &LossConfig) -> LossTerms {
-    let b = batch.len();
     let out = encoder.forward_normalized(batch.inputs.clone());
+    loss_terms_of(out, encoder, batch, config)
+}
+
+/// The loss of one minibatch from the encoder's output `out` on `batch.inputs` (the L1 term
+/// comes from `encoder`'s weights).
+pub(crate) fn loss_terms_of(out: EncoderOutput, encoder: &Encoder, batch: &Batch, config: &LossConfig) -> LossTerms {
+    let b = batch.len();
     let s = out.states.clone().narrow(0, 0, b);
     let s_next = out.states.narrow(0, b, b);
     let priors = robotic_priors(s, s_next, &batch.masks, config.norm_epsilon);

@@ -27,7 +27,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::batch::{Batch, Transitions};
 use crate::encoder::{Encoder, EncoderConfig};
-use crate::loss::{loss_terms, to_f64, LossConfig, LossValues, N_TERMS};
+use crate::loss::{loss_terms, loss_terms_of, to_f64, LossConfig, LossTerms, LossValues, N_TERMS};
 
 /// Mixed into the seed of the shuffles, so that they do not replay the split's draws.
 const SHUFFLE_SEED: u64 = 0x5eed_0fba_7c4e_5a11;
@@ -183,9 +183,8 @@ pub fn train(
             let mut model = model;
             for indices in order.chunks_exact(b) {
                 let batch = Batch::gather(data, indices, &stats, &device);
-                let terms = loss_terms(&model, &batch, loss);
-                sum.add(terms.vector.clone(), terms.total.clone());
-                let grads = GradientsParams::from_grads(terms.total.backward(), &model);
+                let (terms, grads) = loss_and_grads(&model, &batch, loss);
+                sum.add(terms.vector, terms.total);
                 model = optim.step(train_config.learning_rate, model, grads);
             }
             model
@@ -205,6 +204,26 @@ pub fn train(
         history.push(record);
     }
     Ok(Trained { encoder: model, history })
+}
+
+/// The loss of one minibatch and its gradient with respect to every trainable parameter:
+/// the same numbers as `loss_terms(..).total.backward()`, up to float rounding.
+///
+/// The first layer's gradient is taken by hand. Autodiff would compute ∂L/∂W = xᵀ · ∂L/∂z
+/// for z = x · W, and burn-ndarray's matmul copies the transposed x `[N, 2B]` element by
+/// element into a contiguous buffer first — the most expensive single step of a training
+/// step. Here z is computed outside the graph and enters it as a leaf, autodiff stops at
+/// ∂L/∂z `[2B, K]`, and (∂L/∂W)ᵀ = (∂L/∂z)ᵀ · x only transposes that small matrix while
+/// x is read in its own layout.
+pub(crate) fn loss_and_grads(model: &Encoder, batch: &Batch, loss: &LossConfig) -> (LossTerms, GradientsParams) {
+    let x = batch.inputs.clone().without_autodiff();
+    let z = x.clone().matmul(model.fused_weights().without_autodiff()).autodiff().require_grad();
+    let terms = loss_terms_of(model.head(z.clone()), model, batch, loss);
+    let mut autodiff_grads = terms.total.backward();
+    let dz = z.grad_remove(&mut autodiff_grads).expect("z is a leaf of the loss");
+    let mut grads = GradientsParams::from_grads(autodiff_grads, model);
+    model.add_fused_weight_grads(dz.transpose().matmul(x), &mut grads);
+    (terms, grads)
 }
 
 /// The encoder on an autodiff device with gradients on its trainable parameters. One that

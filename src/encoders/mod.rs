@@ -1,6 +1,7 @@
 //! One trait for "observation → state", behind which the RL stage sees every representation:
 //! learned encoders from checkpoints (MT-LRP, LRP), PCA, raw pixels and the true position.
 
+pub mod learned;
 pub mod pca;
 
 use ndarray::{Array2, ArrayView2};
@@ -34,7 +35,7 @@ pub struct Encoded {
     pub gates: Vec<usize>,
 }
 
-pub trait StateEncoder: Send + Sync {
+pub trait StateEncoder {
     fn name(&self) -> String;
     fn state_dim(&self) -> usize;
     /// Gate units (1 for encoders without a task detector).

@@ -1,4 +1,5 @@
 //! Figures and result files.
 
 pub mod frames;
+pub mod inspect;
 pub mod plot;

@@ -13,6 +13,7 @@ use super::{evaluate, Agent, Evaluation, TaskPolicies};
 use crate::config::EnvConfig;
 use crate::dataset::Dataset;
 use crate::encoders::pca::Pca;
+use crate::encoders::learned::LearnedEncoder;
 use crate::encoders::{EncoderInput, PcaEncoder, RawPixels, StateEncoder, TruePosition};
 use crate::error::{Error, Result};
 use crate::policy::{OraclePolicy, Policy, RandomPolicy};
@@ -40,15 +41,18 @@ pub enum EncoderSpec {
     Raw { n_inputs: usize },
     TruePosition,
     Pca(Pca),
+    /// An encoder checkpoint folder (MT-LRP or LRP).
+    Checkpoint { path: PathBuf },
 }
 
 impl EncoderSpec {
-    pub fn build(&self) -> Box<dyn StateEncoder> {
-        match self {
+    pub fn build(&self) -> Result<Box<dyn StateEncoder>> {
+        Ok(match self {
             EncoderSpec::Raw { n_inputs } => Box::new(RawPixels { n_inputs: *n_inputs }),
             EncoderSpec::TruePosition => Box::new(TruePosition),
             EncoderSpec::Pca(pca) => Box::new(PcaEncoder { pca: pca.clone() }),
-        }
+            EncoderSpec::Checkpoint { path } => Box::new(LearnedEncoder::load(path, &mtlrp_model::ndarray_device())?),
+        })
     }
 }
 
@@ -168,16 +172,11 @@ pub fn run_baseline(
     let name = serde_json::to_value(baseline).expect("serialises").as_str().unwrap_or("baseline").to_string();
     let report = match baseline_encoder(baseline, data, rl) {
         Some(spec) => {
-            let encoder = spec.build();
-            let (policies, mut report) = learn_and_evaluate(&name, encoder.as_ref(), data, env, rl, seed)?;
+            let encoder = spec.build()?;
+            let mut report = learn_and_save(&name, encoder.as_ref(), spec.clone(), data, env, rl, seed, out)?;
             if let EncoderSpec::Pca(pca) = &spec {
                 report.explained_variance = Some(pca.explained_variance_ratio.sum());
             }
-            if encoder.state_dim() == 2 {
-                let agent = Agent { encoder: encoder.as_ref(), policies: &policies };
-                super::write_velocity_profile(&out.join("velocity-along-lap.png"), &agent, env)?;
-            }
-            write_json(&out.join("agent.json"), &SavedAgent { method: name, encoder: spec, policies })?;
             report
         }
         None if baseline == Baseline::Random => {
@@ -186,6 +185,36 @@ pub fn run_baseline(
         None => evaluate_fixed(&name, &mut OraclePolicy::new(env), data, env, rl, seed),
     };
     write_json(&out.join("eval.json"), &report)?;
+    Ok(report)
+}
+
+/// Runs the RL stage on a learned encoder and writes `eval.json` and `agent.json` into `out`.
+pub fn run_learned(encoder: &LearnedEncoder, data: &Dataset, env: &EnvConfig, rl: &RlConfig, seed: u64, out: &Path) -> Result<RlReport> {
+    let spec = EncoderSpec::Checkpoint { path: std::path::absolute(&encoder.path).map_err(|e| Error::io(&encoder.path, e))? };
+    let report = learn_and_save(&encoder.name(), encoder, spec, data, env, rl, seed, out)?;
+    write_json(&out.join("eval.json"), &report)?;
+    Ok(report)
+}
+
+/// Learns and evaluates policies, then writes `agent.json` (and the velocity profile of a 2-D
+/// state) into `out`.
+#[allow(clippy::too_many_arguments)]
+fn learn_and_save(
+    name: &str,
+    encoder: &dyn StateEncoder,
+    spec: EncoderSpec,
+    data: &Dataset,
+    env: &EnvConfig,
+    rl: &RlConfig,
+    seed: u64,
+    out: &Path,
+) -> Result<RlReport> {
+    let (policies, report) = learn_and_evaluate(name, encoder, data, env, rl, seed)?;
+    if encoder.state_dim() == 2 {
+        let agent = Agent { encoder, policies: &policies };
+        super::write_velocity_profile(&out.join("velocity-along-lap.png"), &agent, env)?;
+    }
+    write_json(&out.join("agent.json"), &SavedAgent { method: name.to_string(), encoder: spec, policies })?;
     Ok(report)
 }
 

@@ -1,0 +1,147 @@
+//! What a trained encoder learned: Fig. 4 (states, marker per true task, colour per most
+//! active gate), Fig. 6 (φ's weights as images) and `gates.json` (how well χ finds the tasks).
+
+use image::{Rgb, RgbImage};
+use ndarray::Array2;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+use mtlrp_model::{gate_metrics, Encoder, GateMetrics, Net};
+
+use super::frames::write_png;
+use super::plot::{scatter, Labels, ScatterPoint};
+use crate::dataset::Dataset;
+use crate::encoders::learned::{argmax_rows, LearnedEncoder};
+use crate::encoders::EncoderInput;
+use crate::error::{Error, Result};
+
+/// `gates.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct GateReport {
+    pub n_gates: usize,
+    /// Purity of the argmax-gate assignment against the true tasks, mean χ entropy (nats),
+    /// gates used and normalised mutual information.
+    #[serde(flatten)]
+    pub metrics: GateMetricsJson,
+    /// Rows per (gate, task): `counts[gate][task]`.
+    pub counts: Vec<Vec<usize>>,
+}
+
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct GateMetricsJson {
+    pub purity: f64,
+    pub mean_entropy_nats: f64,
+    pub gates_used: usize,
+    pub nmi: f64,
+}
+
+impl From<GateMetrics> for GateMetricsJson {
+    fn from(m: GateMetrics) -> Self {
+        GateMetricsJson { purity: m.purity, mean_entropy_nats: m.mean_entropy, gates_used: m.gates_used, nmi: m.nmi }
+    }
+}
+
+/// Gate metrics of χ on rows with known tasks.
+pub fn gate_report(gates: &Array2<f32>, tasks: &[i64]) -> GateReport {
+    let n_gates = gates.ncols();
+    let flat = gates.as_standard_layout();
+    let metrics = gate_metrics(flat.as_slice().expect("standard layout"), n_gates, tasks).into();
+    let n_tasks = tasks.iter().copied().max().map_or(0, |m| m as usize + 1);
+    let mut counts = vec![vec![0; n_tasks]; n_gates];
+    for (g, &t) in argmax_rows(gates).into_iter().zip(tasks) {
+        counts[g][t as usize] += 1;
+    }
+    GateReport { n_gates, metrics, counts }
+}
+
+/// Writes `fig4-states.png`, `fig6-weights.png` and `gates.json` into `out`.
+pub fn inspect(encoder: &LearnedEncoder, data: &Dataset, out: &Path) -> Result<Vec<PathBuf>> {
+    let tasks = data
+        .ground_truth
+        .as_ref()
+        .map(|g| g.tasks.to_vec())
+        .ok_or_else(|| Error::dataset(Path::new("--data"), "tasks", "is needed to inspect gates against true tasks"))?;
+    let (states, gates) = encoder.states_and_gates(EncoderInput::of_dataset(data))?;
+    let report = gate_report(&gates, &tasks);
+    let gates_path = out.join("gates.json");
+    crate::rl::stage::write_json(&gates_path, &report)?;
+    let fig4 = out.join("fig4-states.png");
+    states_figure(&fig4, &states, &argmax_rows(&gates), &tasks, encoder.encoder().n_gates())?;
+    let fig6 = out.join("fig6-weights.png");
+    write_png(&fig6, &weights_image(encoder.encoder(), data.observation_len())?)?;
+    Ok(vec![fig4, fig6, gates_path])
+}
+
+fn states_figure(path: &Path, states: &Array2<f32>, gates: &[usize], tasks: &[i64], n_gates: usize) -> Result<()> {
+    let second = |r: usize| if states.ncols() > 1 { states[[r, 1]] as f64 } else { 0.0 };
+    let points: Vec<ScatterPoint> = (0..states.nrows())
+        .map(|r| ScatterPoint { x: states[[r, 0]] as f64, y: second(r), colour: gates[r], marker: tasks[r] as usize })
+        .collect();
+    let n_tasks = tasks.iter().copied().max().map_or(0, |m| m as usize + 1);
+    let colours: Vec<String> = (0..n_gates).map(|g| format!("gate {g}")).collect();
+    let markers: Vec<String> = (0..n_tasks).map(|t| format!("task {t}")).collect();
+    let labels = Labels { title: "states (colour: most active gate, marker: true task)", x: "s₁", y: "s₂" };
+    scatter(path, &labels, &points, &colours, &markers)
+}
+
+/// φ's weights [blocks, M, N] (a block per gate for MT-LRP, one for LRP).
+fn phi_weights(encoder: &Encoder) -> (Vec<f32>, [usize; 3]) {
+    let (tensor, dims) = match &encoder.net {
+        Net::Gated(g) => {
+            let t = g.g.val();
+            let d = t.dims();
+            (t.into_data(), d)
+        }
+        Net::Lrp(l) => {
+            let t = l.w.val();
+            let [m, n] = t.dims();
+            (t.into_data(), [1, m, n])
+        }
+    };
+    (tensor.convert::<f32>().try_to_vec::<f32>().expect("f32 weights"), dims)
+}
+
+/// Fig. 6: for each block (gate), a row per state dimension and a column per RGB channel, each
+/// cell the weights over the 16 × 16 image (red positive, blue negative, white zero; scaled
+/// per block).
+fn weights_image(encoder: &Encoder, n_inputs: usize) -> Result<RgbImage> {
+    let side = ((n_inputs / 3) as f64).sqrt() as usize;
+    if side * side * 3 != n_inputs {
+        let message = format!("weights can be drawn only for square RGB observations, not width {n_inputs}");
+        return Err(Error::Argument { arg: "--encoder".into(), message });
+    }
+    let (w, [blocks, m, n]) = phi_weights(encoder);
+    let zoom = 8usize;
+    let cell = side * zoom + 4;
+    let gap = 12;
+    let width = 3 * cell + 4;
+    let height = blocks * (m * cell + gap) + 4;
+    let mut img = RgbImage::from_pixel(width as u32, height as u32, Rgb([255, 255, 255]));
+    for b in 0..blocks {
+        let block = &w[b * m * n..(b + 1) * m * n];
+        let scale = block.iter().fold(0.0f32, |a, v| a.max(v.abs())).max(1e-12);
+        for i in 0..m {
+            for c in 0..3 {
+                let (x0, y0) = (c * cell + 2, b * (m * cell + gap) + i * cell + 2);
+                for y in 0..side * zoom {
+                    for x in 0..side * zoom {
+                        let v = block[i * n + ((y / zoom) * side + x / zoom) * 3 + c] / scale;
+                        img.put_pixel((x0 + x) as u32, (y0 + y) as u32, diverging(v));
+                    }
+                }
+            }
+        }
+    }
+    Ok(img)
+}
+
+/// Blue (−1) – white (0) – red (+1).
+fn diverging(v: f32) -> Rgb<u8> {
+    let v = v.clamp(-1.0, 1.0);
+    let fade = |a: f32| (255.0 * (1.0 - a)).round() as u8;
+    if v >= 0.0 {
+        Rgb([255, fade(v), fade(v)])
+    } else {
+        Rgb([fade(-v), fade(-v), 255])
+    }
+}
