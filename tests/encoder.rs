@@ -1,0 +1,136 @@
+//! Training encoders on simulator data: the gate finds the tasks (§5.2), the task-coherence
+//! ablation shows the paper's pattern, and checkpoints reload bit for bit in another process.
+
+use assert_cmd::Command;
+use std::path::Path;
+
+use mtlrp::collect::collect;
+use mtlrp::config::{Config, Method};
+use mtlrp::dataset::Dataset;
+use mtlrp::encoders::learned::LearnedEncoder;
+use mtlrp::encoders::EncoderInput;
+use mtlrp::policy::RandomPolicy;
+use mtlrp::report::inspect::{gate_report, GateReport};
+use mtlrp::training::{meta_for, save_trained, train_encoder};
+use mtlrp_model::{ndarray_device, Silent, TaskCoherence};
+
+fn scenario(name: &str) -> Config {
+    Config::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("configs").join(name)).unwrap()
+}
+
+/// 8 000 random-exploration transitions (40 episodes per task).
+fn random_data(cfg: &Config, episodes_per_task: usize) -> Dataset {
+    collect(&cfg.env, RandomPolicy { n_actions: cfg.env.velocities.len() }, 1.0, episodes_per_task, 1, |_| {}).0
+}
+
+fn gates_after_training(cfg: &Config, data: &Dataset) -> GateReport {
+    let trained = train_encoder(cfg, Method::Mtlrp, data, 3, &ndarray_device(), &mut Silent).unwrap();
+    let (_, chi) = trained.encoder.encode(data.observations.as_slice().unwrap(), 1000);
+    let chi = ndarray::Array2::from_shape_vec((data.len(), cfg.model.gates), chi).unwrap();
+    gate_report(&chi, data.ground_truth.as_ref().unwrap().tasks.as_slice().unwrap())
+}
+
+#[test]
+fn mtlrp_gate_finds_the_tasks_of_the_two_car_static_scenario() {
+    let cfg = scenario("two-cars-static.toml");
+    let data = random_data(&cfg, 40);
+    assert_eq!(data.len(), 8000);
+    let r = gates_after_training(&cfg, &data);
+    assert!(r.metrics.purity >= 0.95, "{r:?}");
+    assert!(r.metrics.mean_entropy_nats <= 0.1, "{r:?}");
+}
+
+#[test]
+fn task_coherence_ablation_shows_the_papers_pattern() {
+    let mut cfg = scenario("two-cars-static.toml");
+    let data = random_data(&cfg, 40);
+    let mut run = |tc: TaskCoherence| {
+        cfg.loss.task_coherence = tc;
+        gates_after_training(&cfg, &data).metrics
+    };
+    // Without task coherence nothing makes χ decide: high entropy, gates mixed across tasks.
+    let none = run(TaskCoherence::None);
+    assert!(none.mean_entropy_nats > 0.5 && none.nmi < 0.6, "none: {none:?}");
+    // Separation alone pushes every episode to its own gate: every gate unit is used.
+    let separation = run(TaskCoherence::Separation);
+    assert_eq!(separation.gates_used, 5, "separation: {separation:?}");
+    assert!(separation.nmi < 0.6, "separation: {separation:?}");
+    // Consistency alone already finds the tasks.
+    let consistency = run(TaskCoherence::Consistency);
+    assert!(consistency.purity >= 0.95 && consistency.mean_entropy_nats <= 0.1, "consistency: {consistency:?}");
+}
+
+#[test]
+fn a_checkpoint_loaded_in_another_process_gives_identical_states() {
+    let mut cfg = scenario("two-cars-dynamic.toml");
+    cfg.train.epochs = 2;
+    let data = random_data(&cfg, 3);
+    let dir = tempfile::tempdir().unwrap();
+    let data_path = dir.path().join("d.npz");
+    data.write_npz(&data_path).unwrap();
+    for method in [Method::Mtlrp, Method::Lrp] {
+        let trained = train_encoder(&cfg, method, &data, 5, &ndarray_device(), &mut Silent).unwrap();
+        let ckpt = dir.path().join(format!("{method:?}"));
+        save_trained(&ckpt, &trained, &meta_for(&trained, method, &data, &cfg, 5), &cfg).unwrap();
+        let (states, chi) = trained.encoder.encode(data.observations.as_slice().unwrap(), 64);
+        let out = dir.path().join("states.npz");
+        Command::cargo_bin("mtlrp")
+            .unwrap()
+            .args(["encode", "--encoder"])
+            .arg(&ckpt)
+            .arg("--data")
+            .arg(&data_path)
+            .arg("--out")
+            .arg(&out)
+            .assert()
+            .success();
+        let mut npz = ndarray_npy::NpzReader::new(std::fs::File::open(&out).unwrap()).unwrap();
+        let loaded: ndarray::Array2<f32> = npz.by_name("states").unwrap();
+        let loaded_chi: ndarray::Array2<f32> = npz.by_name("gates").unwrap();
+        assert_eq!(loaded.as_slice().unwrap(), &states[..], "{method:?}: states");
+        assert_eq!(loaded_chi.as_slice().unwrap(), &chi[..], "{method:?}: gates");
+        // And in this process, through the checkpoint loader.
+        let reloaded = LearnedEncoder::load(&ckpt, &ndarray_device()).unwrap();
+        let (s2, _) = reloaded.states_and_gates(EncoderInput::of_dataset(&data)).unwrap();
+        assert_eq!(s2.as_slice().unwrap(), &states[..]);
+    }
+}
+
+#[test]
+fn bad_checkpoints_are_refused_with_exit_code_2() {
+    let mut cfg = scenario("two-cars-static.toml");
+    cfg.train.epochs = 1;
+    let data = random_data(&cfg, 2);
+    let dir = tempfile::tempdir().unwrap();
+    let data_path = dir.path().join("d.npz");
+    data.write_npz(&data_path).unwrap();
+    let trained = train_encoder(&cfg, Method::Mtlrp, &data, 1, &ndarray_device(), &mut Silent).unwrap();
+    let meta = meta_for(&trained, Method::Mtlrp, &data, &cfg, 1);
+    let fresh = |name: &str| {
+        let p = dir.path().join(name);
+        save_trained(&p, &trained, &meta, &cfg).unwrap();
+        p
+    };
+    let truncated = fresh("truncated");
+    let record = truncated.join("encoder.bpk");
+    let bytes = std::fs::read(&record).unwrap();
+    std::fs::write(&record, &bytes[..bytes.len() / 2]).unwrap();
+    let version = fresh("version");
+    let text = std::fs::read_to_string(version.join("meta.json")).unwrap().replace("\"format_version\": 1", "\"format_version\": 99");
+    std::fs::write(version.join("meta.json"), text).unwrap();
+    let shape = fresh("shape");
+    let text = std::fs::read_to_string(shape.join("meta.json")).unwrap().replace("\"n_gates\": 5", "\"n_gates\": 3");
+    std::fs::write(shape.join("meta.json"), text).unwrap();
+    for (ckpt, expected) in [
+        (truncated, "encoder.bpk"),
+        (version, "format version 99"),
+        (shape, "encoder.bpk does not hold"),
+        (dir.path().join("missing"), "not a checkpoint folder"),
+    ] {
+        let out = Command::cargo_bin("mtlrp").unwrap().args(["loss", "--encoder"]).arg(&ckpt).arg("--data").arg(&data_path).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{}: {stderr}", ckpt.display());
+        assert!(stderr.contains(expected) && stderr.contains(&*ckpt.to_string_lossy()), "{stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+    }
+}
