@@ -87,9 +87,14 @@ impl Meta {
     pub fn encoder_config(&self) -> EncoderConfig {
         match self.method {
             Method::Mtlrp => EncoderConfig::Gated(
-                GatedConfig::new().with_n_inputs(self.n_inputs).with_n_gates(self.n_gates).with_state_dim(self.state_dim),
+                GatedConfig::new()
+                    .with_n_inputs(self.n_inputs)
+                    .with_n_gates(self.n_gates)
+                    .with_state_dim(self.state_dim),
             ),
-            Method::Lrp => EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(self.n_inputs).with_state_dim(self.state_dim)),
+            Method::Lrp => {
+                EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(self.n_inputs).with_state_dim(self.state_dim))
+            }
         }
     }
 }
@@ -103,10 +108,16 @@ pub fn save(dir: &Path, encoder: &Encoder, meta: &Meta, config: &Config) -> Resu
     let parent = dir.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
     let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "checkpoint".into());
-    let tmp = tempfile::Builder::new().prefix(&format!(".{name}.tmp-")).tempdir_in(parent).map_err(|e| Error::io(parent, e))?;
+    let tmp = tempfile::Builder::new()
+        .prefix(&format!(".{name}.tmp-"))
+        .tempdir_in(parent)
+        .map_err(|e| Error::io(parent, e))?;
     encoder.save(tmp.path()).map_err(|e| bad(dir, format!("cannot write the record: {e}")))?;
     write_text(&tmp.path().join("meta.json"), &(serde_json::to_string_pretty(meta).expect("meta serialises") + "\n"))?;
-    write_text(&tmp.path().join("config.json"), &(serde_json::to_string_pretty(config).expect("config serialises") + "\n"))?;
+    write_text(
+        &tmp.path().join("config.json"),
+        &(serde_json::to_string_pretty(config).expect("config serialises") + "\n"),
+    )?;
     let staged = tmp.keep();
     replace_dir(&staged, dir)
 }
@@ -143,8 +154,8 @@ pub fn load(dir: &Path, device: &Device) -> Result<Checkpoint> {
         None => return Err(bad(dir, "meta.json has no `format_version`")),
     }
     let meta: Meta = serde_json::from_value(version).map_err(|e| bad(dir, format!("meta.json: {e}")))?;
-    let config_text =
-        std::fs::read_to_string(dir.join("config.json")).map_err(|e| bad(dir, format!("cannot read config.json: {e}")))?;
+    let config_text = std::fs::read_to_string(dir.join("config.json"))
+        .map_err(|e| bad(dir, format!("cannot read config.json: {e}")))?;
     let config: Config = serde_json::from_str(&config_text).map_err(|e| bad(dir, format!("config.json: {e}")))?;
     let encoder = meta
         .encoder_config()

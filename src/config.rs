@@ -6,8 +6,9 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 use crate::error::Error;
-use mtlrp_model::{EncoderConfig, GatedConfig, LossConfig, LrpConfig, TaskCoherence, TrainConfig};
+use crate::experiment::ExperimentConfig;
 use crate::rl::knn_td::RlConfig;
+use mtlrp_model::{EncoderConfig, GatedConfig, LossConfig, LrpConfig, TaskCoherence, TrainConfig};
 
 /// A whole config file.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -19,6 +20,7 @@ pub struct Config {
     pub loss: LossSection,
     pub train: TrainSection,
     pub rl: RlConfig,
+    pub experiment: ExperimentConfig,
 }
 
 /// Which visual cue tells the tasks apart (paper §5.1).
@@ -258,7 +260,9 @@ impl ModelConfig {
             Method::Mtlrp => EncoderConfig::Gated(
                 GatedConfig::new().with_n_inputs(n_inputs).with_n_gates(self.gates).with_state_dim(self.state_dim),
             ),
-            Method::Lrp => EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(n_inputs).with_state_dim(self.lrp_state_dim)),
+            Method::Lrp => {
+                EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(n_inputs).with_state_dim(self.lrp_state_dim))
+            }
         }
     }
 }
@@ -299,7 +303,8 @@ impl Config {
         self.env.validate(&check)?;
         self.collect.validate(&check)?;
         self.validate_learning(&check)?;
-        validate_rl(&self.rl, &check)
+        validate_rl(&self.rl, &check)?;
+        validate_experiment(&self.experiment, &check)
     }
 }
 
@@ -478,6 +483,14 @@ fn validate_rl(rl: &RlConfig, check: &Checker) -> Result<(), Error> {
     let n = rl.test_episodes_per_task;
     check.require(n >= 1, "rl.test_episodes_per_task", "at least 1", n)?;
     check.require(rl.pca_components >= 1, "rl.pca_components", "at least 1", rl.pca_components)
+}
+
+fn validate_experiment(e: &ExperimentConfig, check: &Checker) -> Result<(), Error> {
+    check.require(!e.methods.is_empty(), "experiment.methods", "at least one method", &e.methods)?;
+    check.require(e.repetitions >= 1, "experiment.repetitions", "at least 1", e.repetitions)?;
+    check.require(e.episodes_per_task >= 1, "experiment.episodes_per_task", "at least 1", e.episodes_per_task)?;
+    check.require(e.retrain_every >= 1, "experiment.retrain_every", "at least 1 round", e.retrain_every)?;
+    check.require(e.threads <= 1024, "experiment.threads", "0 (all cores) or a thread count", e.threads)
 }
 
 impl CollectConfig {

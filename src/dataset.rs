@@ -328,6 +328,36 @@ impl DatasetBuilder {
         self.actions.is_empty()
     }
 
+    /// A builder that continues `d` (which must carry ground truth, as collected data do).
+    pub fn from_dataset(d: &Dataset) -> Option<Self> {
+        let gt = d.ground_truth.as_ref()?;
+        Some(DatasetBuilder {
+            width: d.observation_len(),
+            observations: d.observations.iter().copied().collect(),
+            actions: d.actions.to_vec(),
+            rewards: d.rewards.to_vec(),
+            episode_starts: d.episode_starts.to_vec(),
+            positions: gt.positions.iter().copied().collect(),
+            tasks: gt.tasks.to_vec(),
+            progress: gt.progress.as_ref()?.to_vec(),
+        })
+    }
+
+    /// The rows so far as a dataset, leaving the builder as it is.
+    pub fn snapshot(&self) -> Dataset {
+        DatasetBuilder {
+            width: self.width,
+            observations: self.observations.clone(),
+            actions: self.actions.clone(),
+            rewards: self.rewards.clone(),
+            episode_starts: self.episode_starts.clone(),
+            positions: self.positions.clone(),
+            tasks: self.tasks.clone(),
+            progress: self.progress.clone(),
+        }
+        .finish()
+    }
+
     pub fn finish(self) -> Dataset {
         let n = self.actions.len();
         let shape_err = "builder rows have consistent lengths";

@@ -13,6 +13,7 @@ pub mod dataset;
 pub mod encoders;
 pub mod env;
 pub mod error;
+pub mod experiment;
 pub mod policy;
 pub mod report;
 pub mod rl;

@@ -12,14 +12,14 @@ use mtlrp::config::Method;
 use mtlrp::dataset::Dataset;
 use mtlrp::encoders::learned::LearnedEncoder;
 use mtlrp::encoders::EncoderInput;
-use mtlrp::report::inspect::inspect;
-use mtlrp::rl::stage::run_learned;
-use mtlrp::training::{bench_train, evaluate_loss, meta_for, save_trained, train_encoder, write_states, EpochBar};
-use mtlrp_model::ndarray_device;
 use mtlrp::policy::RandomPolicy;
 use mtlrp::report::frames::render_frames;
+use mtlrp::report::inspect::inspect;
+use mtlrp::rl::stage::run_learned;
 use mtlrp::rl::stage::{run_baseline, Baseline, RlReport};
+use mtlrp::training::{bench_train, evaluate_loss, meta_for, save_trained, train_encoder, write_states, EpochBar};
 use mtlrp::Error;
+use mtlrp_model::ndarray_device;
 
 #[derive(Parser)]
 #[command(
@@ -128,6 +128,20 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Run the learning-curve protocol (§5.1) for every method of a config; resumable.
+    Experiment {
+        #[arg(long)]
+        config: PathBuf,
+        /// Output folder: results.csv, summary.json, the figure, and jobs/ (resume state).
+        #[arg(long)]
+        out: PathBuf,
+        /// Repetitions (default: the config's experiment.repetitions).
+        #[arg(long)]
+        repetitions: Option<usize>,
+        /// Worker threads (default: the config's experiment.threads; 0 = all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Measure the speed of a stage and print JSON.
     Bench {
         #[command(subcommand)]
@@ -224,7 +238,12 @@ fn run(cli: Cli) -> Result<(), Error> {
             save_trained(&out, &trained, &meta, &cfg)?;
             let last = trained.history.last().expect("at least one epoch");
             let seconds: f64 = trained.history.iter().map(|r| r.seconds).sum();
-            println!("wrote {} ({} epochs in {seconds:.2} s; final training loss {:.4})", out.display(), last.epoch, last.train.total);
+            println!(
+                "wrote {} ({} epochs in {seconds:.2} s; final training loss {:.4})",
+                out.display(),
+                last.epoch,
+                last.train.total
+            );
             if let Some(v) = &last.validation {
                 println!("validation loss {:.4}", v.total);
             }
@@ -268,6 +287,26 @@ fn run(cli: Cli) -> Result<(), Error> {
                 (None, None) => unreachable!("clap requires --encoder or --baseline"),
             };
             print_rl(&report, &out);
+            Ok(())
+        }
+        Command::Experiment { config, out, repetitions, threads } => {
+            let mut cfg = Config::load(&config)?;
+            if let Some(r) = repetitions {
+                cfg.experiment.repetitions = r.max(1);
+            }
+            if let Some(t) = threads {
+                cfg.experiment.threads = t;
+            }
+            let outcome = mtlrp::experiment::run_experiment(&cfg, &out)?;
+            for (method, curve) in &outcome.summary.methods {
+                if let Some(p) = curve.last() {
+                    println!(
+                        "{method:<20} d = {:>5}: {:>8.2} ± {:.2} ({} repetitions)",
+                        p.samples, p.reward, p.reward_sem, p.repetitions
+                    );
+                }
+            }
+            println!("wrote {} ({:.1} s)", out.join("results.csv").display(), outcome.seconds);
             Ok(())
         }
         Command::Bench { what: BenchCommand::Train { data, epochs } } => {

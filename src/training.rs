@@ -62,7 +62,9 @@ pub fn train_encoder(
     let loss = cfg.loss.to_model();
     let train = cfg.train.to_model(seed);
     train_new(&encoder_cfg, &arrays.view(data), &loss, &train, device, observer).map_err(|e| match e {
-        TrainError::InvalidData(message) => Error::Dataset { path: "training data".into(), array: "transitions".into(), message },
+        TrainError::InvalidData(message) => {
+            Error::Dataset { path: "training data".into(), array: "transitions".into(), message }
+        }
         other => Error::Training(other.to_string()),
     })
 }
@@ -77,7 +79,8 @@ pub fn meta_for(trained: &Trained, method: Method, data: &Dataset, cfg: &Config,
         n_gates: e.n_gates(),
         state_dim: e.state_dim(),
         normalization: NormalizationMeta {
-            kind: "per-pixel mean subtracted, then divided by one global standard deviation (of the training split)".into(),
+            kind: "per-pixel mean subtracted, then divided by one global standard deviation (of the training split)"
+                .into(),
             global_std: e.normalization.stats().std,
         },
         dataset: DatasetMeta::of(data),
@@ -144,7 +147,8 @@ pub struct EpochBar(pub ProgressBar);
 impl EpochBar {
     pub fn new() -> Self {
         let bar = ProgressBar::new(0);
-        let style = ProgressStyle::with_template("training [{bar:30}] epoch {pos}/{len} {msg} eta {eta}").expect("template");
+        let style =
+            ProgressStyle::with_template("training [{bar:30}] epoch {pos}/{len} {msg} eta {eta}").expect("template");
         bar.set_style(style.progress_chars("=> "));
         EpochBar(bar)
     }
@@ -204,7 +208,13 @@ pub fn evaluate_loss(encoder: &mtlrp_model::Encoder, data: &Dataset, cfg: &Confi
     }
     let mean = |s: f64| if batches > 0 { s / batches as f64 } else { 0.0 };
     let terms = TERM_NAMES.iter().zip(&sums).map(|(n, &s)| (n.to_string(), mean(s))).collect();
-    Ok(LossReport { transitions: transitions.len(), batches, batch_size: b, terms, total: mean(sums[TERM_NAMES.len()]) })
+    Ok(LossReport {
+        transitions: transitions.len(),
+        batches,
+        batch_size: b,
+        terms,
+        total: mean(sums[TERM_NAMES.len()]),
+    })
 }
 
 /// Writes `states` [n, M], `gates` χ [n, T] and `gate` (argmax) [n] to an `.npz`, atomically.

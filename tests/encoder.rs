@@ -116,7 +116,9 @@ fn bad_checkpoints_are_refused_with_exit_code_2() {
     let bytes = std::fs::read(&record).unwrap();
     std::fs::write(&record, &bytes[..bytes.len() / 2]).unwrap();
     let version = fresh("version");
-    let text = std::fs::read_to_string(version.join("meta.json")).unwrap().replace("\"format_version\": 1", "\"format_version\": 99");
+    let text = std::fs::read_to_string(version.join("meta.json"))
+        .unwrap()
+        .replace("\"format_version\": 1", "\"format_version\": 99");
     std::fs::write(version.join("meta.json"), text).unwrap();
     let shape = fresh("shape");
     let text = std::fs::read_to_string(shape.join("meta.json")).unwrap().replace("\"n_gates\": 5", "\"n_gates\": 3");
@@ -127,7 +129,14 @@ fn bad_checkpoints_are_refused_with_exit_code_2() {
         (shape, "encoder.bpk does not hold"),
         (dir.path().join("missing"), "not a checkpoint folder"),
     ] {
-        let out = Command::cargo_bin("mtlrp").unwrap().args(["loss", "--encoder"]).arg(&ckpt).arg("--data").arg(&data_path).output().unwrap();
+        let out = Command::cargo_bin("mtlrp")
+            .unwrap()
+            .args(["loss", "--encoder"])
+            .arg(&ckpt)
+            .arg("--data")
+            .arg(&data_path)
+            .output()
+            .unwrap();
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{}: {stderr}", ckpt.display());
         assert!(stderr.contains(expected) && stderr.contains(&*ckpt.to_string_lossy()), "{stderr}");

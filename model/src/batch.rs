@@ -93,13 +93,12 @@ impl Batch {
     /// Transitions `indices` of `data`, normalised with `stats` while they are copied.
     pub fn gather(data: &Transitions, indices: &[usize], stats: &NormStats, device: &Device) -> Self {
         let (b, n) = (indices.len(), data.n_inputs);
-        let mut inputs = vec![0.0f32; 2 * b * n];
-        let (now, next) = inputs.split_at_mut(b * n);
-        for (k, &i) in indices.iter().enumerate() {
-            let r = data.rows[i];
-            let row = |r: usize| &data.observations[r * n..(r + 1) * n];
-            stats.apply_row(row(r), &mut now[k * n..(k + 1) * n]);
-            stats.apply_row(row(r + 1), &mut next[k * n..(k + 1) * n]);
+        // Appended row by row rather than written into a zeroed buffer: the batch is 2B·N
+        // values (600 kB at B = 100), and zeroing it first is a pass over memory of its own.
+        let mut inputs = Vec::with_capacity(2 * b * n);
+        let now = indices.iter().map(|&i| data.rows[i]);
+        for r in now.clone().chain(now.map(|r| r + 1)) {
+            stats.extend_normalized(&data.observations[r * n..(r + 1) * n], &mut inputs);
         }
         let pick = |col: &[i64]| indices.iter().map(|&i| col[i]).collect::<Vec<_>>();
         let rewards: Vec<f32> = indices.iter().map(|&i| data.rewards[i]).collect();

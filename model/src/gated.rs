@@ -8,8 +8,8 @@
 use burn::config::Config;
 use burn::module::{Initializer, Module, Param};
 use burn::nn::{Linear, LinearConfig};
-use burn::tensor::activation::log_softmax;
 use burn::optim::GradientsParams;
+use burn::tensor::activation::log_softmax;
 use burn::tensor::{Device, Tensor};
 
 use crate::encoder::{add_grad, EncoderOutput};
@@ -100,7 +100,7 @@ impl Gated {
     pub(crate) fn add_fused_weight_grads(&self, grad_t: Tensor<2>, grads: &mut GradientsParams) {
         let [t, m, n] = self.g.lazy_shape().dims::<3>();
         let gate_grad = grad_t.clone().narrow(0, 0, t).transpose(); // [N, T]
-        // Rows T + i·T + k are G[k, i, :] (see `fused_weights`).
+                                                                    // Rows T + i·T + k are G[k, i, :] (see `fused_weights`).
         let g_grad = grad_t.narrow(0, t, m * t).reshape([m, t, n]).swap_dims(0, 1); // [T, M, N]
         add_grad(grads, self.gate.weight.id, gate_grad);
         add_grad(grads, self.g.id, g_grad);

@@ -56,7 +56,11 @@ impl Lrp {
     pub fn head(&self, z: Tensor<2>) -> EncoderOutput {
         let [rows, _] = z.dims();
         let device = z.device();
-        EncoderOutput { states: z, gates: Tensor::ones([rows, 1], &device), log_gates: Tensor::zeros([rows, 1], &device) }
+        EncoderOutput {
+            states: z,
+            gates: Tensor::ones([rows, 1], &device),
+            log_gates: Tensor::zeros([rows, 1], &device),
+        }
     }
 
     /// Hand the gradient of the loss with respect to [`Self::fused_weights`], given

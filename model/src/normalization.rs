@@ -73,6 +73,14 @@ impl NormStats {
     }
 }
 
+impl NormStats {
+    /// Append the normalised `row` to `out` — the same arithmetic as [`Self::apply_row`].
+    pub(crate) fn extend_normalized(&self, row: &[f32], out: &mut Vec<f32>) {
+        let inv_std = 1.0 / self.std;
+        out.extend(row.iter().zip(&self.mean).map(|(&x, &m)| (x - m) * inv_std));
+    }
+}
+
 impl Normalization {
     /// A normalisation module holding `stats`.
     pub fn new(stats: &NormStats, device: &Device) -> Self {

@@ -20,15 +20,19 @@ impl PairMask {
     /// `[B, B]` mask of the ordered pairs (i, j) for which `select(i, j)` holds.
     pub fn new(b: usize, device: &Device, select: impl Fn(usize, usize) -> bool) -> Self {
         let mut values = vec![0.0f32; b * b];
-        let mut count = 0;
         for i in 0..b {
             for j in 0..b {
                 if select(i, j) {
                     values[i * b + j] = 1.0;
-                    count += 1;
                 }
             }
         }
+        Self::from_indicator(values, b, device)
+    }
+
+    /// The mask of a row-major `[B, B]` 0/1 indicator.
+    fn from_indicator(mut values: Vec<f32>, b: usize, device: &Device) -> Self {
+        let count = values.iter().filter(|&&v| v != 0.0).count();
         if count > 0 {
             let w = 1.0 / count as f32;
             values.iter_mut().for_each(|v| *v *= w);
@@ -61,12 +65,31 @@ impl PairMasks {
     pub fn new(actions: &[i64], rewards: &[f32], episodes: &[i64], device: &Device) -> Self {
         let b = actions.len();
         assert!(rewards.len() == b && episodes.len() == b, "batch columns differ in length");
-        let same_a = |i: usize, j: usize| i != j && actions[i] == actions[j];
+        // All four indicators in one pass over the pairs (this runs every training step).
+        let mut masks = [(); 4].map(|_| vec![0.0f32; b * b]);
+        let [same_a, same_a_other_r, same_e, other_e] = &mut masks;
+        for i in 0..b {
+            for j in 0..b {
+                let at = i * b + j;
+                if episodes[i] != episodes[j] {
+                    other_e[at] = 1.0;
+                } else if i != j {
+                    same_e[at] = 1.0;
+                }
+                if i != j && actions[i] == actions[j] {
+                    same_a[at] = 1.0;
+                    if rewards[i] != rewards[j] {
+                        same_a_other_r[at] = 1.0;
+                    }
+                }
+            }
+        }
+        let [same_a, same_a_other_r, same_e, other_e] = masks.map(|m| PairMask::from_indicator(m, b, device));
         Self {
-            same_action: PairMask::new(b, device, same_a),
-            same_action_other_reward: PairMask::new(b, device, |i, j| same_a(i, j) && rewards[i] != rewards[j]),
-            same_episode: PairMask::new(b, device, |i, j| i != j && episodes[i] == episodes[j]),
-            other_episode: PairMask::new(b, device, |i, j| episodes[i] != episodes[j]),
+            same_action: same_a,
+            same_action_other_reward: same_a_other_r,
+            same_episode: same_e,
+            other_episode: other_e,
         }
     }
 }

@@ -31,7 +31,10 @@ impl LearnedEncoder {
         if width != e.n_inputs() {
             return Err(Error::Checkpoint {
                 path: self.path.clone(),
-                message: format!("the encoder takes observations of width {}, the data have width {width}", e.n_inputs()),
+                message: format!(
+                    "the encoder takes observations of width {}, the data have width {width}",
+                    e.n_inputs()
+                ),
             });
         }
         let pixels = input.pixels.as_standard_layout();

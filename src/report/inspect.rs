@@ -56,11 +56,10 @@ pub fn gate_report(gates: &Array2<f32>, tasks: &[i64]) -> GateReport {
 
 /// Writes `fig4-states.png`, `fig6-weights.png` and `gates.json` into `out`.
 pub fn inspect(encoder: &LearnedEncoder, data: &Dataset, out: &Path) -> Result<Vec<PathBuf>> {
-    let tasks = data
-        .ground_truth
-        .as_ref()
-        .map(|g| g.tasks.to_vec())
-        .ok_or_else(|| Error::dataset(Path::new("--data"), "tasks", "is needed to inspect gates against true tasks"))?;
+    let tasks =
+        data.ground_truth.as_ref().map(|g| g.tasks.to_vec()).ok_or_else(|| {
+            Error::dataset(Path::new("--data"), "tasks", "is needed to inspect gates against true tasks")
+        })?;
     let (states, gates) = encoder.states_and_gates(EncoderInput::of_dataset(data))?;
     let report = gate_report(&gates, &tasks);
     let gates_path = out.join("gates.json");

@@ -12,8 +12,8 @@ use super::knn_td::RlConfig;
 use super::{evaluate, Agent, Evaluation, TaskPolicies};
 use crate::config::EnvConfig;
 use crate::dataset::Dataset;
-use crate::encoders::pca::Pca;
 use crate::encoders::learned::LearnedEncoder;
+use crate::encoders::pca::Pca;
 use crate::encoders::{EncoderInput, PcaEncoder, RawPixels, StateEncoder, TruePosition};
 use crate::error::{Error, Result};
 use crate::policy::{OraclePolicy, Policy, RandomPolicy};
@@ -38,20 +38,28 @@ pub enum Baseline {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum EncoderSpec {
-    Raw { n_inputs: usize },
+    Raw {
+        n_inputs: usize,
+    },
     TruePosition,
     Pca(Pca),
     /// An encoder checkpoint folder (MT-LRP or LRP).
-    Checkpoint { path: PathBuf },
+    Checkpoint {
+        path: PathBuf,
+    },
 }
 
 impl EncoderSpec {
-    pub fn build(&self) -> Result<Box<dyn StateEncoder>> {
+    /// The encoder; a relative checkpoint path is taken relative to `base` (the folder of the
+    /// `agent.json` that names it).
+    pub fn build(&self, base: &Path) -> Result<Box<dyn StateEncoder>> {
         Ok(match self {
             EncoderSpec::Raw { n_inputs } => Box::new(RawPixels { n_inputs: *n_inputs }),
             EncoderSpec::TruePosition => Box::new(TruePosition),
             EncoderSpec::Pca(pca) => Box::new(PcaEncoder { pca: pca.clone() }),
-            EncoderSpec::Checkpoint { path } => Box::new(LearnedEncoder::load(path, &mtlrp_model::ndarray_device())?),
+            EncoderSpec::Checkpoint { path } => {
+                Box::new(LearnedEncoder::load(&base.join(path), &mtlrp_model::ndarray_device())?)
+            }
         })
     }
 }
@@ -172,7 +180,7 @@ pub fn run_baseline(
     let name = serde_json::to_value(baseline).expect("serialises").as_str().unwrap_or("baseline").to_string();
     let report = match baseline_encoder(baseline, data, rl) {
         Some(spec) => {
-            let encoder = spec.build()?;
+            let encoder = spec.build(out)?;
             let mut report = learn_and_save(&name, encoder.as_ref(), spec.clone(), data, env, rl, seed, out)?;
             if let EncoderSpec::Pca(pca) = &spec {
                 report.explained_variance = Some(pca.explained_variance_ratio.sum());
@@ -189,8 +197,16 @@ pub fn run_baseline(
 }
 
 /// Runs the RL stage on a learned encoder and writes `eval.json` and `agent.json` into `out`.
-pub fn run_learned(encoder: &LearnedEncoder, data: &Dataset, env: &EnvConfig, rl: &RlConfig, seed: u64, out: &Path) -> Result<RlReport> {
-    let spec = EncoderSpec::Checkpoint { path: std::path::absolute(&encoder.path).map_err(|e| Error::io(&encoder.path, e))? };
+pub fn run_learned(
+    encoder: &LearnedEncoder,
+    data: &Dataset,
+    env: &EnvConfig,
+    rl: &RlConfig,
+    seed: u64,
+    out: &Path,
+) -> Result<RlReport> {
+    let spec =
+        EncoderSpec::Checkpoint { path: std::path::absolute(&encoder.path).map_err(|e| Error::io(&encoder.path, e))? };
     let report = learn_and_save(&encoder.name(), encoder, spec, data, env, rl, seed, out)?;
     write_json(&out.join("eval.json"), &report)?;
     Ok(report)

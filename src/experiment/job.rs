@@ -1,0 +1,288 @@
+//! One method × one repetition of the learning-curve protocol (paper §5.1), resumable.
+//!
+//! Start with no data; each round collects one episode per task, ε-greedy around the current
+//! agent (uniformly random before the first one); every `retrain_every` rounds (and after the
+//! last) the representation is relearnt from all data so far, the policies are relearnt, and
+//! the agent is evaluated greedily — one row of results per such stage.
+//!
+//! Every finished stage is on disk before the next begins: `data-rN.npz` (all data so far),
+//! `agent-rN/` (encoder checkpoint and policies) and, written last and atomically, `state.json`
+//! naming round N. A run killed at any point resumes from the last `state.json`; since every
+//! episode, training and evaluation is seeded from (repetition, round), the resumed run's
+//! results equal an uninterrupted run's.
+
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use super::method::MethodSpec;
+use crate::config::{Config, Method};
+use crate::dataset::{Dataset, DatasetBuilder};
+use crate::encoders::learned::LearnedEncoder;
+use crate::encoders::pca::Pca;
+use crate::encoders::{EncoderInput, StateEncoder};
+use crate::env::SlotCarEnv;
+use crate::error::{Error, Result};
+use crate::policy::{EpsilonGreedy, OraclePolicy, Policy, RandomPolicy};
+use crate::report::inspect::gate_report;
+use crate::rl::stage::{evaluate_fixed, learn_and_evaluate, load_agent, write_json, EncoderSpec, SavedAgent};
+use crate::rl::{Agent, TaskPolicies};
+use crate::rollout::{derive_seed, run_episode};
+use crate::training::{meta_for, save_trained, train_encoder};
+
+/// One row of results: a method's agent after a stage.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StageRow {
+    pub method: String,
+    pub repetition: usize,
+    pub round: usize,
+    /// d: training samples (rows) so far.
+    pub samples: usize,
+    /// Mean greedy test reward per task, then over all tasks.
+    pub reward_per_task: Vec<f64>,
+    pub reward: f64,
+    pub crash_rate: f64,
+    /// MT-LRP only: gate purity against the true tasks, mean χ entropy (nats), gates used.
+    pub purity: Option<f64>,
+    pub entropy: Option<f64>,
+    pub gates_used: Option<usize>,
+    pub train_seconds: f64,
+    pub rl_seconds: f64,
+}
+
+/// `state.json`: what a job has finished.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+struct JobState {
+    round: usize,
+    finished: bool,
+    rows: Vec<StageRow>,
+}
+
+/// A method and a repetition.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Job {
+    pub method: MethodSpec,
+    pub repetition: usize,
+}
+
+impl Job {
+    pub fn dir(&self, out: &Path) -> PathBuf {
+        out.join("jobs").join(self.method.to_string()).join(format!("rep{:02}", self.repetition))
+    }
+
+    /// Seed of this repetition; shared by all methods, so that they meet the same episodes.
+    fn seed(&self, cfg: &Config) -> u64 {
+        derive_seed(cfg.experiment.seed, self.repetition as u64, 0x5EED)
+    }
+}
+
+/// The rounds after which `cfg`'s protocol relearns and evaluates.
+pub fn stage_rounds(cfg: &Config) -> Vec<usize> {
+    let (last, every) = (cfg.experiment.episodes_per_task, cfg.experiment.retrain_every.max(1));
+    (1..=last).filter(|r| r % every == 0 || *r == last).collect()
+}
+
+/// The acting agent between stages: a representation with its policies.
+struct Current {
+    encoder: Box<dyn StateEncoder>,
+    policies: TaskPolicies,
+}
+
+/// Runs (or resumes) `job`; calls `on_stage` for every stage it finishes now.
+pub fn run_job(cfg: &Config, job: Job, out: &Path, mut on_stage: impl FnMut(&StageRow)) -> Result<Vec<StageRow>> {
+    let dir = job.dir(out);
+    let state_path = dir.join("state.json");
+    let mut state = read_state(&state_path)?;
+    if state.finished {
+        return Ok(state.rows);
+    }
+    let (mut builder, mut current) = restore(&dir, state.round)?;
+    let mut env = SlotCarEnv::new(&cfg.env);
+    let tasks = env.n_tasks();
+    let seed = job.seed(cfg);
+    let stages = stage_rounds(cfg);
+    for round in state.round + 1..=cfg.experiment.episodes_per_task {
+        collect_round(cfg, &mut env, current.as_ref(), &mut builder, seed, round, tasks);
+        if !stages.contains(&round) {
+            continue;
+        }
+        let data = builder.snapshot();
+        let (row, next) = stage(cfg, job, &data, round, &dir)?;
+        data.write_npz(&dir.join(format!("data-r{round}.npz")))?;
+        state.rows.push(row.clone());
+        state.round = round;
+        state.finished = round == cfg.experiment.episodes_per_task;
+        write_json(&state_path, &state)?;
+        remove_older_than(&dir, round);
+        on_stage(&row);
+        current = next;
+    }
+    if !state.finished {
+        state.finished = true;
+        write_json(&state_path, &state)?;
+    }
+    Ok(state.rows)
+}
+
+fn read_state(path: &Path) -> Result<JobState> {
+    if !path.exists() {
+        return Ok(JobState::default());
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    serde_json::from_str(&text).map_err(|e| Error::ConfigParse { path: path.to_path_buf(), message: e.to_string() })
+}
+
+/// The data and agent of the last finished stage (none before the first).
+fn restore(dir: &Path, round: usize) -> Result<(DatasetBuilder, Option<Current>)> {
+    if round == 0 {
+        return Ok((DatasetBuilder::default(), None));
+    }
+    let data_path = dir.join(format!("data-r{round}.npz"));
+    let data = Dataset::read_npz(&data_path)?;
+    let builder = DatasetBuilder::from_dataset(&data)
+        .ok_or_else(|| Error::dataset(&data_path, "positions", "an experiment's data must keep its ground truth"))?;
+    let agent_dir = dir.join(format!("agent-r{round}"));
+    let current = if agent_dir.exists() {
+        let saved = load_agent(&agent_dir.join("agent.json"))?;
+        Some(Current { encoder: saved.encoder.build(&agent_dir)?, policies: saved.policies })
+    } else {
+        None
+    };
+    Ok((builder, current))
+}
+
+fn collect_round(
+    cfg: &Config,
+    env: &mut SlotCarEnv,
+    current: Option<&Current>,
+    builder: &mut DatasetBuilder,
+    seed: u64,
+    round: usize,
+    tasks: usize,
+) {
+    let n_actions = env.n_actions();
+    let mut explorer: Box<dyn Policy + '_> = match current {
+        Some(c) => Box::new(EpsilonGreedy {
+            inner: Agent { encoder: c.encoder.as_ref(), policies: &c.policies },
+            epsilon: cfg.collect.epsilon,
+            n_actions,
+        }),
+        None => Box::new(RandomPolicy { n_actions }),
+    };
+    for task in 0..tasks {
+        let index = ((round - 1) * tasks + task) as u64;
+        run_episode(env, explorer.as_mut(), task, seed, index, Some(builder));
+    }
+}
+
+/// Relearns the representation and the policies on `data` and evaluates them.
+fn stage(cfg: &Config, job: Job, data: &Dataset, round: usize, dir: &Path) -> Result<(StageRow, Option<Current>)> {
+    let seed = derive_seed(job.seed(cfg), round as u64, 2);
+    let agent_dir = dir.join(format!("agent-r{round}"));
+    let started = Instant::now();
+    let (spec, gates) = match job.method {
+        MethodSpec::Mtlrp(_) | MethodSpec::Lrp(_) => {
+            let (spec, gates) = train_stage(cfg, job.method, data, seed, &agent_dir)?;
+            (Some(spec), gates)
+        }
+        MethodSpec::Pca(m) => (Some(EncoderSpec::Pca(Pca::fit(data.observations.view(), m))), None),
+        MethodSpec::Raw => (Some(EncoderSpec::Raw { n_inputs: data.observation_len() }), None),
+        MethodSpec::TruePosition => (Some(EncoderSpec::TruePosition), None),
+        MethodSpec::Random | MethodSpec::Oracle => (None, None),
+    };
+    let train_seconds = started.elapsed().as_secs_f64();
+    let started = Instant::now();
+    let name = job.method.to_string();
+    let eval_seed = derive_seed(seed, 0, 3);
+    let (report, current) = match spec {
+        Some(spec) => {
+            let encoder = spec.build(&agent_dir)?;
+            let (policies, report) = learn_and_evaluate(&name, encoder.as_ref(), data, &cfg.env, &cfg.rl, eval_seed)?;
+            let saved = SavedAgent { method: name.clone(), encoder: spec, policies: policies.clone() };
+            write_json(&agent_dir.join("agent.json"), &saved)?;
+            (report, Some(Current { encoder, policies }))
+        }
+        None => {
+            let n_actions = cfg.env.velocities.len();
+            let mut policy: Box<dyn Policy> = match job.method {
+                MethodSpec::Oracle => Box::new(OraclePolicy::new(&cfg.env)),
+                _ => Box::new(RandomPolicy { n_actions }),
+            };
+            (evaluate_fixed(&name, policy.as_mut(), data, &cfg.env, &cfg.rl, eval_seed), None)
+        }
+    };
+    let e = &report.evaluation;
+    let row = StageRow {
+        method: name,
+        repetition: job.repetition,
+        round,
+        samples: data.len(),
+        reward_per_task: e.per_task.clone(),
+        reward: e.overall.mean_reward,
+        crash_rate: e.overall.crash_rate,
+        purity: gates.map(|g| g.0),
+        entropy: gates.map(|g| g.1),
+        gates_used: gates.map(|g| g.2),
+        train_seconds,
+        rl_seconds: started.elapsed().as_secs_f64(),
+    };
+    Ok((row, current))
+}
+
+/// Trains MT-LRP or LRP on all data so far into `agent_dir/encoder`; for MT-LRP also returns
+/// (purity, entropy, gates used) of its gate on the data.
+fn train_stage(
+    cfg: &Config,
+    method: MethodSpec,
+    data: &Dataset,
+    seed: u64,
+    agent_dir: &Path,
+) -> Result<(EncoderSpec, Option<(f64, f64, usize)>)> {
+    let mut cfg = cfg.clone();
+    // The protocol relearns from all data so far: no episodes are held out.
+    cfg.train.validation_fraction = 0.0;
+    let kind = match method {
+        MethodSpec::Mtlrp(tc) => {
+            cfg.loss.task_coherence = tc;
+            Method::Mtlrp
+        }
+        MethodSpec::Lrp(m) => {
+            cfg.model.lrp_state_dim = m;
+            Method::Lrp
+        }
+        _ => unreachable!("only MT-LRP and LRP train an encoder"),
+    };
+    cfg.model.method = kind;
+    let trained = train_encoder(&cfg, kind, data, seed, &mtlrp_model::ndarray_device(), &mut mtlrp_model::Silent)?;
+    let ckpt = agent_dir.join("encoder");
+    save_trained(&ckpt, &trained, &meta_for(&trained, kind, data, &cfg, seed), &cfg)?;
+    // Act with the encoder as reloaded from disk, so a resumed run acts with the same bits.
+    let gates = if kind == Method::Mtlrp {
+        let learned = LearnedEncoder::load(&ckpt, &mtlrp_model::ndarray_device())?;
+        let (_, chi) = learned.states_and_gates(EncoderInput::of_dataset(data))?;
+        let tasks = data.ground_truth.as_ref().map(|g| g.tasks.to_vec()).unwrap_or_default();
+        let m = gate_report(&chi, &tasks).metrics;
+        Some((m.purity, m.mean_entropy_nats, m.gates_used))
+    } else {
+        None
+    };
+    Ok((EncoderSpec::Checkpoint { path: PathBuf::from("encoder") }, gates))
+}
+
+/// Deletes the data and agents of stages before `round` (they are no longer needed to resume).
+fn remove_older_than(dir: &Path, round: usize) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let stage_round = name
+            .strip_prefix("data-r")
+            .and_then(|r| r.strip_suffix(".npz"))
+            .or_else(|| name.strip_prefix("agent-r"))
+            .and_then(|r| r.parse::<usize>().ok());
+        if stage_round.is_some_and(|r| r < round) {
+            let path = entry.path();
+            // Leftovers cost only disk space; failing to remove them is not an error.
+            let _ = if path.is_dir() { std::fs::remove_dir_all(&path) } else { std::fs::remove_file(&path) };
+        }
+    }
+}

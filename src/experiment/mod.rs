@@ -1,0 +1,119 @@
+//! `mtlrp experiment`: the learning-curve protocol of the paper's §5.1 for every method of a
+//! config, repeated with independent seeds, run in parallel on all cores, resumable.
+
+pub mod job;
+pub mod method;
+pub mod results;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::time::Instant;
+
+use crate::config::Config;
+use crate::error::{Error, Result};
+use crate::rl::stage::write_json;
+use job::{run_job, stage_rounds, Job, StageRow};
+use method::MethodSpec;
+use results::{final_bars, learning_curves, results_csv, summarise, Summary};
+
+/// `[experiment]` of a config.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ExperimentConfig {
+    /// Title of the figure.
+    pub title: String,
+    /// Methods to compare: mtlrp, mtlrp-none, mtlrp-consistency, mtlrp-separation, lrp-M,
+    /// pca-M, raw, true-position, random, oracle.
+    pub methods: Vec<MethodSpec>,
+    /// Independent repetitions (each its own seed).
+    pub repetitions: usize,
+    /// Rounds of one episode per task (40 in the paper: 8 000 samples with two tasks).
+    pub episodes_per_task: usize,
+    /// Rounds between relearning the representation and the policies (and evaluating).
+    pub retrain_every: usize,
+    /// Base seed of the repetitions.
+    pub seed: u64,
+    /// Worker threads (0: all cores). Results do not depend on it.
+    pub threads: usize,
+    /// `"curve"`: learning curves over d (Fig. 3, 5); `"bars"`: final rewards (Fig. 7).
+    pub figure: Figure,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Figure {
+    Curve,
+    Bars,
+}
+
+impl Default for ExperimentConfig {
+    fn default() -> Self {
+        let methods = ["mtlrp", "lrp-4", "pca-20", "raw", "true-position", "random"];
+        ExperimentConfig {
+            title: "reinforcement learning curves".into(),
+            methods: methods.iter().map(|m| m.parse().expect("valid method names")).collect(),
+            repetitions: 10,
+            episodes_per_task: 40,
+            retrain_every: 1,
+            seed: 1,
+            threads: 0,
+            figure: Figure::Curve,
+        }
+    }
+}
+
+/// What an experiment produced.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub rows: Vec<StageRow>,
+    pub summary: Summary,
+    pub seconds: f64,
+}
+
+/// Runs (or resumes) every method × repetition of `cfg` into `out`, then writes
+/// `results.csv`, `summary.json` and the figure.
+pub fn run_experiment(cfg: &Config, out: &Path) -> Result<Outcome> {
+    let started = Instant::now();
+    let e = &cfg.experiment;
+    let jobs: Vec<Job> = e
+        .methods
+        .iter()
+        .flat_map(|&method| (0..e.repetitions).map(move |repetition| Job { method, repetition }))
+        .collect();
+    let stages = stage_rounds(cfg).len();
+    let bar = ProgressBar::new((jobs.len() * stages) as u64);
+    let style =
+        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} stages {per_sec} eta {eta}").expect("template");
+    bar.set_style(style.progress_chars("=> "));
+    bar.set_message(e.title.clone());
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(e.threads)
+        .build()
+        .map_err(|err| Error::Training(format!("cannot start worker threads: {err}")))?;
+    let per_job: Vec<Result<Vec<StageRow>>> = pool.install(|| {
+        jobs.par_iter()
+            .map(|&job| {
+                let rows = run_job(cfg, job, out, |_| bar.inc(1))?;
+                let last = rows.last().map_or(f64::NAN, |r| r.reward);
+                bar.println(format!("{} rep {}: final mean reward {last:.2}", job.method, job.repetition));
+                Ok(rows)
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let mut rows = Vec::new();
+    for r in per_job {
+        rows.extend(r?);
+    }
+    let order: Vec<String> = e.methods.iter().map(|m| m.to_string()).collect();
+    let summary = summarise(&e.title, &order, &rows);
+    crate::atomic::write_text(&out.join("results.csv"), &results_csv(&rows))?;
+    write_json(&out.join("summary.json"), &summary)?;
+    match e.figure {
+        Figure::Curve => learning_curves(&out.join("learning-curves.png"), &summary)?,
+        Figure::Bars => final_bars(&out.join("final-rewards.png"), &summary)?,
+    }
+    Ok(Outcome { rows, summary, seconds: started.elapsed().as_secs_f64() })
+}

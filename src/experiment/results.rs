@@ -1,0 +1,136 @@
+//! An experiment's results: `results.csv` (one row per method × repetition × stage),
+//! `summary.json` (mean ± standard error over repetitions per method and d) and its figure.
+
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use super::job::StageRow;
+use crate::error::Result;
+use crate::report::plot::{bar_chart, line_chart, Labels, Series};
+use crate::rollout::mean_and_sem;
+
+/// Mean ± s.e. over repetitions of one method at one d.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Point {
+    pub samples: usize,
+    pub repetitions: usize,
+    pub reward: f64,
+    pub reward_sem: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub entropy: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub purity: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gates_used: Option<f64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    pub title: String,
+    /// Method → its learning curve, by increasing d.
+    pub methods: Vec<(String, Vec<Point>)>,
+}
+
+impl Summary {
+    /// The curve of `method`.
+    pub fn curve(&self, method: &str) -> Option<&[Point]> {
+        self.methods.iter().find(|(m, _)| m == method).map(|(_, c)| c.as_slice())
+    }
+
+    /// The point of `method` whose d is closest to `samples`.
+    pub fn at(&self, method: &str, samples: usize) -> Option<&Point> {
+        self.curve(method)?.iter().min_by_key(|p| p.samples.abs_diff(samples))
+    }
+}
+
+/// Aggregates rows per method (in `order`) and d.
+pub fn summarise(title: &str, order: &[String], rows: &[StageRow]) -> Summary {
+    let methods = order
+        .iter()
+        .map(|m| {
+            let mut by_d: BTreeMap<usize, Vec<&StageRow>> = BTreeMap::new();
+            rows.iter().filter(|r| &r.method == m).for_each(|r| by_d.entry(r.samples).or_default().push(r));
+            let points = by_d.into_iter().map(|(samples, rs)| point(samples, &rs)).collect();
+            (m.clone(), points)
+        })
+        .collect();
+    Summary { title: title.to_string(), methods }
+}
+
+fn point(samples: usize, rows: &[&StageRow]) -> Point {
+    let rewards: Vec<f64> = rows.iter().map(|r| r.reward).collect();
+    let (reward, reward_sem) = mean_and_sem(&rewards);
+    let mean_of = |f: &dyn Fn(&StageRow) -> Option<f64>| {
+        let v: Vec<f64> = rows.iter().filter_map(|r| f(r)).collect();
+        (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+    };
+    Point {
+        samples,
+        repetitions: rows.len(),
+        reward,
+        reward_sem,
+        entropy: mean_of(&|r| r.entropy),
+        purity: mean_of(&|r| r.purity),
+        gates_used: mean_of(&|r| r.gates_used.map(|g| g as f64)),
+    }
+}
+
+/// `results.csv`: method, repetition, round, d, reward per task, overall, crash rate, and the
+/// gate statistics of MT-LRP.
+pub fn results_csv(rows: &[StageRow]) -> String {
+    let tasks = rows.iter().map(|r| r.reward_per_task.len()).max().unwrap_or(0);
+    let mut out = String::from("method,repetition,round,samples");
+    (0..tasks).for_each(|t| write!(out, ",reward_task{t}").expect("String"));
+    out.push_str(",reward,crash_rate,purity,entropy,gates_used,train_seconds,rl_seconds\n");
+    let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.6}"));
+    for r in rows {
+        write!(out, "{},{},{},{}", r.method, r.repetition, r.round, r.samples).expect("String");
+        (0..tasks).for_each(|t| {
+            write!(out, ",{}", r.reward_per_task.get(t).map_or(String::new(), |v| format!("{v:.4}"))).expect("String")
+        });
+        writeln!(
+            out,
+            ",{:.4},{:.6},{},{},{},{:.3},{:.3}",
+            r.reward,
+            r.crash_rate,
+            opt(r.purity),
+            opt(r.entropy),
+            r.gates_used.map_or(String::new(), |g| g.to_string()),
+            r.train_seconds,
+            r.rl_seconds
+        )
+        .expect("String");
+    }
+    out
+}
+
+/// The learning curves (mean ± s.e. bands over d), like the paper's Fig. 3 and Fig. 5. The
+/// random agent is left out, as in the paper (its −85 would squash every other curve); its
+/// figures are in `results.csv` and `summary.json`.
+pub fn learning_curves(path: &Path, summary: &Summary) -> Result<()> {
+    let series: Vec<Series> = summary
+        .methods
+        .iter()
+        .filter(|(m, _)| m != "random")
+        .map(|(m, points)| Series {
+            name: m.clone(),
+            points: points.iter().map(|p| (p.samples as f64, p.reward)).collect(),
+            band: Some(points.iter().map(|p| p.reward_sem).collect()),
+        })
+        .collect();
+    let labels = Labels { title: &summary.title, x: "training samples d", y: "mean reward per test episode" };
+    line_chart(path, &labels, &series)
+}
+
+/// Bars of each method's final mean reward ± s.e., like the paper's Fig. 7.
+pub fn final_bars(path: &Path, summary: &Summary) -> Result<()> {
+    let bars: Vec<(String, f64, f64)> = summary
+        .methods
+        .iter()
+        .filter_map(|(m, points)| points.last().map(|p| (m.clone(), p.reward, p.reward_sem)))
+        .collect();
+    let labels = Labels { title: &summary.title, x: "method", y: "mean reward per test episode" };
+    bar_chart(path, &labels, &bars)
+}
