@@ -15,6 +15,7 @@ use mtlrp::encoders::EncoderInput;
 use mtlrp::policy::RandomPolicy;
 use mtlrp::report::frames::render_frames;
 use mtlrp::report::inspect::inspect;
+use mtlrp::report::reproduce::{reproduce, Scale};
 use mtlrp::rl::stage::run_learned;
 use mtlrp::rl::stage::{run_baseline, Baseline, RlReport};
 use mtlrp::training::{bench_train, evaluate_loss, meta_for, save_trained, train_encoder, write_states, EpochBar};
@@ -139,6 +140,18 @@ enum Command {
         #[arg(long)]
         repetitions: Option<usize>,
         /// Worker threads (default: the config's experiment.threads; 0 = all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Every figure of the paper (Fig. 3–7) from the embedded configs, and report.md.
+    Reproduce {
+        /// 2 repetitions of 10 episodes per task instead of the paper's 10 of 40 (minutes).
+        #[arg(long)]
+        quick: bool,
+        /// Output folder (default: artifacts/reproduce, or artifacts/reproduce-quick).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
     },
@@ -307,6 +320,14 @@ fn run(cli: Cli) -> Result<(), Error> {
                 }
             }
             println!("wrote {} ({:.1} s)", out.join("results.csv").display(), outcome.seconds);
+            Ok(())
+        }
+        Command::Reproduce { quick, out, threads } => {
+            let (scale, default) =
+                if quick { (Scale::Quick, "artifacts/reproduce-quick") } else { (Scale::Full, "artifacts/reproduce") };
+            let out = out.unwrap_or_else(|| PathBuf::from(default));
+            let report = reproduce(scale, &out, threads)?;
+            println!("wrote {}", report.display());
             Ok(())
         }
         Command::Bench { what: BenchCommand::Train { data, epochs } } => {

@@ -1,8 +1,12 @@
 //! `cargo bench -p mtlrp-model --bench phases [-- lrp]`: microseconds per training step spent
-//! gathering the batch, in forward + loss, in backward and in Adam (synthetic data, B = 100).
+//! gathering the batch, in forward + loss, in backward and in Adam (synthetic data, B = 100),
+//! for the step as `train` takes it (`loss_and_grads`: x · W outside autodiff, first-layer
+//! gradient by hand). "forward+loss" and "backward" are split by one extra loss evaluation
+//! without backward; "loss+grads" is the step's real cost.
 
-use burn::optim::{AdamConfig, GradientsParams};
+use burn::optim::AdamConfig;
 use mtlrp_model::bench::SyntheticData;
+use mtlrp_model::train::loss_and_grads;
 use mtlrp_model::*;
 use std::time::Instant;
 
@@ -17,7 +21,7 @@ fn main() {
     let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
     let loss = LossConfig::new();
     let idx: Vec<usize> = (0..8000).collect();
-    let mut t = [0.0f64; 5];
+    let mut t = [0.0f64; 4];
     let steps = 400;
     rayon::scope(|_| {
         for s in 0..steps {
@@ -25,11 +29,13 @@ fn main() {
             let t0 = Instant::now();
             let batch = Batch::gather(&tr, i, &stats, &device);
             let t1 = Instant::now();
-            let terms = loss_terms(&model, &batch, &loss);
+            // The forward pass alone, as the step computes it (its graph is dropped unused).
+            let x = batch.inputs.clone().without_autodiff();
+            let z = x.matmul(model.fused_weights().without_autodiff()).autodiff().require_grad();
+            let _ = mtlrp_model::loss::loss_terms_of(model.head(z), &model, &batch, &loss);
             let t2 = Instant::now();
-            let g = terms.total.backward();
+            let (_terms, grads) = loss_and_grads(&model, &batch, &loss);
             let t3 = Instant::now();
-            let grads = GradientsParams::from_grads(g, &model);
             model = optim.step(0.005, model, grads);
             let t4 = Instant::now();
             if s >= 50 {
@@ -41,12 +47,14 @@ fn main() {
         }
     });
     let n = (steps - 50) as f64;
+    let us = |x: f64| x / n * 1e6;
     println!(
-        "per step µs: gather {:.0}  forward+loss {:.0}  backward {:.0}  adam {:.0}  => epoch {:.4}s",
-        t[0] / n * 1e6,
-        t[1] / n * 1e6,
-        t[2] / n * 1e6,
-        t[3] / n * 1e6,
-        (t[0] + t[1] + t[2] + t[3]) / n * 80.0
+        "per step µs: gather {:.0}  forward+loss {:.0}  backward {:.0}  (loss+grads {:.0})  adam {:.0}  => epoch {:.4}s",
+        us(t[0]),
+        us(t[1]),
+        us(t[2] - t[1]),
+        us(t[2]),
+        us(t[3]),
+        (t[0] + t[2] + t[3]) / n * 80.0
     );
 }

@@ -25,6 +25,10 @@ fn main() {
     let s = Tensor::<2>::random([b, 4], Distribution::Default, &dev).require_grad();
     rayon::scope(|_| {
         time("x.sum()", &|| x.clone().sum());
+        let ones = Tensor::<2>::ones([b, 1], &dev);
+        time("(x*w)·1 .sum()", &|| (x.clone() * w.clone()).matmul(ones.clone()).sum());
+        time("(x*w).sum_dim(1).sum()", &|| (x.clone() * w.clone()).sum_dim(1).sum());
+        time("x.exp()*w .sum", &|| (x.clone().exp() * w.clone()).sum());
         time("(x*w).sum()", &|| (x.clone() * w.clone()).sum());
         time("x.exp().sum()", &|| x.clone().exp().sum());
         time("x.neg().exp().sum()", &|| x.clone().neg().exp().sum());

@@ -217,7 +217,7 @@ pub fn loss_terms(encoder: &Encoder, batch: &Batch, config: &LossConfig) -> Loss
 
 /// The loss of one minibatch from the encoder's output `out` on `batch.inputs` (the L1 term
 /// comes from `encoder`'s weights).
-pub(crate) fn loss_terms_of(out: EncoderOutput, encoder: &Encoder, batch: &Batch, config: &LossConfig) -> LossTerms {
+pub fn loss_terms_of(out: EncoderOutput, encoder: &Encoder, batch: &Batch, config: &LossConfig) -> LossTerms {
     let b = batch.len();
     let s = out.states.clone().narrow(0, 0, b);
     let s_next = out.states.narrow(0, b, b);

@@ -206,8 +206,10 @@ pub fn train(
     Ok(Trained { encoder: model, history })
 }
 
-/// The loss of one minibatch and its gradient with respect to every trainable parameter:
-/// the same numbers as `loss_terms(..).total.backward()`, up to float rounding.
+/// The loss of one minibatch and its gradient with respect to every trainable parameter,
+/// as one training step computes them: the same numbers as
+/// `GradientsParams::from_grads(loss_terms(..).total.backward(), encoder)`, up to float
+/// rounding. `encoder` must be on an autodiff device.
 ///
 /// The first layer's gradient is taken by hand. Autodiff would compute ∂L/∂W = xᵀ · ∂L/∂z
 /// for z = x · W, and burn-ndarray's matmul copies the transposed x `[N, 2B]` element by
@@ -215,7 +217,7 @@ pub fn train(
 /// step. Here z is computed outside the graph and enters it as a leaf, autodiff stops at
 /// ∂L/∂z `[2B, K]`, and (∂L/∂W)ᵀ = (∂L/∂z)ᵀ · x only transposes that small matrix while
 /// x is read in its own layout.
-pub(crate) fn loss_and_grads(model: &Encoder, batch: &Batch, loss: &LossConfig) -> (LossTerms, GradientsParams) {
+pub fn loss_and_grads(model: &Encoder, batch: &Batch, loss: &LossConfig) -> (LossTerms, GradientsParams) {
     let x = batch.inputs.clone().without_autodiff();
     let z = x.clone().matmul(model.fused_weights().without_autodiff()).autodiff().require_grad();
     let terms = loss_terms_of(model.head(z.clone()), model, batch, loss);

@@ -6,6 +6,7 @@ use burn::module::Module;
 use burn::optim::GradientsParams;
 use burn::tensor::{Tensor, TensorData};
 use common::*;
+use mtlrp_model::train::loss_and_grads;
 use mtlrp_model::{
     loss_terms, ndarray_autodiff_device, ndarray_device, Batch, EncoderConfig, GatedConfig, LossConfig, LrpConfig, Net,
     NormStats, Transitions,
@@ -192,4 +193,56 @@ fn same_seed_same_weights() {
     let x = Tensor::<2>::from_data(TensorData::new(vec![0.3f32; 20], [2, 10]), &device);
     assert_eq!(to_vec(a.forward(x.clone()).states), to_vec(b.forward(x).states));
     assert_eq!(a.num_params(), 10 * 5 + 5 + 5 * 2 * 10 + 10 + 1);
+}
+
+/// The training step takes the first layer's gradient by hand (see `loss_and_grads`): it must
+/// agree with autodiff through the whole network, for both kinds of encoder.
+#[test]
+fn the_training_step_gradient_is_the_autodiff_gradient() {
+    let _rng = RNG.lock().unwrap();
+    let device = ndarray_autodiff_device();
+    let plain = PlainBatch::random(12, 20, 11);
+    let (obs, rows) = plain.interleaved();
+    let data = Transitions {
+        observations: &obs,
+        n_inputs: 20,
+        rows: &rows,
+        actions: &plain.actions,
+        rewards: &plain.rewards,
+        episodes: &plain.episodes,
+    };
+    let stats = NormStats::fit(&obs, 20, &data.observation_rows());
+    let idx: Vec<usize> = (0..12).collect();
+    let batch = Batch::gather(&data, &idx, &stats, &device);
+    let loss = LossConfig::new();
+    for config in [
+        EncoderConfig::Gated(GatedConfig::new().with_n_inputs(20).with_n_gates(3)),
+        EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(20)),
+    ] {
+        let encoder = config.init(&stats, 2, &device);
+        let reference = loss_terms(&encoder, &batch, &loss);
+        let want = GradientsParams::from_grads(reference.total.backward(), &encoder);
+        let (terms, got) = loss_and_grads(&encoder, &batch, &loss);
+        assert_eq!(to_vec(terms.vector), to_vec(reference.vector), "{config:?}: loss terms");
+        assert_eq!(got.len(), want.len(), "{config:?}: parameters with a gradient");
+        let mut compare = |id, what: &str, got: Option<Vec<f64>>, want: Option<Vec<f64>>| {
+            let (got, want) = (got.expect(what), want.expect(what));
+            let scale = want.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            for (g, w) in got.iter().zip(&want) {
+                assert!((g - w).abs() <= 1e-5 * scale, "{config:?} {what} ({id:?}): {g} vs {w}");
+            }
+        };
+        match &encoder.net {
+            Net::Gated(net) => {
+                let (w, b, g) = (net.gate.weight.id, net.gate.bias.as_ref().unwrap().id, net.g.id);
+                compare(w, "χ weight", got.get::<2>(w).map(to_vec), want.get::<2>(w).map(to_vec));
+                compare(b, "χ bias", got.get::<1>(b).map(to_vec), want.get::<1>(b).map(to_vec));
+                compare(g, "G", got.get::<3>(g).map(to_vec), want.get::<3>(g).map(to_vec));
+            }
+            Net::Lrp(net) => {
+                let w = net.w.id;
+                compare(w, "W", got.get::<2>(w).map(to_vec), want.get::<2>(w).map(to_vec));
+            }
+        }
+    }
 }

@@ -16,7 +16,7 @@ use crate::error::{Error, Result};
 use crate::rl::stage::write_json;
 use job::{run_job, stage_rounds, Job, StageRow};
 use method::MethodSpec;
-use results::{final_bars, learning_curves, results_csv, summarise, Summary};
+use results::{final_bars, learning_curves, results_csv, summarise, timings_csv, Summary};
 
 /// `[experiment]` of a config.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -76,6 +76,7 @@ pub struct Outcome {
 /// `results.csv`, `summary.json` and the figure.
 pub fn run_experiment(cfg: &Config, out: &Path) -> Result<Outcome> {
     let started = Instant::now();
+    claim_output_folder(cfg, out)?;
     let e = &cfg.experiment;
     let jobs: Vec<Job> = e
         .methods
@@ -110,10 +111,32 @@ pub fn run_experiment(cfg: &Config, out: &Path) -> Result<Outcome> {
     let order: Vec<String> = e.methods.iter().map(|m| m.to_string()).collect();
     let summary = summarise(&e.title, &order, &rows);
     crate::atomic::write_text(&out.join("results.csv"), &results_csv(&rows))?;
+    crate::atomic::write_text(&out.join("timings.csv"), &timings_csv(&rows))?;
     write_json(&out.join("summary.json"), &summary)?;
     match e.figure {
         Figure::Curve => learning_curves(&out.join("learning-curves.png"), &summary)?,
         Figure::Bars => final_bars(&out.join("final-rewards.png"), &summary)?,
     }
     Ok(Outcome { rows, summary, seconds: started.elapsed().as_secs_f64() })
+}
+
+/// Records `cfg` in `out/experiment.json`, or checks that the folder holds a run of the same
+/// config (a resumed run must not mix results of two configs). The thread count may differ.
+fn claim_output_folder(cfg: &Config, out: &Path) -> Result<()> {
+    let path = out.join("experiment.json");
+    let mut canonical = cfg.clone();
+    canonical.experiment.threads = 0;
+    let text = serde_json::to_string_pretty(&canonical).expect("configs serialise") + "\n";
+    match std::fs::read_to_string(&path) {
+        Ok(existing) if existing == text => Ok(()),
+        Ok(_) => Err(Error::Argument {
+            arg: "--out".into(),
+            message: format!(
+                "{} holds a run of another config ({} differs); choose another output folder or delete it",
+                out.display(),
+                path.display()
+            ),
+        }),
+        Err(_) => crate::atomic::write_text(&path, &text),
+    }
 }

@@ -78,28 +78,33 @@ fn point(samples: usize, rows: &[&StageRow]) -> Point {
 }
 
 /// `results.csv`: method, repetition, round, d, reward per task, overall, crash rate, and the
-/// gate statistics of MT-LRP.
+/// gate statistics of MT-LRP. Deterministic for a config and seed (timings are elsewhere).
 pub fn results_csv(rows: &[StageRow]) -> String {
     let tasks = rows.iter().map(|r| r.reward_per_task.len()).max().unwrap_or(0);
     let mut out = String::from("method,repetition,round,samples");
     (0..tasks).for_each(|t| write!(out, ",reward_task{t}").expect("String"));
-    out.push_str(",reward,crash_rate,purity,entropy,gates_used,train_seconds,rl_seconds\n");
+    out.push_str(",reward,crash_rate,purity,entropy,gates_used\n");
     let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.6}"));
     for r in rows {
         write!(out, "{},{},{},{}", r.method, r.repetition, r.round, r.samples).expect("String");
-        (0..tasks).for_each(|t| {
-            write!(out, ",{}", r.reward_per_task.get(t).map_or(String::new(), |v| format!("{v:.4}"))).expect("String")
-        });
+        for t in 0..tasks {
+            write!(out, ",{}", r.reward_per_task.get(t).map_or(String::new(), |v| format!("{v:.4}"))).expect("String");
+        }
+        let gates = r.gates_used.map_or(String::new(), |g| g.to_string());
+        writeln!(out, ",{:.4},{:.6},{},{},{gates}", r.reward, r.crash_rate, opt(r.purity), opt(r.entropy))
+            .expect("String");
+    }
+    out
+}
+
+/// `timings.csv`: seconds spent learning the representation and the policies at each stage.
+pub fn timings_csv(rows: &[StageRow]) -> String {
+    let mut out = String::from("method,repetition,round,samples,train_seconds,rl_seconds\n");
+    for r in rows {
         writeln!(
             out,
-            ",{:.4},{:.6},{},{},{},{:.3},{:.3}",
-            r.reward,
-            r.crash_rate,
-            opt(r.purity),
-            opt(r.entropy),
-            r.gates_used.map_or(String::new(), |g| g.to_string()),
-            r.train_seconds,
-            r.rl_seconds
+            "{},{},{},{},{:.3},{:.3}",
+            r.method, r.repetition, r.round, r.samples, r.train_seconds, r.rl_seconds
         )
         .expect("String");
     }

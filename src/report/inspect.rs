@@ -25,6 +25,9 @@ pub struct GateReport {
     pub metrics: GateMetricsJson,
     /// Rows per (gate, task): `counts[gate][task]`.
     pub counts: Vec<Vec<usize>>,
+    /// R² of the best affine map from the states to the car's true position, per task, averaged
+    /// (1: the states are an affine image of where the car is on the circuit); when known.
+    pub position_r2: Option<f64>,
 }
 
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -51,7 +54,40 @@ pub fn gate_report(gates: &Array2<f32>, tasks: &[i64]) -> GateReport {
     for (g, &t) in argmax_rows(gates).into_iter().zip(tasks) {
         counts[g][t as usize] += 1;
     }
-    GateReport { n_gates, metrics, counts }
+    GateReport { n_gates, metrics, counts, position_r2: None }
+}
+
+/// Mean over tasks and over x, y of the R² of a least-squares affine fit of the true position
+/// from the states.
+pub fn position_r2(states: &Array2<f32>, positions: ndarray::ArrayView2<f32>, tasks: &[i64]) -> f64 {
+    use faer::prelude::SolveLstsq;
+    let n_tasks = tasks.iter().copied().max().map_or(0, |m| m as usize + 1);
+    let mut r2 = Vec::new();
+    for task in 0..n_tasks {
+        let rows: Vec<usize> = (0..tasks.len()).filter(|&r| tasks[r] as usize == task).collect();
+        if rows.len() <= states.ncols() + 1 {
+            continue;
+        }
+        let m = states.ncols();
+        let a =
+            faer::Mat::<f64>::from_fn(rows.len(), m + 1, |i, j| if j < m { states[[rows[i], j]] as f64 } else { 1.0 });
+        let y = faer::Mat::<f64>::from_fn(rows.len(), 2, |i, j| positions[[rows[i], j]] as f64);
+        let beta = a.qr().solve_lstsq(&y);
+        let fit = &a * &beta;
+        for j in 0..2 {
+            let mean = (0..rows.len()).map(|i| y[(i, j)]).sum::<f64>() / rows.len() as f64;
+            let total: f64 = (0..rows.len()).map(|i| (y[(i, j)] - mean).powi(2)).sum();
+            let residual: f64 = (0..rows.len()).map(|i| (y[(i, j)] - fit[(i, j)]).powi(2)).sum();
+            if total > 0.0 {
+                r2.push(1.0 - residual / total);
+            }
+        }
+    }
+    if r2.is_empty() {
+        f64::NAN
+    } else {
+        r2.iter().sum::<f64>() / r2.len() as f64
+    }
 }
 
 /// Writes `fig4-states.png`, `fig6-weights.png` and `gates.json` into `out`.
@@ -61,7 +97,9 @@ pub fn inspect(encoder: &LearnedEncoder, data: &Dataset, out: &Path) -> Result<V
             Error::dataset(Path::new("--data"), "tasks", "is needed to inspect gates against true tasks")
         })?;
     let (states, gates) = encoder.states_and_gates(EncoderInput::of_dataset(data))?;
-    let report = gate_report(&gates, &tasks);
+    let mut report = gate_report(&gates, &tasks);
+    let positions = data.ground_truth.as_ref().map(|g| g.positions.view());
+    report.position_r2 = positions.map(|p| position_r2(&states, p, &tasks));
     let gates_path = out.join("gates.json");
     crate::rl::stage::write_json(&gates_path, &report)?;
     let fig4 = out.join("fig4-states.png");

@@ -3,3 +3,4 @@
 pub mod frames;
 pub mod inspect;
 pub mod plot;
+pub mod reproduce;

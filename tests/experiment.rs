@@ -1,0 +1,107 @@
+//! The experiment protocol end to end: `reproduce --quick` makes every figure, a run killed at
+//! any point resumes to the same results, and results do not depend on the thread count.
+
+use assert_cmd::Command;
+use std::path::Path;
+use std::time::Duration;
+
+const SMALL: &str = r#"
+[experiment]
+title = "small"
+methods = ["mtlrp", "pca-20", "true-position", "random"]
+repetitions = 2
+episodes_per_task = 6
+retrain_every = 2
+"#;
+
+fn experiment(config: &Path, out: &Path, threads: usize) -> std::process::Command {
+    let mut cmd = std::process::Command::new(assert_cmd::cargo::cargo_bin("mtlrp"));
+    cmd.arg("experiment").arg("--config").arg(config).arg("--out").arg(out).arg("--threads").arg(threads.to_string());
+    cmd.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null());
+    cmd
+}
+
+fn read(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+#[test]
+fn a_killed_experiment_resumes_to_the_uninterrupted_results_and_threads_do_not_matter() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("small.toml");
+    std::fs::write(&config, SMALL).unwrap();
+    let reference = dir.path().join("reference");
+    assert!(experiment(&config, &reference, 2).status().unwrap().success());
+    let expected = read(&reference.join("results.csv"));
+    assert_eq!(expected.lines().count(), 1 + 4 * 2 * 3, "header + methods × repetitions × stages");
+
+    let single = dir.path().join("one-thread");
+    assert!(experiment(&config, &single, 1).status().unwrap().success());
+    assert_eq!(read(&single.join("results.csv")), expected, "one thread gives the same results");
+
+    let resumed = dir.path().join("resumed");
+    let mut kills = 0;
+    for delay_ms in [150, 400, 700, 1000, 1400] {
+        let mut child = experiment(&config, &resumed, 2).spawn().unwrap();
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap(); // SIGKILL
+            kills += 1;
+        }
+        child.wait().unwrap();
+    }
+    assert!(kills >= 2, "the run was killed mid-way at least twice ({kills})");
+    assert!(experiment(&config, &resumed, 2).status().unwrap().success());
+    assert_eq!(read(&resumed.join("results.csv")), expected, "resumed results equal the uninterrupted run's");
+    assert_eq!(read(&resumed.join("summary.json")), read(&reference.join("summary.json")));
+}
+
+#[test]
+fn an_output_folder_of_another_config_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("small.toml");
+    std::fs::write(&config, SMALL.replace("episodes_per_task = 6", "episodes_per_task = 2")).unwrap();
+    let out = dir.path().join("out");
+    assert!(experiment(&config, &out, 2).status().unwrap().success());
+    std::fs::write(&config, SMALL).unwrap();
+    let result = Command::cargo_bin("mtlrp")
+        .unwrap()
+        .args(["experiment", "--config"])
+        .arg(&config)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(result.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&result.stderr).contains("another config"));
+}
+
+#[test]
+fn reproduce_quick_writes_every_figure_and_sane_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("quick");
+    let run = Command::cargo_bin("mtlrp").unwrap().args(["reproduce", "--quick", "--out"]).arg(&out).output().unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    for figure in [
+        "fig3-static/learning-curves.png",
+        "fig3-dynamic/learning-curves.png",
+        "fig5-three-cars/learning-curves.png",
+        "fig7-task-coherence/final-rewards.png",
+        "inspect-mtlrp/fig4-states.png",
+        "inspect-mtlrp/fig6-weights.png",
+        "inspect-lrp-4/fig6-weights.png",
+    ] {
+        let img = image::open(out.join(figure)).unwrap_or_else(|e| panic!("{figure}: {e}"));
+        assert!(img.width() >= 200 && img.height() >= 200, "{figure}");
+    }
+    let report = read(&out.join("report.md"));
+    assert!(report.contains("| claim (paper) |") && report.contains("fig3-static/learning-curves.png"));
+    let summary: serde_json::Value = serde_json::from_str(&read(&out.join("fig3-static/summary.json"))).unwrap();
+    let final_reward = |method: &str| {
+        let methods = summary["methods"].as_array().unwrap();
+        let curve = methods.iter().find(|m| m[0] == method).unwrap()[1].as_array().unwrap();
+        curve.last().unwrap()["reward"].as_f64().unwrap()
+    };
+    assert!(final_reward("true-position") > final_reward("random") + 50.0);
+    assert!(final_reward("true-position") > 5.0, "the upper baseline beats every constant velocity but the best");
+}
