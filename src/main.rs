@@ -183,8 +183,9 @@ enum BenchCommand {
     },
     /// Seconds to learn a policy from 8 000 random transitions for M = 2, 20 and 768.
     Rl {
-        #[arg(long, default_value = "configs/two-cars-static.toml")]
-        config: PathBuf,
+        /// Scenario and [rl] settings (default: the built-in two-car static scenario).
+        #[arg(long)]
+        config: Option<PathBuf>,
         /// Repetitions per size (the median is reported).
         #[arg(long, default_value_t = 5)]
         repeats: usize,
@@ -336,7 +337,10 @@ fn run(cli: Cli) -> Result<(), Error> {
             Ok(())
         }
         Command::Bench { what: BenchCommand::Rl { config, repeats } } => {
-            let cfg = Config::load(&config)?;
+            let cfg = match config {
+                Some(path) => Config::load(&path)?,
+                None => Config::default(),
+            };
             let result = mtlrp::rl::bench::bench_rl(&cfg, repeats.max(1));
             println!("{}", serde_json::to_string_pretty(&result).expect("bench serialises"));
             Ok(())
