@@ -328,34 +328,44 @@ impl DatasetBuilder {
         self.actions.is_empty()
     }
 
-    /// A builder that continues `d` (which must carry ground truth, as collected data do).
-    pub fn from_dataset(d: &Dataset) -> Option<Self> {
-        let gt = d.ground_truth.as_ref()?;
-        Some(DatasetBuilder {
-            width: d.observation_len(),
-            observations: d.observations.iter().copied().collect(),
-            actions: d.actions.to_vec(),
-            rewards: d.rewards.to_vec(),
-            episode_starts: d.episode_starts.to_vec(),
-            positions: gt.positions.iter().copied().collect(),
-            tasks: gt.tasks.to_vec(),
-            progress: gt.progress.as_ref()?.to_vec(),
-        })
+    /// Appends the rows of `d`, which must carry ground truth (as collected data do); returns
+    /// whether it did.
+    pub fn append(&mut self, d: &Dataset) -> bool {
+        let Some(gt) = d.ground_truth.as_ref() else { return false };
+        let Some(progress) = gt.progress.as_ref() else { return false };
+        if !self.is_empty() && d.observation_len() != self.width {
+            return false;
+        }
+        self.width = d.observation_len();
+        self.observations.extend(d.observations.iter());
+        self.actions.extend(d.actions.iter());
+        self.rewards.extend(d.rewards.iter());
+        self.episode_starts.extend(d.episode_starts.iter());
+        self.positions.extend(gt.positions.iter());
+        self.tasks.extend(gt.tasks.iter());
+        self.progress.extend(progress.iter());
+        true
     }
 
-    /// The rows so far as a dataset, leaving the builder as it is.
-    pub fn snapshot(&self) -> Dataset {
+    /// Rows `from..` as a dataset, leaving the builder as it is.
+    pub fn snapshot_from(&self, from: usize) -> Dataset {
+        let w = self.width;
         DatasetBuilder {
-            width: self.width,
-            observations: self.observations.clone(),
-            actions: self.actions.clone(),
-            rewards: self.rewards.clone(),
-            episode_starts: self.episode_starts.clone(),
-            positions: self.positions.clone(),
-            tasks: self.tasks.clone(),
-            progress: self.progress.clone(),
+            width: w,
+            observations: self.observations[from * w..].to_vec(),
+            actions: self.actions[from..].to_vec(),
+            rewards: self.rewards[from..].to_vec(),
+            episode_starts: self.episode_starts[from..].to_vec(),
+            positions: self.positions[from * 2..].to_vec(),
+            tasks: self.tasks[from..].to_vec(),
+            progress: self.progress[from..].to_vec(),
         }
         .finish()
+    }
+
+    /// All rows so far as a dataset, leaving the builder as it is.
+    pub fn snapshot(&self) -> Dataset {
+        self.snapshot_from(0)
     }
 
     pub fn finish(self) -> Dataset {

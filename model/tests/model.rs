@@ -225,7 +225,7 @@ fn the_training_step_gradient_is_the_autodiff_gradient() {
         let (terms, got) = loss_and_grads(&encoder, &batch, &loss);
         assert_eq!(to_vec(terms.vector), to_vec(reference.vector), "{config:?}: loss terms");
         assert_eq!(got.len(), want.len(), "{config:?}: parameters with a gradient");
-        let mut compare = |id, what: &str, got: Option<Vec<f64>>, want: Option<Vec<f64>>| {
+        let compare = |id, what: &str, got: Option<Vec<f64>>, want: Option<Vec<f64>>| {
             let (got, want) = (got.expect(what), want.expect(what));
             let scale = want.iter().fold(0.0f64, |m, x| m.max(x.abs()));
             for (g, w) in got.iter().zip(&want) {

@@ -5,9 +5,9 @@
 //! last) the representation is relearnt from all data so far, the policies are relearnt, and
 //! the agent is evaluated greedily — one row of results per such stage.
 //!
-//! Every finished stage is on disk before the next begins: `data-rN.npz` (all data so far),
-//! `agent-rN/` (encoder checkpoint and policies) and, written last and atomically, `state.json`
-//! naming round N. A run killed at any point resumes from the last `state.json`; since every
+//! Every finished stage is on disk before the next begins: `data-rN.npz` (the rows collected
+//! since the previous stage), `agent-rN/` (encoder checkpoint and policies) and, written last
+//! and atomically, `state.json` naming round N. A run killed at any point resumes from the last `state.json`; since every
 //! episode, training and evaluation is seeded from (repetition, round), the resumed run's
 //! results equal an uninterrupted run's.
 
@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use super::method::MethodSpec;
+use crate::checkpoint;
 use crate::config::{Config, Method};
 use crate::dataset::{Dataset, DatasetBuilder};
 use crate::encoders::learned::LearnedEncoder;
@@ -28,7 +29,7 @@ use crate::report::inspect::gate_report;
 use crate::rl::stage::{evaluate_fixed, learn_and_evaluate, load_agent, write_json, EncoderSpec, SavedAgent};
 use crate::rl::{Agent, TaskPolicies};
 use crate::rollout::{derive_seed, run_episode};
-use crate::training::{meta_for, save_trained, train_encoder};
+use crate::training::{meta_for, train_encoder};
 
 /// One row of results: a method's agent after a stage.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -96,7 +97,7 @@ pub fn run_job(cfg: &Config, job: Job, out: &Path, mut on_stage: impl FnMut(&Sta
     if state.finished {
         return Ok(state.rows);
     }
-    let (mut builder, mut current) = restore(&dir, state.round)?;
+    let (mut builder, mut current) = restore(&dir, &state)?;
     let mut env = SlotCarEnv::new(&cfg.env);
     let tasks = env.n_tasks();
     let seed = job.seed(cfg);
@@ -108,7 +109,8 @@ pub fn run_job(cfg: &Config, job: Job, out: &Path, mut on_stage: impl FnMut(&Sta
         }
         let data = builder.snapshot();
         let (row, next) = stage(cfg, job, &data, round, &dir)?;
-        data.write_npz(&dir.join(format!("data-r{round}.npz")))?;
+        let since_last_stage = state.rows.last().map_or(0, |r| r.samples);
+        builder.snapshot_from(since_last_stage).write_npz(&dir.join(format!("data-r{round}.npz")))?;
         state.rows.push(row.clone());
         state.round = round;
         state.finished = round == cfg.experiment.episodes_per_task;
@@ -124,6 +126,12 @@ pub fn run_job(cfg: &Config, job: Job, out: &Path, mut on_stage: impl FnMut(&Sta
     Ok(state.rows)
 }
 
+/// All data a job has collected up to its last finished stage.
+pub fn collected_data(job_dir: &Path) -> Result<Dataset> {
+    let state = read_state(&job_dir.join("state.json"))?;
+    Ok(restore_data(job_dir, &state)?.snapshot())
+}
+
 fn read_state(path: &Path) -> Result<JobState> {
     if !path.exists() {
         return Ok(JobState::default());
@@ -132,15 +140,10 @@ fn read_state(path: &Path) -> Result<JobState> {
     serde_json::from_str(&text).map_err(|e| Error::ConfigParse { path: path.to_path_buf(), message: e.to_string() })
 }
 
-/// The data and agent of the last finished stage (none before the first).
-fn restore(dir: &Path, round: usize) -> Result<(DatasetBuilder, Option<Current>)> {
-    if round == 0 {
-        return Ok((DatasetBuilder::default(), None));
-    }
-    let data_path = dir.join(format!("data-r{round}.npz"));
-    let data = Dataset::read_npz(&data_path)?;
-    let builder = DatasetBuilder::from_dataset(&data)
-        .ok_or_else(|| Error::dataset(&data_path, "positions", "an experiment's data must keep its ground truth"))?;
+/// The data of every finished stage and the agent of the last one (none before the first).
+fn restore(dir: &Path, state: &JobState) -> Result<(DatasetBuilder, Option<Current>)> {
+    let builder = restore_data(dir, state)?;
+    let Some(round) = state.rows.last().map(|r| r.round) else { return Ok((builder, None)) };
     let agent_dir = dir.join(format!("agent-r{round}"));
     let current = if agent_dir.exists() {
         let saved = load_agent(&agent_dir.join("agent.json"))?;
@@ -149,6 +152,18 @@ fn restore(dir: &Path, round: usize) -> Result<(DatasetBuilder, Option<Current>)
         None
     };
     Ok((builder, current))
+}
+
+/// The rows of every finished stage, in order.
+fn restore_data(dir: &Path, state: &JobState) -> Result<DatasetBuilder> {
+    let mut builder = DatasetBuilder::default();
+    for stage_round in state.rows.iter().map(|r| r.round) {
+        let data_path = dir.join(format!("data-r{stage_round}.npz"));
+        if !builder.append(&Dataset::read_npz(&data_path)?) {
+            return Err(Error::dataset(&data_path, "positions", "an experiment's data must keep its ground truth"));
+        }
+    }
+    Ok(builder)
 }
 
 fn collect_round(
@@ -255,7 +270,7 @@ fn train_stage(
     cfg.model.method = kind;
     let trained = train_encoder(&cfg, kind, data, seed, &mtlrp_model::ndarray_device(), &mut mtlrp_model::Silent)?;
     let ckpt = agent_dir.join("encoder");
-    save_trained(&ckpt, &trained, &meta_for(&trained, kind, data, &cfg, seed), &cfg)?;
+    checkpoint::save(&ckpt, &trained.encoder, &meta_for(&trained, kind, data, &cfg, seed), &cfg)?;
     // Act with the encoder as reloaded from disk, so a resumed run acts with the same bits.
     let gates = if kind == Method::Mtlrp {
         let learned = LearnedEncoder::load(&ckpt, &mtlrp_model::ndarray_device())?;
@@ -269,16 +284,12 @@ fn train_stage(
     Ok((EncoderSpec::Checkpoint { path: PathBuf::from("encoder") }, gates))
 }
 
-/// Deletes the data and agents of stages before `round` (they are no longer needed to resume).
+/// Deletes the agents of stages before `round` (they are no longer needed to resume).
 fn remove_older_than(dir: &Path, round: usize) {
     let Ok(entries) = std::fs::read_dir(dir) else { return };
     for entry in entries.flatten() {
         let name = entry.file_name().to_string_lossy().into_owned();
-        let stage_round = name
-            .strip_prefix("data-r")
-            .and_then(|r| r.strip_suffix(".npz"))
-            .or_else(|| name.strip_prefix("agent-r"))
-            .and_then(|r| r.parse::<usize>().ok());
+        let stage_round = name.strip_prefix("agent-r").and_then(|r| r.parse::<usize>().ok());
         if stage_round.is_some_and(|r| r < round) {
             let path = entry.path();
             // Leftovers cost only disk space; failing to remove them is not an error.

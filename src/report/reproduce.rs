@@ -8,9 +8,9 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::config::Config;
-use crate::dataset::Dataset;
 use crate::encoders::learned::LearnedEncoder;
 use crate::error::Result;
+use crate::experiment::job::collected_data;
 use crate::experiment::results::{Point, Summary};
 use crate::experiment::{run_experiment, Figure, Outcome};
 use crate::report::inspect::inspect;
@@ -74,7 +74,7 @@ fn inspect_encoders(out: &Path, cfg: &Config) -> Result<Vec<(String, PathBuf)>> 
         let job = out.join("fig3-static/jobs").join(method).join("rep00");
         let encoder =
             LearnedEncoder::load(&job.join(format!("agent-r{last}/encoder")), &mtlrp_model::ndarray_device())?;
-        let data = Dataset::read_npz(&job.join(format!("data-r{last}.npz")))?;
+        let data = collected_data(&job)?;
         let dir = out.join(format!("inspect-{method}"));
         for path in inspect(&encoder, &data, &dir)? {
             figures.push((method.to_string(), path));
