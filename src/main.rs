@@ -14,6 +14,7 @@ use mtlrp::encoders::learned::LearnedEncoder;
 use mtlrp::encoders::EncoderInput;
 use mtlrp::policy::RandomPolicy;
 use mtlrp::report::frames::render_frames;
+use mtlrp::experiment::sweep::{merge_sweep, run_sweep, Shard, Sweep};
 use mtlrp::report::inspect::inspect;
 use mtlrp::report::reproduce::{reproduce, Scale};
 use mtlrp::rl::stage::run_learned;
@@ -142,6 +143,21 @@ enum Command {
         /// Worker threads (default: the config's experiment.threads; 0 = all cores).
         #[arg(long)]
         threads: Option<usize>,
+    },
+    /// Run a grid of config overrides (a sweep file), or merge the finished points of one.
+    Sweep {
+        /// Sweep file (TOML: base, [set], [grid]); not needed with --merge.
+        #[arg(long, required_unless_present = "merge")]
+        config: Option<PathBuf>,
+        /// Output folder of the sweep.
+        #[arg(long, required_unless_present = "merge")]
+        out: Option<PathBuf>,
+        /// Run only the points whose index ≡ K mod N (for cluster job arrays).
+        #[arg(long, value_name = "K/N")]
+        shard: Option<Shard>,
+        /// Gather the finished points of the sweep in DIR into sweep.csv and a PNG per key.
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "out", "shard"])]
+        merge: Option<PathBuf>,
     },
     /// Every figure of the paper (Fig. 3–7) from the embedded configs, and report.md.
     Reproduce {
@@ -321,6 +337,19 @@ fn run(cli: Cli) -> Result<(), Error> {
                 }
             }
             println!("wrote {} ({:.1} s)", out.join("results.csv").display(), outcome.seconds);
+            Ok(())
+        }
+        Command::Sweep { config, out, shard, merge } => {
+            if let Some(dir) = merge {
+                let (written, points) = merge_sweep(&dir)?;
+                println!("merged {points} finished points");
+                written.iter().for_each(|p| println!("wrote {}", p.display()));
+                return Ok(());
+            }
+            let (config, out) = (config.expect("clap requires --config"), out.expect("clap requires --out"));
+            let sweep = Sweep::load(&config)?;
+            let done = run_sweep(&sweep, &out, shard)?;
+            println!("{} of {} points finished in {}", done.len(), sweep.points.len(), out.display());
             Ok(())
         }
         Command::Reproduce { quick, out, threads } => {

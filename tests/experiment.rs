@@ -105,3 +105,27 @@ fn reproduce_quick_writes_every_figure_and_sane_results() {
     assert!(final_reward("true-position") > final_reward("random") + 50.0);
     assert!(final_reward("true-position") > 5.0, "the upper baseline beats every constant velocity but the best");
 }
+
+#[test]
+fn a_sweep_split_over_two_shards_merges_into_one_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/fig7-task-coherence.toml");
+    let sweep = dir.path().join("sweep.toml");
+    let text = format!(
+        "base = {base:?}\n[set]\n\"experiment.methods\" = [\"mtlrp\"]\n\"experiment.repetitions\" = 1\n\"experiment.episodes_per_task\" = 3\n\"experiment.retrain_every\" = 3\n[grid]\n\"model.gates\" = [2, 3, 4]\n"
+    );
+    std::fs::write(&sweep, text).unwrap();
+    let out = dir.path().join("out");
+    for shard in ["0/2", "1/2"] {
+        Command::cargo_bin("mtlrp").unwrap().args(["sweep", "--config"]).arg(&sweep).arg("--out").arg(&out).args(["--shard", shard]).assert().success();
+    }
+    let points: Vec<String> = std::fs::read_dir(out.join("points")).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert_eq!(points.len(), 3, "{points:?}");
+    let config = read(&out.join("points/p001_model.gates=3/config.toml"));
+    assert!(config.contains("gates = 3"), "the resolved config is saved beside its results:\n{config}");
+    Command::cargo_bin("mtlrp").unwrap().args(["sweep", "--merge"]).arg(&out).assert().success();
+    let csv = read(&out.join("sweep.csv"));
+    assert_eq!(csv.lines().count(), 1 + 3, "{csv}");
+    assert!(csv.lines().nth(2).unwrap().starts_with("p001_model.gates=3,3,mtlrp,600,1,"), "{csv}");
+    assert!(out.join("sweep-model_gates.png").exists());
+}

@@ -4,6 +4,7 @@
 pub mod job;
 pub mod method;
 pub mod results;
+pub mod sweep;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;

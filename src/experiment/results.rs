@@ -1,7 +1,7 @@
 //! An experiment's results: `results.csv` (one row per method × repetition × stage),
 //! `summary.json` (mean ± standard error over repetitions per method and d) and its figure.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -12,7 +12,7 @@ use crate::report::plot::{bar_chart, line_chart, Labels, Series};
 use crate::rollout::mean_and_sem;
 
 /// Mean ± s.e. over repetitions of one method at one d.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Point {
     pub samples: usize,
     pub repetitions: usize,
@@ -26,7 +26,7 @@ pub struct Point {
     pub gates_used: Option<f64>,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Summary {
     pub title: String,
     /// Method → its learning curve, by increasing d.

@@ -1,0 +1,285 @@
+//! `mtlrp sweep`: a grid of config overrides over a base config, each point an experiment.
+//!
+//! A sweep file names a base config (relative to the sweep file) and a grid over dotted keys:
+//!
+//! ```toml
+//! base = "../fig3-static.toml"
+//! [set]                          # applied to every point
+//! "experiment.repetitions" = 3
+//! [grid]                         # every combination is a point
+//! "model.gates" = [2, 3, 5, 8]
+//! "train.lr" = [0.001, 0.005]
+//! ```
+//!
+//! Points are numbered in a fixed order (the grid keys sorted, the last varying fastest) and
+//! named after their values, so that `--shard K/N` (points whose index ≡ K mod N) splits a sweep
+//! over machines with no coordination. Each point runs in `DIR/points/NAME/` with its resolved
+//! config saved there as `config.toml`; a rerun skips finished points (and resumes unfinished
+//! ones). `--merge` gathers every finished point into `sweep.csv` and a PNG per swept key.
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use super::results::Summary;
+use super::run_experiment;
+use crate::config::Config;
+use crate::error::{Error, Result};
+use crate::report::plot::{line_chart, Labels, Series};
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SweepFile {
+    base: PathBuf,
+    #[serde(default)]
+    set: BTreeMap<String, toml::Value>,
+    grid: BTreeMap<String, Vec<toml::Value>>,
+}
+
+/// One grid point: its index, name, the values of the swept keys, and its config.
+#[derive(Debug, Clone)]
+pub struct Point {
+    pub index: usize,
+    pub name: String,
+    pub values: Vec<(String, toml::Value)>,
+    pub config: Config,
+    pub toml: String,
+}
+
+/// A parsed sweep.
+#[derive(Debug, Clone)]
+pub struct Sweep {
+    pub keys: Vec<String>,
+    pub points: Vec<Point>,
+}
+
+/// `K/N`: run the points whose index ≡ K (mod N).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let parsed = s.split_once('/').and_then(|(k, n)| Some((k.trim().parse().ok()?, n.trim().parse().ok()?)));
+        match parsed {
+            Some((index, count)) if count >= 1 && index < count => Ok(Shard { index, count }),
+            _ => Err(format!("expected K/N with 0 ≤ K < N (e.g. 0/4), found {s:?}")),
+        }
+    }
+}
+
+fn sweep_error(path: &Path, message: impl Into<String>) -> Error {
+    Error::ConfigParse { path: path.to_path_buf(), message: message.into() }
+}
+
+impl Sweep {
+    pub fn load(path: &Path) -> Result<Sweep> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let file: SweepFile = toml::from_str(&text).map_err(|e| sweep_error(path, e.to_string()))?;
+        let base_path = path.parent().unwrap_or(Path::new(".")).join(&file.base);
+        let base_text = std::fs::read_to_string(&base_path).map_err(|e| Error::io(&base_path, e))?;
+        let mut base: toml::Table = toml::from_str(&base_text).map_err(|e| sweep_error(&base_path, e.to_string()))?;
+        for (key, value) in &file.set {
+            set_dotted(&mut base, key, value.clone()).map_err(|m| sweep_error(path, format!("set.\"{key}\": {m}")))?;
+        }
+        if let Some((key, _)) = file.grid.iter().find(|(_, v)| v.is_empty()) {
+            return Err(sweep_error(path, format!("grid.\"{key}\" has no values")));
+        }
+        let keys: Vec<String> = file.grid.keys().cloned().collect();
+        let total: usize = file.grid.values().map(Vec::len).product();
+        let mut points = Vec::with_capacity(total);
+        for index in 0..total {
+            let values = combination(&file.grid, index);
+            let mut table = base.clone();
+            for (key, value) in &values {
+                set_dotted(&mut table, key, value.clone()).map_err(|m| sweep_error(path, format!("grid.\"{key}\": {m}")))?;
+            }
+            let toml = toml::to_string(&table).expect("a TOML table serialises");
+            let name = point_name(index, &values);
+            let source = PathBuf::from(format!("{} (point {name})", path.display()));
+            let config = Config::parse(&toml, &source)?;
+            points.push(Point { index, name, values, config, toml });
+        }
+        Ok(Sweep { keys, points })
+    }
+}
+
+/// The `index`-th combination of the grid, the last key varying fastest.
+fn combination(grid: &BTreeMap<String, Vec<toml::Value>>, mut index: usize) -> Vec<(String, toml::Value)> {
+    let mut values: Vec<(String, toml::Value)> = Vec::with_capacity(grid.len());
+    for (key, options) in grid.iter().rev() {
+        values.push((key.clone(), options[index % options.len()].clone()));
+        index /= options.len();
+    }
+    values.reverse();
+    values
+}
+
+fn point_name(index: usize, values: &[(String, toml::Value)]) -> String {
+    let mut name = format!("p{index:03}");
+    for (key, value) in values {
+        let v = match value {
+            toml::Value::String(s) => s.clone(),
+            other => other.to_string(),
+        };
+        write!(name, "_{key}={v}").expect("String");
+    }
+    name.chars().map(|c| if c.is_ascii_alphanumeric() || "._=-".contains(c) { c } else { '-' }).collect()
+}
+
+/// Sets `a.b.c = value` in `table`, creating sections as needed.
+fn set_dotted(table: &mut toml::Table, key: &str, value: toml::Value) -> std::result::Result<(), String> {
+    let parts: Vec<&str> = key.split('.').collect();
+    let (last, sections) = parts.split_last().ok_or("empty key")?;
+    let mut current = table;
+    for section in sections {
+        let entry = current.entry(section.to_string()).or_insert_with(|| toml::Value::Table(Default::default()));
+        current = entry.as_table_mut().ok_or_else(|| format!("`{section}` is not a section"))?;
+    }
+    current.insert(last.to_string(), value);
+    Ok(())
+}
+
+/// Runs the points of `shard` (all by default) into `out/points/`.
+pub fn run_sweep(sweep: &Sweep, out: &Path, shard: Option<Shard>) -> Result<Vec<PathBuf>> {
+    let shard = shard.unwrap_or(Shard { index: 0, count: 1 });
+    let index = serde_json::to_string_pretty(&sweep.index()).expect("serialises") + "\n";
+    crate::atomic::write_text(&out.join("sweep-points.json"), &index)?;
+    let mut done = Vec::new();
+    for point in sweep.points.iter().filter(|p| p.index % shard.count == shard.index) {
+        let dir = out.join("points").join(&point.name);
+        if dir.join("summary.json").exists() {
+            eprintln!("{}: finished, skipped", point.name);
+            done.push(dir);
+            continue;
+        }
+        eprintln!("{}", point.name);
+        crate::atomic::write_text(&dir.join("config.toml"), &point.toml)?;
+        run_experiment(&point.config, &dir)?;
+        done.push(dir);
+    }
+    Ok(done)
+}
+
+/// `DIR/sweep-points.json`: the keys and points of the sweep run in DIR (the same for every
+/// shard), so that `--merge DIR` needs nothing else.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SweepIndex {
+    pub keys: Vec<String>,
+    pub points: Vec<PointIndex>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PointIndex {
+    pub index: usize,
+    pub name: String,
+    pub values: Vec<(String, toml::Value)>,
+}
+
+impl Sweep {
+    pub fn index(&self) -> SweepIndex {
+        let points = self
+            .points
+            .iter()
+            .map(|p| PointIndex { index: p.index, name: p.name.clone(), values: p.values.clone() })
+            .collect();
+        SweepIndex { keys: self.keys.clone(), points }
+    }
+}
+
+pub fn read_index(out: &Path) -> Result<SweepIndex> {
+    let path = out.join("sweep-points.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+    serde_json::from_str(&text).map_err(|e| sweep_error(&path, e.to_string()))
+}
+
+/// Gathers every finished point of the sweep in `out` into `sweep.csv` and one PNG per swept
+/// key; returns the paths written and the number of finished points.
+pub fn merge_sweep(out: &Path) -> Result<(Vec<PathBuf>, usize)> {
+    let sweep = read_index(out)?;
+    let mut csv = String::from("point");
+    sweep.keys.iter().for_each(|k| write!(csv, ",{k}").expect("String"));
+    csv.push_str(",method,samples,repetitions,reward,reward_sem,entropy,gates_used\n");
+    let mut finished: Vec<(&PointIndex, Summary)> = Vec::new();
+    for point in &sweep.points {
+        let path = out.join("points").join(&point.name).join("summary.json");
+        let Ok(text) = std::fs::read_to_string(&path) else { continue };
+        let summary: Summary = serde_json::from_str(&text).map_err(|e| sweep_error(&path, e.to_string()))?;
+        for (method, curve) in &summary.methods {
+            let Some(p) = curve.last() else { continue };
+            write!(csv, "{}", point.name).expect("String");
+            point.values.iter().for_each(|(_, v)| write!(csv, ",{v}").expect("String"));
+            let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.6}"));
+            writeln!(csv, ",{method},{},{},{:.4},{:.4},{},{}", p.samples, p.repetitions, p.reward, p.reward_sem, opt(p.entropy), opt(p.gates_used))
+                .expect("String");
+        }
+        finished.push((point, summary));
+    }
+    let mut written = vec![out.join("sweep.csv")];
+    crate::atomic::write_text(&written[0], &csv)?;
+    for (k, key) in sweep.keys.iter().enumerate() {
+        let path = out.join(format!("sweep-{}.png", key.replace('.', "_")));
+        key_figure(&path, key, k, &finished)?;
+        written.push(path);
+    }
+    Ok((written, finished.len()))
+}
+
+/// Final reward against the values of one swept key (points with the same value averaged),
+/// one line per method. Non-numeric values are placed at their index.
+fn key_figure(path: &Path, key: &str, k: usize, finished: &[(&PointIndex, Summary)]) -> Result<()> {
+    let mut values: Vec<toml::Value> = Vec::new();
+    for (p, _) in finished {
+        if !values.contains(&p.values[k].1) {
+            values.push(p.values[k].1.clone());
+        }
+    }
+    let x_of = |v: &toml::Value| v.as_float().or(v.as_integer().map(|i| i as f64)).unwrap_or_else(|| values.iter().position(|u| u == v).unwrap_or(0) as f64);
+    let methods: Vec<String> = finished.first().map(|(_, s)| s.methods.iter().map(|(m, _)| m.clone()).collect()).unwrap_or_default();
+    let series: Vec<Series> = methods
+        .iter()
+        .map(|m| {
+            let mut points: Vec<(f64, f64)> = values
+                .iter()
+                .filter_map(|v| {
+                    let rewards: Vec<f64> = finished
+                        .iter()
+                        .filter(|(p, _)| &p.values[k].1 == v)
+                        .filter_map(|(_, s)| s.curve(m).and_then(|c| c.last()).map(|p| p.reward))
+                        .collect();
+                    (!rewards.is_empty()).then(|| (x_of(v), rewards.iter().sum::<f64>() / rewards.len() as f64))
+                })
+                .collect();
+            points.sort_by(|a, b| a.0.total_cmp(&b.0));
+            Series { name: m.clone(), points, band: None }
+        })
+        .collect();
+    line_chart(path, &Labels { title: &format!("sweep over {key}"), x: key, y: "final mean reward per test episode" }, &series)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn combinations_enumerate_the_grid_last_key_fastest() {
+        let mut grid = BTreeMap::new();
+        grid.insert("a".to_string(), vec![toml::Value::Integer(1), toml::Value::Integer(2)]);
+        grid.insert("b".to_string(), vec![toml::Value::from("x"), toml::Value::from("y"), toml::Value::from("z")]);
+        let names: Vec<String> = (0..6).map(|i| point_name(i, &combination(&grid, i))).collect();
+        assert_eq!(names[0], "p000_a=1_b=x");
+        assert_eq!(names[1], "p001_a=1_b=y");
+        assert_eq!(names[5], "p005_a=2_b=z");
+    }
+
+    #[test]
+    fn shards_parse() {
+        assert_eq!("1/4".parse::<Shard>().unwrap(), Shard { index: 1, count: 4 });
+        assert!("4/4".parse::<Shard>().is_err());
+        assert!("x".parse::<Shard>().is_err());
+    }
+}
