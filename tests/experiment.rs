@@ -117,9 +117,20 @@ fn a_sweep_split_over_two_shards_merges_into_one_table() {
     std::fs::write(&sweep, text).unwrap();
     let out = dir.path().join("out");
     for shard in ["0/2", "1/2"] {
-        Command::cargo_bin("mtlrp").unwrap().args(["sweep", "--config"]).arg(&sweep).arg("--out").arg(&out).args(["--shard", shard]).assert().success();
+        Command::cargo_bin("mtlrp")
+            .unwrap()
+            .args(["sweep", "--config"])
+            .arg(&sweep)
+            .arg("--out")
+            .arg(&out)
+            .args(["--shard", shard])
+            .assert()
+            .success();
     }
-    let points: Vec<String> = std::fs::read_dir(out.join("points")).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let points: Vec<String> = std::fs::read_dir(out.join("points"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
     assert_eq!(points.len(), 3, "{points:?}");
     let config = read(&out.join("points/p001_model.gates=3/config.toml"));
     assert!(config.contains("gates = 3"), "the resolved config is saved beside its results:\n{config}");

@@ -96,7 +96,8 @@ impl Sweep {
             let values = combination(&file.grid, index);
             let mut table = base.clone();
             for (key, value) in &values {
-                set_dotted(&mut table, key, value.clone()).map_err(|m| sweep_error(path, format!("grid.\"{key}\": {m}")))?;
+                set_dotted(&mut table, key, value.clone())
+                    .map_err(|m| sweep_error(path, format!("grid.\"{key}\": {m}")))?;
             }
             let toml = toml::to_string(&table).expect("a TOML table serialises");
             let name = point_name(index, &values);
@@ -214,8 +215,17 @@ pub fn merge_sweep(out: &Path) -> Result<(Vec<PathBuf>, usize)> {
             write!(csv, "{}", point.name).expect("String");
             point.values.iter().for_each(|(_, v)| write!(csv, ",{v}").expect("String"));
             let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.6}"));
-            writeln!(csv, ",{method},{},{},{:.4},{:.4},{},{}", p.samples, p.repetitions, p.reward, p.reward_sem, opt(p.entropy), opt(p.gates_used))
-                .expect("String");
+            writeln!(
+                csv,
+                ",{method},{},{},{:.4},{:.4},{},{}",
+                p.samples,
+                p.repetitions,
+                p.reward,
+                p.reward_sem,
+                opt(p.entropy),
+                opt(p.gates_used)
+            )
+            .expect("String");
         }
         finished.push((point, summary));
     }
@@ -238,8 +248,13 @@ fn key_figure(path: &Path, key: &str, k: usize, finished: &[(&PointIndex, Summar
             values.push(p.values[k].1.clone());
         }
     }
-    let x_of = |v: &toml::Value| v.as_float().or(v.as_integer().map(|i| i as f64)).unwrap_or_else(|| values.iter().position(|u| u == v).unwrap_or(0) as f64);
-    let methods: Vec<String> = finished.first().map(|(_, s)| s.methods.iter().map(|(m, _)| m.clone()).collect()).unwrap_or_default();
+    let x_of = |v: &toml::Value| {
+        v.as_float()
+            .or(v.as_integer().map(|i| i as f64))
+            .unwrap_or_else(|| values.iter().position(|u| u == v).unwrap_or(0) as f64)
+    };
+    let methods: Vec<String> =
+        finished.first().map(|(_, s)| s.methods.iter().map(|(m, _)| m.clone()).collect()).unwrap_or_default();
     let series: Vec<Series> = methods
         .iter()
         .map(|m| {
@@ -258,7 +273,11 @@ fn key_figure(path: &Path, key: &str, k: usize, finished: &[(&PointIndex, Summar
             Series { name: m.clone(), points, band: None }
         })
         .collect();
-    line_chart(path, &Labels { title: &format!("sweep over {key}"), x: key, y: "final mean reward per test episode" }, &series)
+    line_chart(
+        path,
+        &Labels { title: &format!("sweep over {key}"), x: key, y: "final mean reward per test episode" },
+        &series,
+    )
 }
 
 #[cfg(test)]

@@ -1,0 +1,221 @@
+//! Bad input of every kind: each case runs the CLI and asserts exit code 2, a message that
+//! names the file and the key or array, no panic, and no output left behind.
+
+use assert_cmd::Command;
+use ndarray::{Array1, Array2};
+use std::path::{Path, PathBuf};
+
+use mtlrp::dataset::Dataset;
+
+struct Case {
+    name: &'static str,
+    args: Vec<String>,
+    expect: Vec<String>,
+}
+
+fn write_dataset(path: &Path, obs: Array2<f32>, actions: Array1<i64>, rewards: Array1<f32>, starts: Array1<bool>) {
+    Dataset { observations: obs, actions, rewards, episode_starts: starts, ground_truth: None }
+        .write_npz(path)
+        .unwrap();
+}
+
+fn s(v: &str) -> String {
+    v.to_string()
+}
+
+#[test]
+fn at_least_30_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let p = |name: &str| d.join(name).to_string_lossy().into_owned();
+    let out = d.join("out");
+    let good_config =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/two-cars-static.toml").to_string_lossy().into_owned();
+
+    // Configs.
+    let configs: [(&str, &str, &str); 22] = [
+        ("unknown-key.toml", "[env]\nspeed = 1\n", "speed"),
+        ("unknown-section.toml", "[nonsense]\na = 1\n", "nonsense"),
+        ("wrong-type.toml", "[env]\nn_cars = \"two\"\n", "n_cars"),
+        ("zero-cars.toml", "[env]\nn_cars = 0\n", "env.n_cars"),
+        ("five-cars.toml", "[env]\nn_cars = 5\n", "env.n_cars"),
+        ("epsilon-high.toml", "[collect]\nepsilon = 1.5\n", "collect.epsilon"),
+        ("epsilon-low.toml", "[collect]\nepsilon = -0.1\n", "collect.epsilon"),
+        ("no-velocities.toml", "[env]\nvelocities = []\n", "env.velocities"),
+        ("unsorted-velocities.toml", "[env]\nvelocities = [0.02, 0.01]\n", "env.velocities"),
+        ("bad-cue.toml", "[env]\ncue = \"flashing\"\n", "cue"),
+        ("noise.toml", "[env]\nvelocity_noise = 2.0\n", "env.velocity_noise"),
+        ("narrow-track.toml", "[env.track]\nwidth = 0.3\n", "env.track.width"),
+        ("lap.toml", "[env]\nlap_length = 0.1\n", "env.lap_length"),
+        ("colour.toml", "[env]\nbackground_colour = [2.0, 0.0, 0.0]\n", "env.background_colour"),
+        ("corners.toml", "[[env.track.corners]]\nradius = 0.2\n", "env.track.corners"),
+        ("gates.toml", "[model]\ngates = 0\n", "model.gates"),
+        ("batch.toml", "[train]\nbatch_size = 1\n", "train.batch_size"),
+        ("lr.toml", "[train]\nlr = -1.0\n", "train.lr"),
+        ("coherence.toml", "[loss]\ntask_coherence = \"sometimes\"\n", "task_coherence"),
+        ("gamma.toml", "[rl]\ngamma = 1.0\n", "rl.gamma"),
+        ("method.toml", "[experiment]\nmethods = [\"cnn\"]\n", "cnn"),
+        ("syntax.toml", "[env\nn_cars = 2\n", "syntax.toml"),
+    ];
+    let mut cases: Vec<Case> = Vec::new();
+    for (name, body, key) in configs {
+        std::fs::write(d.join(name), body).unwrap();
+        let args = vec![s("collect"), s("--config"), p(name), s("--out"), out.to_string_lossy().into_owned()];
+        cases.push(Case { name, args, expect: vec![s(name), s(key)] });
+    }
+
+    // Datasets.
+    let obs = || Array2::<f32>::zeros((4, 768));
+    let starts = || Array1::from(vec![true, false, false, false]);
+    write_dataset(&d.join("lengths.npz"), obs(), Array1::from(vec![0, 1, 2]), Array1::zeros(4), starts());
+    let mut nan = obs();
+    nan[[1, 5]] = f32::INFINITY;
+    write_dataset(&d.join("inf.npz"), nan, Array1::from(vec![0, 1, 2, 3]), Array1::zeros(4), starts());
+    write_dataset(
+        &d.join("short-episode.npz"),
+        obs(),
+        Array1::from(vec![0, 1, 2, 3]),
+        Array1::zeros(4),
+        Array1::from(vec![true, true, false, false]),
+    );
+    write_dataset(&d.join("actions.npz"), obs(), Array1::from(vec![0, 11, 2, 3]), Array1::zeros(4), starts());
+    write_dataset(
+        &d.join("width.npz"),
+        Array2::zeros((4, 10)),
+        Array1::from(vec![0, 1, 2, 3]),
+        Array1::zeros(4),
+        starts(),
+    );
+    write_dataset(
+        &d.join("empty.npz"),
+        Array2::zeros((0, 768)),
+        Array1::zeros(0),
+        Array1::zeros(0),
+        Array1::from(Vec::<bool>::new()),
+    );
+    std::fs::write(d.join("garbage.npz"), b"PK not really").unwrap();
+    let rl = |data: &str, baseline: &str| {
+        vec![
+            s("rl"),
+            s("--config"),
+            good_config.clone(),
+            s("--data"),
+            p(data),
+            s("--baseline"),
+            s(baseline),
+            s("--out"),
+            out.to_string_lossy().into_owned(),
+        ]
+    };
+    let train = |data: &str| {
+        vec![
+            s("train"),
+            s("--config"),
+            good_config.clone(),
+            s("--data"),
+            p(data),
+            s("--out"),
+            out.to_string_lossy().into_owned(),
+        ]
+    };
+    cases.push(Case {
+        name: "lengths",
+        args: rl("lengths.npz", "raw"),
+        expect: vec![s("lengths.npz"), s("`actions`")],
+    });
+    cases.push(Case { name: "inf", args: train("inf.npz"), expect: vec![s("inf.npz"), s("non-finite")] });
+    cases.push(Case {
+        name: "short-episode",
+        args: train("short-episode.npz"),
+        expect: vec![s("short-episode.npz"), s("at least 2")],
+    });
+    cases.push(Case {
+        name: "action range",
+        args: rl("actions.npz", "raw"),
+        expect: vec![s("--data"), s("action 11")],
+    });
+    let ckpt = d.join("ckpt");
+    let small = d.join("small");
+    Command::cargo_bin("mtlrp")
+        .unwrap()
+        .args(["collect", "--config", &good_config, "--episodes-per-task", "1", "--out"])
+        .arg(&small)
+        .assert()
+        .success();
+    Command::cargo_bin("mtlrp")
+        .unwrap()
+        .args(["train", "--config", &good_config, "--epochs", "1", "--data"])
+        .arg(small.join("dataset.npz"))
+        .arg("--out")
+        .arg(&ckpt)
+        .assert()
+        .success();
+    let encode = |data: &str| {
+        vec![
+            s("encode"),
+            s("--encoder"),
+            ckpt.to_string_lossy().into_owned(),
+            s("--data"),
+            p(data),
+            s("--out"),
+            out.to_string_lossy().into_owned(),
+        ]
+    };
+    cases.push(Case {
+        name: "width",
+        args: encode("width.npz"),
+        expect: vec![s("ckpt"), s("width 768"), s("width 10")],
+    });
+    cases.push(Case { name: "empty", args: train("empty.npz"), expect: vec![s("empty.npz"), s("empty")] });
+    cases.push(Case { name: "garbage", args: train("garbage.npz"), expect: vec![s("garbage.npz")] });
+    cases.push(Case {
+        name: "no ground truth",
+        args: rl("lengths.npz", "true-position"),
+        expect: vec![s("lengths.npz")],
+    });
+    cases.push(Case { name: "missing data", args: train("absent.npz"), expect: vec![s("absent.npz")] });
+    cases.push(Case {
+        name: "missing checkpoint",
+        args: vec![
+            s("encode"),
+            s("--encoder"),
+            p("no-such-ckpt"),
+            s("--data"),
+            p("width.npz"),
+            s("--out"),
+            out.to_string_lossy().into_owned(),
+        ],
+        expect: vec![s("no-such-ckpt"), s("not a checkpoint folder")],
+    });
+    std::fs::write(d.join("bad-sweep.toml"), "base = \"nowhere.toml\"\n[grid]\n\"model.gates\" = [2]\n").unwrap();
+    cases.push(Case {
+        name: "sweep base",
+        args: vec![s("sweep"), s("--config"), p("bad-sweep.toml"), s("--out"), out.to_string_lossy().into_owned()],
+        expect: vec![s("nowhere.toml")],
+    });
+    std::fs::write(d.join("bad-grid.toml"), format!("base = {good_config:?}\n[grid]\n\"model.gates\" = [0]\n"))
+        .unwrap();
+    cases.push(Case {
+        name: "sweep value",
+        args: vec![s("sweep"), s("--config"), p("bad-grid.toml"), s("--out"), out.to_string_lossy().into_owned()],
+        expect: vec![s("bad-grid.toml"), s("model.gates")],
+    });
+
+    assert!(cases.len() >= 30, "{} cases", cases.len());
+    for case in &cases {
+        let run = Command::cargo_bin("mtlrp").unwrap().args(&case.args).output().unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(2), "{}: {stderr}", case.name);
+        for e in &case.expect {
+            assert!(stderr.contains(e.as_str()), "{}: expected {e:?} in: {stderr}", case.name);
+        }
+        assert!(!stderr.contains("panicked"), "{}: {stderr}", case.name);
+        assert!(!out.exists(), "{}: left {} behind", case.name, out.display());
+        let leftovers: Vec<PathBuf> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with(".tmp")))
+            .collect();
+        assert!(leftovers.is_empty(), "{}: temporary files left: {leftovers:?}", case.name);
+    }
+}
