@@ -67,7 +67,7 @@ fn bad_configs_exit_2_naming_file_and_key_without_panicking_or_writing() {
         ("[collect]\nepsilon = -0.1\n", "collect.epsilon"),
         ("[env]\nvelocities = []\n", "env.velocities"),
         ("[env]\ncue = \"flashing\"\n", "cue"),
-        ("[model]\ngates = 5\n", "model"),
+        ("[modl]\ngates = 5\n", "modl"),
         ("[env.track]\nwidth = 0.3\n", "env.track.width"),
         ("[env]\nlap_length = 0.1\n", "env.lap_length"),
         ("[env\nn_cars = 2\n", "bad.toml"),

@@ -4,10 +4,12 @@
 use std::path::{Path, PathBuf};
 
 use burn::config::Config;
-use burn::module::{Module, ModuleVisitor, Param, ParamId};
+use burn::module::{Module, ParamId};
 use burn::optim::GradientsParams;
 use burn::store::RecordError;
 use burn::tensor::{Device, Tensor, TensorData};
+use rand::rngs::ChaCha8Rng;
+use rand::SeedableRng;
 
 use crate::gated::{Gated, GatedConfig};
 use crate::linear::{Lrp, LrpConfig};
@@ -79,16 +81,12 @@ impl EncoderConfig {
         }
     }
 
-    /// A fresh encoder with Glorot weights drawn after seeding the device's generator with
-    /// `seed`, and the given input statistics (`NormStats::fit` on the training data, or
-    /// `NormStats::identity`). Weights are drawn at once (Burn initialises lazily otherwise),
-    /// so the same seed gives the same weights as long as nothing else draws from the
-    /// backend's generator at the same time.
+    /// A fresh encoder with Glorot weights drawn from a generator seeded with `seed` (see
+    /// [`crate::init`]: the same seed gives the same weights, whatever runs beside it), and
+    /// the given input statistics (`NormStats::fit` on the training data, or
+    /// `NormStats::identity`).
     pub fn init(&self, stats: &NormStats, seed: u64, device: &Device) -> Encoder {
-        device.seed(seed);
-        let encoder = self.build(stats, device);
-        encoder.visit(&mut Materialize);
-        encoder
+        self.build(stats, seed, device)
     }
 
     /// Load `dir/encoder.bpk` into an encoder of this shape on `device`. A record of another
@@ -97,17 +95,17 @@ impl EncoderConfig {
         let path = dir.join(RECORD_FILE);
         let record =
             burn::store::ModuleRecord::load(&path).map_err(|e| RecordError::Io(format!("{}: {e}", path.display())))?;
-        // Lazy parameters: the record replaces them before anything is drawn (and the
-        // backend's generator is left alone).
-        let blank = self.build(&NormStats::identity(self.n_inputs()), device);
+        // The record replaces every value of this blank encoder.
+        let blank = self.build(&NormStats::identity(self.n_inputs()), 0, device);
         blank.try_load_record(record)
     }
 
-    fn build(&self, stats: &NormStats, device: &Device) -> Encoder {
+    fn build(&self, stats: &NormStats, seed: u64, device: &Device) -> Encoder {
         assert_eq!(stats.mean.len(), self.n_inputs(), "normalisation size ≠ N");
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let net = match self {
-            Self::Gated(c) => Net::Gated(c.init(device)),
-            Self::Lrp(c) => Net::Lrp(c.init(device)),
+            Self::Gated(c) => Net::Gated(c.init(&mut rng, device)),
+            Self::Lrp(c) => Net::Lrp(c.init(&mut rng, device)),
         };
         Encoder { normalization: Normalization::new(stats, device), net }
     }
@@ -120,15 +118,6 @@ pub(crate) fn add_grad<const D: usize>(grads: &mut GradientsParams, id: ParamId,
         None => grad,
     };
     grads.register(id, sum);
-}
-
-/// Forces lazily initialised parameters to draw their values now.
-struct Materialize;
-
-impl ModuleVisitor for Materialize {
-    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-        let _ = param.val();
-    }
 }
 
 impl Encoder {

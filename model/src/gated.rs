@@ -6,8 +6,11 @@
 //! s_i = Σ_k χ_k(o) ⟨G[k, i, :], o⟩.                                             (Eq. 2)
 
 use burn::config::Config;
-use burn::module::{Initializer, Module, Param};
-use burn::nn::{Linear, LinearConfig};
+use burn::module::{Module, Param};
+use burn::nn::Linear;
+use rand::rngs::ChaCha8Rng;
+
+use crate::init::{xavier_uniform, zeros};
 use burn::optim::GradientsParams;
 use burn::tensor::activation::log_softmax;
 use burn::tensor::{Device, Tensor};
@@ -41,16 +44,10 @@ impl GatedConfig {
     /// A network with Glorot (Xavier) uniform weights: χ_pre's weight with fans (N, T), each
     /// G[k] with fans (N, M) as the N → M linear map it is. χ_pre's bias starts at zero (the
     /// gate starts undecided), as in the PyTorch reference.
-    pub fn init(&self, device: &Device) -> Gated {
-        let xavier = Initializer::XavierUniform { gain: 1.0 };
-        let gate = LinearConfig::new(self.n_inputs, self.n_gates).with_initializer(xavier.clone()).init(device);
-        let gate = Linear { bias: Some(Initializer::Zeros.init([self.n_gates], device)), ..gate };
-        let g = xavier.init_with(
-            [self.n_gates, self.state_dim, self.n_inputs],
-            Some(self.n_inputs),
-            Some(self.state_dim),
-            device,
-        );
+    pub fn init(&self, rng: &mut ChaCha8Rng, device: &Device) -> Gated {
+        let (n, t, m) = (self.n_inputs, self.n_gates, self.state_dim);
+        let gate = Linear { weight: xavier_uniform(rng, [n, t], n, t, device), bias: Some(zeros([t], device)) };
+        let g = xavier_uniform(rng, [t, m, n], n, m, device);
         Gated { gate, g }
     }
 }

@@ -17,6 +17,7 @@ pub mod bench;
 pub mod device;
 pub mod encoder;
 pub mod gated;
+pub mod init;
 pub mod linear;
 pub mod loss;
 pub mod metrics;

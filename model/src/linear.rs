@@ -1,7 +1,10 @@
 //! The LRP baseline (Jonschkowski & Brock): one linear map s = W o, no gate.
 
 use burn::config::Config;
-use burn::module::{Initializer, Module, Param};
+use burn::module::{Module, Param};
+use rand::rngs::ChaCha8Rng;
+
+use crate::init::xavier_uniform;
 use burn::optim::GradientsParams;
 use burn::tensor::{Device, Tensor};
 
@@ -27,14 +30,9 @@ pub struct Lrp {
 
 impl LrpConfig {
     /// Glorot (Xavier) uniform W with fans (N, M).
-    pub fn init(&self, device: &Device) -> Lrp {
-        let w = Initializer::XavierUniform { gain: 1.0 }.init_with(
-            [self.state_dim, self.n_inputs],
-            Some(self.n_inputs),
-            Some(self.state_dim),
-            device,
-        );
-        Lrp { w }
+    pub fn init(&self, rng: &mut ChaCha8Rng, device: &Device) -> Lrp {
+        let (n, m) = (self.n_inputs, self.state_dim);
+        Lrp { w: xavier_uniform(rng, [m, n], n, m, device) }
     }
 }
 

@@ -195,34 +195,39 @@ pub fn scatter(
     })
 }
 
-/// Bars with ± error whiskers.
+/// Bars with ± error whiskers, one per named category.
 pub fn bar_chart(path: &Path, labels: &Labels, bars: &[(String, f64, f64)]) -> Result<()> {
     let ys = padded(bars.iter().flat_map(|b| [b.1 - b.2, b.1 + b.2, 0.0]));
-    let n = bars.len().max(1);
+    let n = bars.len().max(1) as i32;
     render(path, (WIDTH, HEIGHT), |root| {
         let mut chart = ChartBuilder::on(&root)
             .caption(labels.title, ("sans-serif", 22))
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(60)
-            .build_cartesian_2d(0f64..n as f64, ys)
+            .build_cartesian_2d((0..n - 1).into_segmented(), ys)
             .map_err(e)?;
-        let names: Vec<String> = bars.iter().map(|b| b.0.clone()).collect();
+        let name = |v: &SegmentValue<i32>| match v {
+            SegmentValue::CenterOf(i) | SegmentValue::Exact(i) => {
+                bars.get(*i as usize).map(|b| b.0.clone()).unwrap_or_default()
+            }
+            SegmentValue::Last => String::new(),
+        };
         chart
             .configure_mesh()
             .disable_x_mesh()
-            .x_labels(n)
-            .x_label_formatter(&|x| names.get(x.floor() as usize).cloned().unwrap_or_default())
+            .x_label_formatter(&name)
             .y_desc(labels.y)
             .x_desc(labels.x)
             .draw()
             .map_err(e)?;
         for (i, (_, mean, sem)) in bars.iter().enumerate() {
-            let x = i as f64;
-            chart
-                .draw_series(std::iter::once(Rectangle::new([(x + 0.15, 0.0), (x + 0.85, *mean)], colour(i).filled())))
-                .map_err(e)?;
-            let whisker = vec![(x + 0.5, mean - sem), (x + 0.5, mean + sem)];
+            let i = i as i32;
+            let corners = [(SegmentValue::Exact(i), 0.0), (SegmentValue::Exact(i + 1), *mean)];
+            let mut bar = Rectangle::new(corners, colour(i as usize).mix(0.8).filled());
+            bar.set_margin(0, 0, 12, 12);
+            chart.draw_series(std::iter::once(bar)).map_err(e)?;
+            let whisker = vec![(SegmentValue::CenterOf(i), mean - sem), (SegmentValue::CenterOf(i), mean + sem)];
             chart.draw_series(std::iter::once(PathElement::new(whisker, BLACK.stroke_width(2)))).map_err(e)?;
         }
         Ok(())
