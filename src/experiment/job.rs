@@ -244,6 +244,9 @@ fn stage(cfg: &Config, job: Job, data: &Dataset, round: usize, dir: &Path) -> Re
     Ok((row, current))
 }
 
+/// (purity, mean χ entropy in nats, gates used) of an MT-LRP gate on the data.
+type GateStats = (f64, f64, usize);
+
 /// Trains MT-LRP or LRP on all data so far into `agent_dir/encoder`; for MT-LRP also returns
 /// (purity, entropy, gates used) of its gate on the data.
 fn train_stage(
@@ -252,7 +255,7 @@ fn train_stage(
     data: &Dataset,
     seed: u64,
     agent_dir: &Path,
-) -> Result<(EncoderSpec, Option<(f64, f64, usize)>)> {
+) -> Result<(EncoderSpec, Option<GateStats>)> {
     let mut cfg = cfg.clone();
     // The protocol relearns from all data so far: no episodes are held out.
     cfg.train.validation_fraction = 0.0;
