@@ -23,6 +23,17 @@ use mtlrp::training::{bench_train, evaluate_loss, meta_for, save_trained, train_
 use mtlrp::Error;
 use mtlrp_model::ndarray_device;
 
+/// `println!` that ends the process quietly when stdout has been closed (output piped into
+/// `head`, say), instead of panicking.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        if writeln!(std::io::stdout(), $($arg)*).is_err() {
+            std::process::exit(0);
+        }
+    }};
+}
+
 #[derive(Parser)]
 #[command(
     name = "mtlrp",
@@ -236,10 +247,14 @@ fn run(cli: Cli) -> Result<(), Error> {
             let path = out.join("dataset.npz");
             dataset.write_npz(&path)?;
             let s = &report.summary;
-            println!("wrote {} ({} rows, {} tasks)", path.display(), report.rows, report.tasks);
-            println!(
+            say!("wrote {} ({} rows, {} tasks)", path.display(), report.rows, report.tasks);
+            say!(
                 "episodes {}  mean reward {:.2} ± {:.2} (s.e.)  crash rate {:.4} per step  time {:.2} s",
-                s.episodes, s.mean_reward, s.sem_reward, s.crash_rate, report.seconds
+                s.episodes,
+                s.mean_reward,
+                s.sem_reward,
+                s.crash_rate,
+                report.seconds
             );
             Ok(())
         }
@@ -247,7 +262,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             let cfg = Config::load(&config)?;
             let result = calibrate(&cfg.env, rounds.max(1), seed);
             if json {
-                println!("{}", serde_json::to_string_pretty(&result).expect("calibration serialises"));
+                say!("{}", serde_json::to_string_pretty(&result).expect("calibration serialises"));
             } else {
                 print_calibration(&config, &result);
             }
@@ -268,14 +283,14 @@ fn run(cli: Cli) -> Result<(), Error> {
             save_trained(&out, &trained, &meta, &cfg)?;
             let last = trained.history.last().expect("at least one epoch");
             let seconds: f64 = trained.history.iter().map(|r| r.seconds).sum();
-            println!(
+            say!(
                 "wrote {} ({} epochs in {seconds:.2} s; final training loss {:.4})",
                 out.display(),
                 last.epoch,
                 last.train.total
             );
             if let Some(v) = &last.validation {
-                println!("validation loss {:.4}", v.total);
+                say!("validation loss {:.4}", v.total);
             }
             Ok(())
         }
@@ -284,21 +299,21 @@ fn run(cli: Cli) -> Result<(), Error> {
             let dataset = Dataset::read_npz(&data)?;
             let (states, gates) = encoder.states_and_gates(EncoderInput::of_dataset(&dataset))?;
             write_states(&out, &states, &gates)?;
-            println!("wrote {} (states {:?}, gates {:?})", out.display(), states.dim(), gates.dim());
+            say!("wrote {} (states {:?}, gates {:?})", out.display(), states.dim(), gates.dim());
             Ok(())
         }
         Command::Loss { encoder, data } => {
             let encoder = LearnedEncoder::load(&encoder, &ndarray_device())?;
             let dataset = Dataset::read_npz(&data)?;
             let report = evaluate_loss(encoder.encoder(), &dataset, &encoder.checkpoint.config)?;
-            println!("{}", serde_json::to_string_pretty(&report).expect("serialises"));
+            say!("{}", serde_json::to_string_pretty(&report).expect("serialises"));
             Ok(())
         }
         Command::Inspect { encoder, data, out } => {
             let encoder = LearnedEncoder::load(&encoder, &ndarray_device())?;
             let dataset = Dataset::read_npz(&data)?;
             for path in inspect(&encoder, &dataset, &out)? {
-                println!("wrote {}", path.display());
+                say!("wrote {}", path.display());
             }
             Ok(())
         }
@@ -330,26 +345,29 @@ fn run(cli: Cli) -> Result<(), Error> {
             let outcome = mtlrp::experiment::run_experiment(&cfg, &out)?;
             for (method, curve) in &outcome.summary.methods {
                 if let Some(p) = curve.last() {
-                    println!(
+                    say!(
                         "{method:<20} d = {:>5}: {:>8.2} ± {:.2} ({} repetitions)",
-                        p.samples, p.reward, p.reward_sem, p.repetitions
+                        p.samples,
+                        p.reward,
+                        p.reward_sem,
+                        p.repetitions
                     );
                 }
             }
-            println!("wrote {} ({:.1} s)", out.join("results.csv").display(), outcome.seconds);
+            say!("wrote {} ({:.1} s)", out.join("results.csv").display(), outcome.seconds);
             Ok(())
         }
         Command::Sweep { config, out, shard, merge } => {
             if let Some(dir) = merge {
                 let (written, points) = merge_sweep(&dir)?;
-                println!("merged {points} finished points");
-                written.iter().for_each(|p| println!("wrote {}", p.display()));
+                say!("merged {points} finished points");
+                written.iter().for_each(|p| say!("wrote {}", p.display()));
                 return Ok(());
             }
             let (config, out) = (config.expect("clap requires --config"), out.expect("clap requires --out"));
             let sweep = Sweep::load(&config)?;
             let done = run_sweep(&sweep, &out, shard)?;
-            println!("{} of {} points finished in {}", done.len(), sweep.points.len(), out.display());
+            say!("{} of {} points finished in {}", done.len(), sweep.points.len(), out.display());
             Ok(())
         }
         Command::Reproduce { quick, out, threads } => {
@@ -357,12 +375,12 @@ fn run(cli: Cli) -> Result<(), Error> {
                 if quick { (Scale::Quick, "artifacts/reproduce-quick") } else { (Scale::Full, "artifacts/reproduce") };
             let out = out.unwrap_or_else(|| PathBuf::from(default));
             let report = reproduce(scale, &out, threads)?;
-            println!("wrote {}", report.display());
+            say!("wrote {}", report.display());
             Ok(())
         }
         Command::Bench { what: BenchCommand::Train { data, epochs } } => {
             let result = bench_train(data.as_deref(), epochs.max(2))?;
-            println!("{}", serde_json::to_string_pretty(&result).expect("bench serialises"));
+            say!("{}", serde_json::to_string_pretty(&result).expect("bench serialises"));
             Ok(())
         }
         Command::Bench { what: BenchCommand::Rl { config, repeats } } => {
@@ -371,13 +389,13 @@ fn run(cli: Cli) -> Result<(), Error> {
                 None => Config::default(),
             };
             let result = mtlrp::rl::bench::bench_rl(&cfg, repeats.max(1));
-            println!("{}", serde_json::to_string_pretty(&result).expect("bench serialises"));
+            say!("{}", serde_json::to_string_pretty(&result).expect("bench serialises"));
             Ok(())
         }
         Command::Render { config, seed, out } => {
             let cfg = Config::load(&config)?;
             for path in render_frames(&cfg.env, seed, &out)? {
-                println!("wrote {}", path.display());
+                say!("wrote {}", path.display());
             }
             Ok(())
         }
@@ -395,25 +413,27 @@ fn progress_bar(len: u64, what: &str) -> ProgressBar {
 }
 
 fn print_calibration(config: &Path, c: &Calibration) {
-    println!("{}: {:.1} % of the lap in limited corners", config.display(), 100.0 * c.limited_fraction);
-    println!("{:<16} {:>9} {:>7} {:>11} {:>9}", "policy", "episodes", "mean", "s.e.", "crashes/step");
+    say!("{}: {:.1} % of the lap in limited corners", config.display(), 100.0 * c.limited_fraction);
+    say!("{:<16} {:>9} {:>7} {:>11} {:>9}", "policy", "episodes", "mean", "s.e.", "crashes/step");
     let row = |name: String, s: &mtlrp::rollout::Summary| {
-        println!("{:<16} {:>9} {:>7.2} {:>11.2} {:>9.4}", name, s.episodes, s.mean_reward, s.sem_reward, s.crash_rate);
+        say!("{:<16} {:>9} {:>7.2} {:>11.2} {:>9.4}", name, s.episodes, s.mean_reward, s.sem_reward, s.crash_rate);
     };
     row("random".into(), &c.random);
     for (v, s) in &c.constant {
         row(format!("constant {v:.2}"), s);
     }
     row("oracle".into(), &c.oracle);
-    println!(
+    say!(
         "best constant: {:.2} ({:.2}); oracle / best constant = {:.2}",
-        c.best_constant.0, c.best_constant.1.mean_reward, c.oracle_over_best_constant
+        c.best_constant.0,
+        c.best_constant.1.mean_reward,
+        c.oracle_over_best_constant
     );
 }
 
 fn print_rl(r: &RlReport, out: &Path) {
     let e = &r.evaluation;
-    println!(
+    say!(
         "{}: mean test reward {:.2} ± {:.2} over {} episodes (per task: {})  crash rate {:.4}",
         r.method,
         e.overall.mean_reward,
@@ -422,10 +442,5 @@ fn print_rl(r: &RlReport, out: &Path) {
         e.per_task.iter().map(|m| format!("{m:.2}")).collect::<Vec<_>>().join(", "),
         e.overall.crash_rate
     );
-    println!(
-        "encode {:.3} s, learn {:.3} s; wrote {}",
-        r.encode_seconds,
-        r.learn_seconds,
-        out.join("eval.json").display()
-    );
+    say!("encode {:.3} s, learn {:.3} s; wrote {}", r.encode_seconds, r.learn_seconds, out.join("eval.json").display());
 }
