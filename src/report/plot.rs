@@ -79,6 +79,16 @@ fn e(err: impl std::fmt::Display) -> String {
     err.to_string()
 }
 
+/// The frame every chart shares: title, margins and room for the axis labels.
+fn chart_builder<'a, 'b, DB: DrawingBackend>(
+    root: &'a DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+) -> ChartBuilder<'a, 'b, DB> {
+    let mut builder = ChartBuilder::on(root);
+    builder.caption(title, ("sans-serif", 22)).margin(12).x_label_area_size(40).y_label_area_size(60);
+    builder
+}
+
 /// Range of values with a 5 % margin (and a unit range around a constant).
 fn padded(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
     let (lo, hi) =
@@ -100,13 +110,7 @@ pub fn line_chart(path: &Path, labels: &Labels, series: &[Series]) -> Result<()>
         })
     }));
     render(path, (WIDTH, HEIGHT), |root| {
-        let mut chart = ChartBuilder::on(&root)
-            .caption(labels.title, ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(xs, ys)
-            .map_err(e)?;
+        let mut chart = chart_builder(&root, labels.title).build_cartesian_2d(xs, ys).map_err(e)?;
         chart.configure_mesh().x_desc(labels.x).y_desc(labels.y).draw().map_err(e)?;
         for (i, s) in series.iter().enumerate() {
             let c = colour(i);
@@ -150,13 +154,7 @@ pub fn scatter(
     let xs = padded(points.iter().map(|p| p.x));
     let ys = padded(points.iter().map(|p| p.y));
     render(path, (WIDTH, WIDTH), |root| {
-        let mut chart = ChartBuilder::on(&root)
-            .caption(labels.title, ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(xs, ys)
-            .map_err(e)?;
+        let mut chart = chart_builder(&root, labels.title).build_cartesian_2d(xs, ys).map_err(e)?;
         chart.configure_mesh().x_desc(labels.x).y_desc(labels.y).draw().map_err(e)?;
         for p in points {
             let c = colour(p.colour).mix(0.6).filled();
@@ -200,13 +198,8 @@ pub fn bar_chart(path: &Path, labels: &Labels, bars: &[(String, f64, f64)]) -> R
     let ys = padded(bars.iter().flat_map(|b| [b.1 - b.2, b.1 + b.2, 0.0]));
     let n = bars.len().max(1) as i32;
     render(path, (WIDTH, HEIGHT), |root| {
-        let mut chart = ChartBuilder::on(&root)
-            .caption(labels.title, ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d((0..n - 1).into_segmented(), ys)
-            .map_err(e)?;
+        let mut chart =
+            chart_builder(&root, labels.title).build_cartesian_2d((0..n - 1).into_segmented(), ys).map_err(e)?;
         let name = |v: &SegmentValue<i32>| match v {
             SegmentValue::CenterOf(i) | SegmentValue::Exact(i) => {
                 bars.get(*i as usize).map(|b| b.0.clone()).unwrap_or_default()
