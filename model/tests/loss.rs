@@ -7,7 +7,7 @@ use common::*;
 use mtlrp_model::pairs::PairMasks;
 use mtlrp_model::priors::robotic_priors;
 use mtlrp_model::task_coherence::task_coherence as tc;
-use mtlrp_model::{loss_terms, ndarray_device, Batch, LossConfig, Transitions};
+use mtlrp_model::{loss_terms, ndarray_device, Batch, LossConfig};
 
 fn t2(rows: &[[f64; 2]]) -> Tensor<2> {
     let v: Vec<f32> = rows.iter().flatten().map(|&x| x as f32).collect();
@@ -101,14 +101,7 @@ fn whole_loss_matches_the_f64_reference() {
     let params = Params::random(6, 3, 2, 1);
     let plain = PlainBatch::random(8, 6, 2);
     let (obs, rows) = plain.interleaved();
-    let data = Transitions {
-        observations: &obs,
-        n_inputs: 6,
-        rows: &rows,
-        actions: &plain.actions,
-        rewards: &plain.rewards,
-        episodes: &plain.episodes,
-    };
+    let data = plain.transitions(&obs, &rows);
     let encoder = params.encoder(&device);
     let indices: Vec<usize> = (0..8).collect();
     let batch = Batch::gather(&data, &indices, &encoder.normalization.stats(), &device);

@@ -61,14 +61,7 @@ fn loss_gradient_matches_central_finite_differences() {
     let params = Params::random(6, 3, 2, 5);
     let (plain, obs, rows) = setup(&params);
     let device = ndarray_autodiff_device();
-    let data = Transitions {
-        observations: &obs,
-        n_inputs: 6,
-        rows: &rows,
-        actions: &plain.actions,
-        rewards: &plain.rewards,
-        episodes: &plain.episodes,
-    };
+    let data = plain.transitions(&obs, &rows);
     let encoder = params.encoder(&device);
     let idx: Vec<usize> = (0..8).collect();
     let batch = Batch::gather(&data, &idx, &NormStats::identity(6), &device);
@@ -109,14 +102,7 @@ fn l1_reaches_g_only() {
     let params = Params::random(6, 3, 2, 8);
     let (plain, obs, rows) = setup(&params);
     let device = ndarray_autodiff_device();
-    let data = Transitions {
-        observations: &obs,
-        n_inputs: 6,
-        rows: &rows,
-        actions: &plain.actions,
-        rewards: &plain.rewards,
-        episodes: &plain.episodes,
-    };
+    let data = plain.transitions(&obs, &rows);
     let mut encoder = params.encoder(&device);
     encoder.normalization = mtlrp_model::Normalization::new(&NormStats::fit(&obs, 6, &[0, 1, 2]), &device);
     let idx: Vec<usize> = (0..8).collect();
@@ -203,14 +189,7 @@ fn the_training_step_gradient_is_the_autodiff_gradient() {
     let device = ndarray_autodiff_device();
     let plain = PlainBatch::random(12, 20, 11);
     let (obs, rows) = plain.interleaved();
-    let data = Transitions {
-        observations: &obs,
-        n_inputs: 20,
-        rows: &rows,
-        actions: &plain.actions,
-        rewards: &plain.rewards,
-        episodes: &plain.episodes,
-    };
+    let data = plain.transitions(&obs, &rows);
     let stats = NormStats::fit(&obs, 20, &data.observation_rows());
     let idx: Vec<usize> = (0..12).collect();
     let batch = Batch::gather(&data, &idx, &stats, &device);

@@ -4,7 +4,7 @@
 use burn::module::Param;
 use burn::nn::Linear;
 use burn::tensor::{Device, Tensor, TensorData};
-use mtlrp_model::{Encoder, Gated, Net, NormStats, Normalization};
+use mtlrp_model::{Encoder, Gated, Net, NormStats, Normalization, Transitions};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 
@@ -99,6 +99,18 @@ impl PlainBatch {
 
     /// The observation matrix [o; o_next] and rows so that o_{t+1} of transition i is row
     /// 2i + 1 of an interleaved matrix.
+    /// The batch as borrowed training transitions over `obs` and `rows` (from `interleaved`).
+    pub fn transitions<'a>(&'a self, obs: &'a [f32], rows: &'a [usize]) -> Transitions<'a> {
+        Transitions {
+            observations: obs,
+            n_inputs: self.o[0].len(),
+            rows,
+            actions: &self.actions,
+            rewards: &self.rewards,
+            episodes: &self.episodes,
+        }
+    }
+
     pub fn interleaved(&self) -> (Vec<f32>, Vec<usize>) {
         let mut obs = Vec::new();
         for (a, b) in self.o.iter().zip(&self.o_next) {
