@@ -31,6 +31,9 @@ pub enum Error {
 
     #[error("invalid argument {arg}: {message}")]
     Argument { arg: String, message: String },
+
+    #[error("--backend: {0}")]
+    Backend(#[from] mtlrp_model::BackendError),
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;
@@ -49,6 +52,7 @@ impl Error {
         match self {
             Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => 2,
             Error::Io { .. } | Error::Write { .. } | Error::Training(_) => 1,
+            Error::Backend(mtlrp_model::BackendError::Unavailable { .. }) => 1,
             _ => 2,
         }
     }

@@ -19,9 +19,12 @@ use mtlrp::report::inspect::inspect;
 use mtlrp::report::reproduce::{reproduce, Scale};
 use mtlrp::rl::stage::run_learned;
 use mtlrp::rl::stage::{run_baseline, Baseline, RlReport};
-use mtlrp::training::{bench_train, evaluate_loss, meta_for, save_trained, train_encoder, write_states, EpochBar};
+use mtlrp::training::{
+    bench_train, compare_backends, evaluate_loss, meta_for, save_trained, train_encoder, write_states, BenchBackends,
+    EpochBar,
+};
 use mtlrp::Error;
-use mtlrp_model::ndarray_device;
+use mtlrp_model::Backend;
 
 /// `println!` that ends the process quietly when stdout has been closed (output piped into
 /// `head`, say), instead of panicking.
@@ -43,6 +46,20 @@ macro_rules! say {
 struct Cli {
     #[command(subcommand)]
     command: Command,
+}
+
+/// `--backend`, on every command that runs Burn.
+#[derive(clap::Args, Clone, Copy)]
+struct BackendArg {
+    /// Burn backend: ndarray (default), or flex, wgpu, cuda where built with that cargo feature.
+    #[arg(long = "backend", value_name = "NAME", default_value_t = Backend::Ndarray)]
+    name: Backend,
+}
+
+impl BackendArg {
+    fn open(self) -> Result<burn::tensor::Device, Error> {
+        Ok(self.name.open()?)
+    }
 }
 
 #[derive(Subcommand)]
@@ -92,6 +109,8 @@ enum Command {
         epochs: Option<usize>,
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        #[command(flatten)]
+        backend: BackendArg,
     },
     /// Encode a dataset with a checkpoint: states [n, M], gates χ [n, T], gate (argmax) [n].
     Encode {
@@ -102,6 +121,8 @@ enum Command {
         /// Output .npz.
         #[arg(long)]
         out: PathBuf,
+        #[command(flatten)]
+        backend: BackendArg,
     },
     /// Every loss term of a checkpoint on a dataset, as JSON.
     Loss {
@@ -109,6 +130,8 @@ enum Command {
         encoder: PathBuf,
         #[arg(long)]
         data: PathBuf,
+        #[command(flatten)]
+        backend: BackendArg,
     },
     /// Fig. 4 (states), Fig. 6 (weights) and gates.json for a checkpoint on a dataset.
     Inspect {
@@ -118,6 +141,8 @@ enum Command {
         data: PathBuf,
         #[arg(long)]
         out: PathBuf,
+        #[command(flatten)]
+        backend: BackendArg,
     },
     /// Learn kNN-TD policies on a representation of a dataset and evaluate them greedily.
     Rl {
@@ -140,6 +165,9 @@ enum Command {
         /// Output folder: eval.json, agent.json, velocity-along-lap.png (2-D states).
         #[arg(long)]
         out: PathBuf,
+        /// Burn backend the encoder checkpoint runs on (see `train --help`).
+        #[arg(long = "backend", value_name = "NAME", default_value_t = Backend::Ndarray, requires = "encoder")]
+        backend: Backend,
     },
     /// Run the learning-curve protocol (§5.1) for every method of a config; resumable.
     Experiment {
@@ -154,6 +182,8 @@ enum Command {
         /// Worker threads (default: the config's experiment.threads; 0 = all cores).
         #[arg(long)]
         threads: Option<usize>,
+        #[command(flatten)]
+        backend: BackendArg,
     },
     /// Run a grid of config overrides (a sweep file), or merge the finished points of one.
     Sweep {
@@ -167,8 +197,11 @@ enum Command {
         #[arg(long, value_name = "K/N")]
         shard: Option<Shard>,
         /// Gather the finished points of the sweep in DIR into sweep.csv and a PNG per key.
-        #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "out", "shard"])]
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "out", "shard", "backend"])]
         merge: Option<PathBuf>,
+        /// Burn backend (see `train --help`).
+        #[arg(long = "backend", value_name = "NAME", default_value_t = Backend::Ndarray)]
+        backend: Backend,
     },
     /// Every figure of the paper (Fig. 3–7) from the embedded configs, and report.md.
     Reproduce {
@@ -181,6 +214,8 @@ enum Command {
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
+        #[command(flatten)]
+        backend: BackendArg,
     },
     /// Measure the speed of a stage and print JSON.
     Bench {
@@ -207,6 +242,9 @@ enum BenchCommand {
         data: Option<PathBuf>,
         #[arg(long, default_value_t = 11)]
         epochs: usize,
+        /// A built backend, or `all` to compare every built backend.
+        #[arg(long, value_name = "NAME|all", default_value = "ndarray")]
+        backend: BenchBackends,
     },
     /// Seconds to learn a policy from 8 000 random transitions for M = 2, 20 and 768.
     Rl {
@@ -268,7 +306,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             }
             Ok(())
         }
-        Command::Train { config, data, out, method, epochs, seed } => {
+        Command::Train { config, data, out, method, epochs, seed, backend } => {
             let mut cfg = Config::load(&config)?;
             if let Some(epochs) = epochs {
                 cfg.train.epochs = epochs.max(1);
@@ -277,7 +315,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             cfg.model.method = method;
             let dataset = Dataset::read_npz(&data)?;
             let mut bar = EpochBar::new();
-            let trained = train_encoder(&cfg, method, &dataset, seed, &ndarray_device(), &mut bar)?;
+            let trained = train_encoder(&cfg, method, &dataset, seed, &backend.open()?, &mut bar)?;
             bar.0.finish_and_clear();
             let meta = meta_for(&trained, method, &dataset, &cfg, seed);
             save_trained(&out, &trained, &meta, &cfg)?;
@@ -294,30 +332,30 @@ fn run(cli: Cli) -> Result<(), Error> {
             }
             Ok(())
         }
-        Command::Encode { encoder, data, out } => {
-            let encoder = LearnedEncoder::load(&encoder, &ndarray_device())?;
+        Command::Encode { encoder, data, out, backend } => {
+            let encoder = LearnedEncoder::load(&encoder, &backend.open()?)?;
             let dataset = Dataset::read_npz(&data)?;
             let (states, gates) = encoder.states_and_gates(EncoderInput::of_dataset(&dataset))?;
             write_states(&out, &states, &gates)?;
             say!("wrote {} (states {:?}, gates {:?})", out.display(), states.dim(), gates.dim());
             Ok(())
         }
-        Command::Loss { encoder, data } => {
-            let encoder = LearnedEncoder::load(&encoder, &ndarray_device())?;
+        Command::Loss { encoder, data, backend } => {
+            let encoder = LearnedEncoder::load(&encoder, &backend.open()?)?;
             let dataset = Dataset::read_npz(&data)?;
             let report = evaluate_loss(encoder.encoder(), &dataset, &encoder.checkpoint.config)?;
             say!("{}", serde_json::to_string_pretty(&report).expect("serialises"));
             Ok(())
         }
-        Command::Inspect { encoder, data, out } => {
-            let encoder = LearnedEncoder::load(&encoder, &ndarray_device())?;
+        Command::Inspect { encoder, data, out, backend } => {
+            let encoder = LearnedEncoder::load(&encoder, &backend.open()?)?;
             let dataset = Dataset::read_npz(&data)?;
             for path in inspect(&encoder, &dataset, &out)? {
                 say!("wrote {}", path.display());
             }
             Ok(())
         }
-        Command::Rl { config, data, encoder, baseline, test_episodes, seed, out } => {
+        Command::Rl { config, data, encoder, baseline, test_episodes, seed, out, backend } => {
             let mut cfg = Config::load(&config)?;
             if let Some(n) = test_episodes {
                 cfg.rl.test_episodes_per_task = n.max(1);
@@ -325,7 +363,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             let dataset = Dataset::read_npz(&data)?;
             let report = match (encoder, baseline) {
                 (Some(path), _) => {
-                    let encoder = LearnedEncoder::load(&path, &ndarray_device())?;
+                    let encoder = LearnedEncoder::load(&path, &backend.open()?)?;
                     run_learned(&encoder, &dataset, &cfg.env, &cfg.rl, seed, &out)?
                 }
                 (None, Some(baseline)) => run_baseline(baseline, &dataset, &cfg.env, &cfg.rl, seed, &out)?,
@@ -334,7 +372,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             print_rl(&report, &out);
             Ok(())
         }
-        Command::Experiment { config, out, repetitions, threads } => {
+        Command::Experiment { config, out, repetitions, threads, backend } => {
             let mut cfg = Config::load(&config)?;
             if let Some(r) = repetitions {
                 cfg.experiment.repetitions = r.max(1);
@@ -342,7 +380,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             if let Some(t) = threads {
                 cfg.experiment.threads = t;
             }
-            let outcome = mtlrp::experiment::run_experiment(&cfg, &out)?;
+            let outcome = mtlrp::experiment::run_experiment(&cfg, &out, backend.name)?;
             for (method, curve) in &outcome.summary.methods {
                 if let Some(p) = curve.last() {
                     say!(
@@ -357,7 +395,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             say!("wrote {} ({:.1} s)", out.join("results.csv").display(), outcome.seconds);
             Ok(())
         }
-        Command::Sweep { config, out, shard, merge } => {
+        Command::Sweep { config, out, shard, merge, backend } => {
             if let Some(dir) = merge {
                 let (written, points) = merge_sweep(&dir)?;
                 say!("merged {points} finished points");
@@ -366,21 +404,24 @@ fn run(cli: Cli) -> Result<(), Error> {
             }
             let (config, out) = (config.expect("clap requires --config"), out.expect("clap requires --out"));
             let sweep = Sweep::load(&config)?;
-            let done = run_sweep(&sweep, &out, shard)?;
+            let done = run_sweep(&sweep, &out, shard, backend)?;
             say!("{} of {} points finished in {}", done.len(), sweep.points.len(), out.display());
             Ok(())
         }
-        Command::Reproduce { quick, out, threads } => {
+        Command::Reproduce { quick, out, threads, backend } => {
             let (scale, default) =
                 if quick { (Scale::Quick, "artifacts/reproduce-quick") } else { (Scale::Full, "artifacts/reproduce") };
             let out = out.unwrap_or_else(|| PathBuf::from(default));
-            let report = reproduce(scale, &out, threads)?;
+            let report = reproduce(scale, &out, threads, backend.name)?;
             say!("wrote {}", report.display());
             Ok(())
         }
-        Command::Bench { what: BenchCommand::Train { data, epochs } } => {
-            let result = bench_train(data.as_deref(), epochs.max(2))?;
-            say!("{}", serde_json::to_string_pretty(&result).expect("bench serialises"));
+        Command::Bench { what: BenchCommand::Train { data, epochs, backend } } => {
+            let json = match backend {
+                BenchBackends::One(b) => serde_json::to_value(bench_train(data.as_deref(), epochs.max(2), b)?),
+                BenchBackends::All => serde_json::to_value(compare_backends(data.as_deref(), epochs.max(2))?),
+            };
+            say!("{}", serde_json::to_string_pretty(&json.expect("bench serialises")).expect("bench serialises"));
             Ok(())
         }
         Command::Bench { what: BenchCommand::Rl { config, repeats } } => {

@@ -7,7 +7,9 @@ use std::path::Path;
 
 use burn::module::Module;
 use burn::tensor::Device;
-use mtlrp_model::{train_new, EpochRecord, TrainError, TrainObserver, TrainPlan, Trained, Transitions, TERM_NAMES};
+use mtlrp_model::{
+    train_new, Backend, EpochRecord, TrainError, TrainObserver, TrainPlan, Trained, Transitions, TERM_NAMES,
+};
 
 use crate::checkpoint::{self, DatasetMeta, Meta, NormalizationMeta, FORMAT_VERSION};
 use crate::config::{Config, Method};
@@ -235,6 +237,7 @@ pub fn write_states(path: &Path, states: &ndarray::Array2<f32>, gates: &ndarray:
 /// `mtlrp bench train`.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct TrainBench {
+    pub backend: String,
     pub data: String,
     pub transitions: usize,
     pub batch_size: usize,
@@ -249,9 +252,9 @@ pub struct TrainBench {
     pub peak_memory_mib: Option<f64>,
 }
 
-/// Times MT-LRP training epochs on `data` (or on 8 000 synthetic transitions).
-pub fn bench_train(data: Option<&Path>, epochs: usize) -> Result<TrainBench> {
-    let device = mtlrp_model::ndarray_device();
+/// Times MT-LRP training epochs on `data` (or on 8 000 synthetic transitions) on `backend`.
+pub fn bench_train(data: Option<&Path>, epochs: usize, backend: Backend) -> Result<TrainBench> {
+    let device = backend.open()?;
     let cfg = Config::default();
     let encoder_cfg = cfg.model.encoder(Method::Mtlrp, 768);
     let (label, transitions, seconds, steps) = match data {
@@ -273,6 +276,7 @@ pub fn bench_train(data: Option<&Path>, epochs: usize) -> Result<TrainBench> {
     timed.sort_by(f64::total_cmp);
     let median = timed[timed.len() / 2];
     Ok(TrainBench {
+        backend: backend.name().to_string(),
         data: label,
         transitions,
         batch_size: cfg.train.batch_size,
@@ -284,6 +288,42 @@ pub fn bench_train(data: Option<&Path>, epochs: usize) -> Result<TrainBench> {
         steps_per_second: steps as f64 / median,
         peak_memory_mib: peak_memory_mib(),
     })
+}
+
+/// `--backend` of `mtlrp bench train`: one backend, or every built one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BenchBackends {
+    One(Backend),
+    All,
+}
+
+impl std::str::FromStr for BenchBackends {
+    type Err = mtlrp_model::BackendError;
+
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
+        if s == "all" {
+            Ok(BenchBackends::All)
+        } else {
+            s.parse().map(BenchBackends::One)
+        }
+    }
+}
+
+/// `mtlrp bench train --backend all`: every built backend, back to back.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct BackendComparison {
+    pub runs: Vec<TrainBench>,
+    /// Each backend's median seconds per epoch over ndarray's (below 1: faster).
+    pub relative_to_ndarray: std::collections::BTreeMap<String, f64>,
+}
+
+/// Runs [`bench_train`] on every built backend. Peak memory is the process's, so after the
+/// first run it is the largest so far, not the run's own.
+pub fn compare_backends(data: Option<&Path>, epochs: usize) -> Result<BackendComparison> {
+    let runs = Backend::built().into_iter().map(|b| bench_train(data, epochs, b)).collect::<Result<Vec<_>>>()?;
+    let base = runs[0].median_seconds_per_epoch;
+    let relative_to_ndarray = runs.iter().map(|r| (r.backend.clone(), r.median_seconds_per_epoch / base)).collect();
+    Ok(BackendComparison { runs, relative_to_ndarray })
 }
 
 fn peak_memory_mib() -> Option<f64> {

@@ -201,6 +201,17 @@ fn at_least_30_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
         expect: vec![s("bad-grid.toml"), s("model.gates")],
     });
 
+    let small_data = small.join("dataset.npz").to_string_lossy().into_owned();
+    let mut on_backend = |backend: &str, expect: Vec<String>| {
+        let mut args = train(&small_data);
+        args.extend([s("--backend"), s(backend)]);
+        cases.push(Case { name: "backend", args, expect });
+    };
+    on_backend("tpu", vec![s("unknown backend 'tpu'"), s("ndarray, flex, wgpu, cuda")]);
+    if !cfg!(feature = "cuda") {
+        on_backend("cuda", vec![s("backend 'cuda' is not built"), s("built: ndarray"), s("--features cuda")]);
+    }
+
     assert!(cases.len() >= 30, "{} cases", cases.len());
     for case in &cases {
         let run = Command::cargo_bin("mtlrp").unwrap().args(&case.args).output().unwrap();

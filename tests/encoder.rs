@@ -143,3 +143,45 @@ fn bad_checkpoints_are_refused_with_exit_code_2() {
         assert!(!stderr.contains("panicked"), "{stderr}");
     }
 }
+
+/// A checkpoint trained with `--backend flex` encodes alike in new processes on flex and on
+/// ndarray.
+#[cfg(feature = "flex")]
+#[test]
+fn a_checkpoint_trained_on_flex_loads_on_ndarray() {
+    let cfg = scenario("two-cars-static.toml");
+    let data = random_data(&cfg, 3);
+    let dir = tempfile::tempdir().unwrap();
+    let (data_path, ckpt) = (dir.path().join("d.npz"), dir.path().join("ckpt"));
+    data.write_npz(&data_path).unwrap();
+    let mtlrp = |args: &[&str]| {
+        Command::cargo_bin("mtlrp").unwrap().args(args).assert().success();
+    };
+    let (data_arg, ckpt_arg) = (data_path.to_str().unwrap(), ckpt.to_str().unwrap());
+    let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/two-cars-static.toml");
+    mtlrp(&[
+        "train",
+        "--config",
+        config.to_str().unwrap(),
+        "--data",
+        data_arg,
+        "--out",
+        ckpt_arg,
+        "--epochs",
+        "2",
+        "--backend",
+        "flex",
+    ]);
+    let states = |backend: &str| -> Vec<f32> {
+        let out = dir.path().join(format!("{backend}.npz"));
+        let out_arg = out.to_str().unwrap();
+        mtlrp(&["encode", "--encoder", ckpt_arg, "--data", data_arg, "--out", out_arg, "--backend", backend]);
+        let mut npz = ndarray_npy::NpzReader::new(std::fs::File::open(&out).unwrap()).unwrap();
+        let states: ndarray::Array2<f32> = npz.by_name("states").unwrap();
+        states.into_raw_vec_and_offset().0
+    };
+    let (flex, ndarray) = (states("flex"), states("ndarray"));
+    let diff: f64 = flex.iter().zip(&ndarray).map(|(a, b)| (*a as f64 - *b as f64).powi(2)).sum::<f64>().sqrt();
+    let norm: f64 = flex.iter().map(|a| (*a as f64).powi(2)).sum::<f64>().sqrt();
+    assert!(norm > 0.0 && diff / norm <= 1e-4, "flex vs ndarray states: relative difference {}", diff / norm);
+}

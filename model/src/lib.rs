@@ -28,7 +28,7 @@ pub mod task_coherence;
 pub mod train;
 
 pub use batch::{Batch, Transitions};
-pub use device::{ndarray_autodiff_device, ndarray_device, with_autodiff};
+pub use device::{ndarray_autodiff_device, ndarray_device, Backend, BackendError};
 pub use encoder::{Encoder, EncoderConfig, EncoderOutput, Net, RECORD_FILE};
 pub use gated::{Gated, GatedConfig};
 pub use linear::{Lrp, LrpConfig};

@@ -11,6 +11,7 @@
 //! episode, training and evaluation is seeded from (repetition, round), the resumed run's
 //! results equal an uninterrupted run's.
 
+use burn::tensor::Device;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -89,15 +90,22 @@ struct Current {
     policies: TaskPolicies,
 }
 
-/// Runs (or resumes) `job`; calls `on_stage` for every stage it finishes now.
-pub fn run_job(cfg: &Config, job: Job, out: &Path, mut on_stage: impl FnMut(&StageRow)) -> Result<Vec<StageRow>> {
+/// Runs (or resumes) `job`, training encoders on `device`; calls `on_stage` for every stage it
+/// finishes now.
+pub fn run_job(
+    cfg: &Config,
+    job: Job,
+    out: &Path,
+    device: &Device,
+    mut on_stage: impl FnMut(&StageRow),
+) -> Result<Vec<StageRow>> {
     let dir = job.dir(out);
     let state_path = dir.join("state.json");
     let mut state = read_state(&state_path)?;
     if state.finished {
         return Ok(state.rows);
     }
-    let (mut builder, mut current) = restore(&dir, &state)?;
+    let (mut builder, mut current) = restore(&dir, &state, device)?;
     let mut env = SlotCarEnv::new(&cfg.env);
     let tasks = env.n_tasks();
     let seed = job.seed(cfg);
@@ -108,7 +116,7 @@ pub fn run_job(cfg: &Config, job: Job, out: &Path, mut on_stage: impl FnMut(&Sta
             continue;
         }
         let data = builder.snapshot();
-        let (row, next) = stage(cfg, job, &data, round, &dir)?;
+        let (row, next) = stage(cfg, job, &data, round, &dir, device)?;
         let since_last_stage = state.rows.last().map_or(0, |r| r.samples);
         builder.snapshot_from(since_last_stage).write_npz(&dir.join(format!("data-r{round}.npz")))?;
         state.rows.push(row.clone());
@@ -141,13 +149,13 @@ fn read_state(path: &Path) -> Result<JobState> {
 }
 
 /// The data of every finished stage and the agent of the last one (none before the first).
-fn restore(dir: &Path, state: &JobState) -> Result<(DatasetBuilder, Option<Current>)> {
+fn restore(dir: &Path, state: &JobState, device: &Device) -> Result<(DatasetBuilder, Option<Current>)> {
     let builder = restore_data(dir, state)?;
     let Some(round) = state.rows.last().map(|r| r.round) else { return Ok((builder, None)) };
     let agent_dir = dir.join(format!("agent-r{round}"));
     let current = if agent_dir.exists() {
         let saved = load_agent(&agent_dir.join("agent.json"))?;
-        Some(Current { encoder: saved.encoder.build(&agent_dir)?, policies: saved.policies })
+        Some(Current { encoder: saved.encoder.build(&agent_dir, device)?, policies: saved.policies })
     } else {
         None
     };
@@ -191,13 +199,20 @@ fn collect_round(
 }
 
 /// Relearns the representation and the policies on `data` and evaluates them.
-fn stage(cfg: &Config, job: Job, data: &Dataset, round: usize, dir: &Path) -> Result<(StageRow, Option<Current>)> {
+fn stage(
+    cfg: &Config,
+    job: Job,
+    data: &Dataset,
+    round: usize,
+    dir: &Path,
+    device: &Device,
+) -> Result<(StageRow, Option<Current>)> {
     let seed = derive_seed(job.seed(cfg), round as u64, 2);
     let agent_dir = dir.join(format!("agent-r{round}"));
     let started = Instant::now();
     let (spec, gates) = match job.method {
         MethodSpec::Mtlrp(_) | MethodSpec::Lrp(_) => {
-            let (spec, gates) = train_stage(cfg, job.method, data, seed, &agent_dir)?;
+            let (spec, gates) = train_stage(cfg, job.method, data, seed, &agent_dir, device)?;
             (Some(spec), gates)
         }
         MethodSpec::Pca(m) => (Some(EncoderSpec::Pca(Pca::fit(data.observations.view(), m))), None),
@@ -211,7 +226,7 @@ fn stage(cfg: &Config, job: Job, data: &Dataset, round: usize, dir: &Path) -> Re
     let eval_seed = derive_seed(seed, 0, 3);
     let (report, current) = match spec {
         Some(spec) => {
-            let encoder = spec.build(&agent_dir)?;
+            let encoder = spec.build(&agent_dir, device)?;
             let (policies, report) = learn_and_evaluate(&name, encoder.as_ref(), data, &cfg.env, &cfg.rl, eval_seed)?;
             let saved = SavedAgent { method: name.clone(), encoder: spec, policies: policies.clone() };
             write_json(&agent_dir.join("agent.json"), &saved)?;
@@ -255,6 +270,7 @@ fn train_stage(
     data: &Dataset,
     seed: u64,
     agent_dir: &Path,
+    device: &Device,
 ) -> Result<(EncoderSpec, Option<GateStats>)> {
     let mut cfg = cfg.clone();
     // The protocol relearns from all data so far: no episodes are held out.
@@ -271,12 +287,12 @@ fn train_stage(
         _ => unreachable!("only MT-LRP and LRP train an encoder"),
     };
     cfg.model.method = kind;
-    let trained = train_encoder(&cfg, kind, data, seed, &mtlrp_model::ndarray_device(), &mut mtlrp_model::Silent)?;
+    let trained = train_encoder(&cfg, kind, data, seed, device, &mut mtlrp_model::Silent)?;
     let ckpt = agent_dir.join("encoder");
     checkpoint::save(&ckpt, &trained.encoder, &meta_for(&trained, kind, data, &cfg, seed), &cfg)?;
     // Act with the encoder as reloaded from disk, so a resumed run acts with the same bits.
     let gates = if kind == Method::Mtlrp {
-        let learned = LearnedEncoder::load(&ckpt, &mtlrp_model::ndarray_device())?;
+        let learned = LearnedEncoder::load(&ckpt, device)?;
         let (_, chi) = learned.states_and_gates(EncoderInput::of_dataset(data))?;
         let tasks = data.ground_truth.as_ref().map(|g| g.tasks.to_vec()).unwrap_or_default();
         let m = gate_report(&chi, &tasks).metrics;

@@ -7,6 +7,7 @@ pub mod results;
 pub mod sweep;
 
 use indicatif::{ProgressBar, ProgressStyle};
+use mtlrp_model::Backend;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -73,11 +74,12 @@ pub struct Outcome {
     pub seconds: f64,
 }
 
-/// Runs (or resumes) every method × repetition of `cfg` into `out`, then writes
-/// `results.csv`, `summary.json` and the figure.
-pub fn run_experiment(cfg: &Config, out: &Path) -> Result<Outcome> {
+/// Runs (or resumes) every method × repetition of `cfg` into `out`, training encoders on
+/// `backend`, then writes `results.csv`, `summary.json` and the figure.
+pub fn run_experiment(cfg: &Config, out: &Path, backend: Backend) -> Result<Outcome> {
     let started = Instant::now();
-    claim_output_folder(cfg, out)?;
+    let device = backend.open()?;
+    claim_output_folder(cfg, backend, out)?;
     let e = &cfg.experiment;
     let jobs: Vec<Job> = e
         .methods
@@ -97,7 +99,7 @@ pub fn run_experiment(cfg: &Config, out: &Path) -> Result<Outcome> {
     let per_job: Vec<Result<Vec<StageRow>>> = pool.install(|| {
         jobs.par_iter()
             .map(|&job| {
-                let rows = run_job(cfg, job, out, |_| bar.inc(1))?;
+                let rows = run_job(cfg, job, out, &device, |_| bar.inc(1))?;
                 let last = rows.last().map_or(f64::NAN, |r| r.reward);
                 bar.println(format!("{} rep {}: final mean reward {last:.2}", job.method, job.repetition));
                 Ok(rows)
@@ -121,23 +123,37 @@ pub fn run_experiment(cfg: &Config, out: &Path) -> Result<Outcome> {
     Ok(Outcome { rows, summary, seconds: started.elapsed().as_secs_f64() })
 }
 
-/// Records `cfg` in `out/experiment.json`, or checks that the folder holds a run of the same
-/// config (a resumed run must not mix results of two configs). The thread count may differ.
-fn claim_output_folder(cfg: &Config, out: &Path) -> Result<()> {
+/// `experiment.json`: what a run's results depend on besides the code.
+#[derive(Debug, Serialize, Deserialize, PartialEq)]
+struct Claim {
+    /// Backends round differently, so a resumed run must stay on its backend.
+    backend: String,
+    config: serde_json::Value,
+}
+
+/// Records `cfg` and `backend` in `out/experiment.json`, or checks that the folder holds a
+/// run of the same config on the same backend (a resumed run must not mix results of two).
+/// The thread count may differ.
+fn claim_output_folder(cfg: &Config, backend: Backend, out: &Path) -> Result<()> {
     let path = out.join("experiment.json");
     let mut canonical = cfg.clone();
     canonical.experiment.threads = 0;
-    let text = serde_json::to_string_pretty(&canonical).expect("configs serialise") + "\n";
-    match std::fs::read_to_string(&path) {
-        Ok(existing) if existing == text => Ok(()),
-        Ok(_) => Err(Error::Argument {
-            arg: "--out".into(),
-            message: format!(
-                "{} holds a run of another config ({} differs); choose another output folder or delete it",
-                out.display(),
-                path.display()
-            ),
-        }),
-        Err(_) => crate::atomic::write_text(&path, &text),
+    let claim =
+        Claim { backend: backend.name().into(), config: serde_json::to_value(&canonical).expect("configs serialise") };
+    let refuse = |what: String| Error::Argument {
+        arg: "--out".into(),
+        message: format!("{} holds a run {what}; choose another output folder or delete it", out.display()),
+    };
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        let text = serde_json::to_string_pretty(&claim).expect("claims serialise") + "\n";
+        return crate::atomic::write_text(&path, &text);
+    };
+    match serde_json::from_str::<Claim>(&text) {
+        Ok(existing) if existing == claim => Ok(()),
+        Ok(existing) if existing.config == claim.config => Err(refuse(format!(
+            "on backend {} (resume it with --backend {}, or start afresh)",
+            existing.backend, existing.backend
+        ))),
+        _ => Err(refuse(format!("of another config ({} differs)", path.display()))),
     }
 }

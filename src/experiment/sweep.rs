@@ -27,6 +27,7 @@ use super::run_experiment;
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::report::plot::{line_chart, Labels, Series};
+use mtlrp_model::Backend;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -145,8 +146,8 @@ fn set_dotted(table: &mut toml::Table, key: &str, value: toml::Value) -> std::re
     Ok(())
 }
 
-/// Runs the points of `shard` (all by default) into `out/points/`.
-pub fn run_sweep(sweep: &Sweep, out: &Path, shard: Option<Shard>) -> Result<Vec<PathBuf>> {
+/// Runs the points of `shard` (all by default) into `out/points/`, on `backend`.
+pub fn run_sweep(sweep: &Sweep, out: &Path, shard: Option<Shard>, backend: Backend) -> Result<Vec<PathBuf>> {
     let shard = shard.unwrap_or(Shard { index: 0, count: 1 });
     let index = serde_json::to_string_pretty(&sweep.index()).expect("serialises") + "\n";
     crate::atomic::write_text(&out.join("sweep-points.json"), &index)?;
@@ -160,7 +161,7 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, shard: Option<Shard>) -> Result<Vec<
         }
         eprintln!("{}", point.name);
         crate::atomic::write_text(&dir.join("config.toml"), &point.toml)?;
-        run_experiment(&point.config, &dir)?;
+        run_experiment(&point.config, &dir, backend)?;
         done.push(dir);
     }
     Ok(done)

@@ -14,6 +14,8 @@ use crate::experiment::job::collected_data;
 use crate::experiment::results::{Point, Summary};
 use crate::experiment::{run_experiment, Figure, Outcome};
 use crate::report::inspect::inspect;
+use burn::tensor::Device;
+use mtlrp_model::Backend;
 
 /// The figure configs, embedded so that `reproduce` runs from any folder.
 pub const FIGURES: [(&str, &str); 4] = [
@@ -45,8 +47,9 @@ pub fn figure_config(name: &str, text: &str, scale: Scale) -> Result<Config> {
     Ok(cfg)
 }
 
-/// Runs everything into `out` and writes `out/report.md`; returns its path.
-pub fn reproduce(scale: Scale, out: &Path, threads: Option<usize>) -> Result<PathBuf> {
+/// Runs everything into `out`, training encoders on `backend`, and writes `out/report.md`;
+/// returns its path.
+pub fn reproduce(scale: Scale, out: &Path, threads: Option<usize>, backend: Backend) -> Result<PathBuf> {
     let started = Instant::now();
     let mut outcomes = Vec::new();
     for (name, text) in FIGURES {
@@ -55,11 +58,11 @@ pub fn reproduce(scale: Scale, out: &Path, threads: Option<usize>) -> Result<Pat
             cfg.experiment.threads = t;
         }
         eprintln!("{name}: {}", cfg.experiment.title);
-        let outcome = run_experiment(&cfg, &out.join(name))?;
+        let outcome = run_experiment(&cfg, &out.join(name), backend)?;
         outcomes.push((name, cfg, outcome));
     }
     let static_run = &outcomes[0];
-    let figures = inspect_encoders(out, &static_run.1)?;
+    let figures = inspect_encoders(out, &static_run.1, &backend.open()?)?;
     let report = render_report(scale, out, &outcomes, &figures, started.elapsed().as_secs_f64());
     let path = out.join("report.md");
     crate::atomic::write_text(&path, &report)?;
@@ -67,13 +70,12 @@ pub fn reproduce(scale: Scale, out: &Path, threads: Option<usize>) -> Result<Pat
 }
 
 /// Fig. 4 and Fig. 6 of repetition 0's final MT-LRP and LRP-4 encoders of the static run.
-fn inspect_encoders(out: &Path, cfg: &Config) -> Result<Vec<(String, PathBuf)>> {
+fn inspect_encoders(out: &Path, cfg: &Config, device: &Device) -> Result<Vec<(String, PathBuf)>> {
     let last = cfg.experiment.episodes_per_task;
     let mut figures = Vec::new();
     for method in ["mtlrp", "lrp-4"] {
         let job = out.join("fig3-static/jobs").join(method).join("rep00");
-        let encoder =
-            LearnedEncoder::load(&job.join(format!("agent-r{last}/encoder")), &mtlrp_model::ndarray_device())?;
+        let encoder = LearnedEncoder::load(&job.join(format!("agent-r{last}/encoder")), device)?;
         let data = collected_data(&job)?;
         let dir = out.join(format!("inspect-{method}"));
         for path in inspect(&encoder, &data, &dir)? {

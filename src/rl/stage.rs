@@ -4,6 +4,7 @@
 //! An agent is saved as `agent.json`: the representation (a PCA fit, or the path of an encoder
 //! checkpoint) and its policies, so that it can be loaded and evaluated again.
 
+use burn::tensor::Device;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -51,15 +52,13 @@ pub enum EncoderSpec {
 
 impl EncoderSpec {
     /// The encoder; a relative checkpoint path is taken relative to `base` (the folder of the
-    /// `agent.json` that names it).
-    pub fn build(&self, base: &Path) -> Result<Box<dyn StateEncoder>> {
+    /// `agent.json` that names it); a checkpoint loads on `device`.
+    pub fn build(&self, base: &Path, device: &Device) -> Result<Box<dyn StateEncoder>> {
         Ok(match self {
             EncoderSpec::Raw { n_inputs } => Box::new(RawPixels { n_inputs: *n_inputs }),
             EncoderSpec::TruePosition => Box::new(TruePosition),
             EncoderSpec::Pca(pca) => Box::new(PcaEncoder { pca: pca.clone() }),
-            EncoderSpec::Checkpoint { path } => {
-                Box::new(LearnedEncoder::load(&base.join(path), &mtlrp_model::ndarray_device())?)
-            }
+            EncoderSpec::Checkpoint { path } => Box::new(LearnedEncoder::load(&base.join(path), device)?),
         })
     }
 }
@@ -180,7 +179,8 @@ pub fn run_baseline(
     let name = serde_json::to_value(baseline).expect("serialises").as_str().unwrap_or("baseline").to_string();
     let report = match baseline_encoder(baseline, data, rl) {
         Some(spec) => {
-            let encoder = spec.build(out)?;
+            // A baseline is never a checkpoint: no Burn device is involved.
+            let encoder = spec.build(out, &mtlrp_model::ndarray_device())?;
             let mut report = learn_and_save(&name, encoder.as_ref(), spec.clone(), data, env, rl, seed, out)?;
             if let EncoderSpec::Pca(pca) = &spec {
                 report.explained_variance = Some(pca.explained_variance_ratio.sum());

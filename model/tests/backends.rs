@@ -1,0 +1,124 @@
+//! The same computations on ndarray and on flex: forward pass, every loss term, one training
+//! step, and a record saved on one backend loaded on the other. Built with `--features flex`.
+#![cfg(feature = "flex")]
+
+use burn::module::Module;
+use burn::tensor::Device;
+use mtlrp_model::bench::SyntheticData;
+use mtlrp_model::{
+    loss_terms, train, Backend, Batch, Encoder, EncoderConfig, GatedConfig, LossConfig, LrpConfig, Silent, TrainConfig,
+    TERM_NAMES,
+};
+
+/// ‖a − b‖ / ‖a‖ (Euclidean): one number per compared quantity, robust to single entries
+/// near zero.
+fn relative_difference(a: &[f32], b: &[f32]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let diff: f64 = a.iter().zip(b).map(|(x, y)| (*x as f64 - *y as f64).powi(2)).sum();
+    let norm: f64 = a.iter().map(|x| (*x as f64).powi(2)).sum();
+    (diff / norm.max(1e-30)).sqrt()
+}
+
+fn assert_close(a: &[f32], b: &[f32], what: &str) {
+    let r = relative_difference(a, b);
+    let max = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
+    // Printed for the record (`--nocapture`): the figures of the backend comparison.
+    eprintln!("{what}: relative difference {r:.2e}, max absolute difference {max:.2e}");
+    assert!(r <= 1e-4, "{what}: ndarray vs flex relative difference {r:e}");
+}
+
+fn configs() -> [EncoderConfig; 2] {
+    [
+        EncoderConfig::Gated(GatedConfig::new().with_n_inputs(48).with_n_gates(3)),
+        EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(48).with_state_dim(4)),
+    ]
+}
+
+fn devices() -> [Device; 2] {
+    [Backend::Ndarray.device().unwrap(), Backend::Flex.device().unwrap()]
+}
+
+/// One fresh encoder per backend, from the same seed and statistics.
+fn encoders(config: &EncoderConfig, data: &SyntheticData, autodiff: bool) -> Vec<Encoder> {
+    let stats = data.transitions().fit_normalization(&(0..data.rows.len()).collect::<Vec<_>>());
+    devices().into_iter().map(|d| config.init(&stats, 7, &if autodiff { d.autodiff() } else { d })).collect()
+}
+
+fn fused(encoder: &Encoder) -> Vec<f32> {
+    encoder.valid().fused_weights().into_data().try_to_vec::<f32>().unwrap()
+}
+
+#[test]
+fn forward_pass_agrees() {
+    let data = SyntheticData::new(2, 40, 48, 1);
+    for config in configs() {
+        let e = encoders(&config, &data, false);
+        assert_eq!(fused(&e[0]), fused(&e[1]), "initial weights come from our own generator");
+        let (s0, g0) = e[0].encode(&data.observations, 32);
+        let (s1, g1) = e[1].encode(&data.observations, 32);
+        assert_close(&s0, &s1, "states");
+        assert_close(&g0, &g1, "gates");
+    }
+}
+
+#[test]
+fn every_loss_term_agrees() {
+    let data = SyntheticData::new(2, 50, 48, 2);
+    let transitions = data.transitions();
+    let indices: Vec<usize> = (0..100).collect();
+    for config in configs() {
+        let values: Vec<Vec<f32>> = encoders(&config, &data, false)
+            .iter()
+            .map(|e| {
+                let device = e.normalization.mean.val().device();
+                let batch = Batch::gather(&transitions, &indices, &e.normalization.stats(), &device);
+                let v = loss_terms(e, &batch, &LossConfig::new()).values().as_array();
+                v.iter().map(|&x| x as f32).collect()
+            })
+            .collect();
+        let names = TERM_NAMES.iter().chain(&["total"]);
+        for (name, (a, b)) in names.zip(values[0].iter().zip(&values[1])) {
+            assert_close(&[*a], &[*b], name);
+        }
+    }
+}
+
+#[test]
+fn one_training_step_agrees() {
+    // 100 transitions and B = 100: one epoch is exactly one Adam step.
+    let data = SyntheticData::new(2, 50, 48, 3);
+    let train_config = TrainConfig::new().with_epochs(1).with_validation_fraction(0.0);
+    for config in configs() {
+        let trained: Vec<Encoder> = encoders(&config, &data, true)
+            .into_iter()
+            .map(|e| train(e, &data.transitions(), &LossConfig::new(), &train_config, &mut Silent).unwrap())
+            .map(|t| {
+                assert_eq!(t.history[0].steps, 1);
+                t.encoder
+            })
+            .collect();
+        let before = fused(&encoders(&config, &data, false)[0]);
+        let (w0, w1) = (fused(&trained[0]), fused(&trained[1]));
+        assert!(relative_difference(&before, &w0) > 1e-3, "the step changed the weights");
+        assert_close(&w0, &w1, "weights after one step");
+    }
+}
+
+#[test]
+fn a_record_saved_on_one_backend_loads_on_the_other() {
+    let data = SyntheticData::new(2, 40, 48, 4);
+    let dir = tempfile::tempdir().unwrap();
+    for config in configs() {
+        let e = encoders(&config, &data, false);
+        for (saved, other) in [(0, 1), (1, 0)] {
+            e[saved].save(dir.path()).unwrap();
+            let loaded = config.load(dir.path(), &devices()[other]).unwrap();
+            assert_eq!(fused(&loaded), fused(&e[saved]), "the record's weights, bit for bit");
+            assert_close(
+                &loaded.encode(&data.observations, 16).0,
+                &e[saved].encode(&data.observations, 16).0,
+                "states",
+            );
+        }
+    }
+}
