@@ -108,7 +108,7 @@ impl Backend {
         });
         std::panic::set_hook(previous);
         match result {
-            Ok(v) if v == 3.0 => Ok(device),
+            Ok(3.0) => Ok(device),
             Ok(v) => Err(BackendError::Unavailable { backend: self, message: format!("1 + 2 gave {v}") }),
             Err(payload) => Err(BackendError::Unavailable { backend: self, message: panic_message(&payload) }),
         }
