@@ -418,10 +418,10 @@ fn run(cli: Cli) -> Result<(), Error> {
         }
         Command::Bench { what: BenchCommand::Train { data, epochs, backend } } => {
             let json = match backend {
-                BenchBackends::One(b) => serde_json::to_value(bench_train(data.as_deref(), epochs.max(2), b)?),
-                BenchBackends::All => serde_json::to_value(compare_backends(data.as_deref(), epochs.max(2))?),
+                BenchBackends::One(b) => serde_json::to_string_pretty(&bench_train(data.as_deref(), epochs.max(2), b)?),
+                BenchBackends::All => serde_json::to_string_pretty(&compare_backends(data.as_deref(), epochs.max(2))?),
             };
-            say!("{}", serde_json::to_string_pretty(&json.expect("bench serialises")).expect("bench serialises"));
+            say!("{}", json.expect("bench serialises"));
             Ok(())
         }
         Command::Bench { what: BenchCommand::Rl { config, repeats } } => {
