@@ -29,6 +29,10 @@ pub struct Meta {
     pub n_gates: usize,
     /// M.
     pub state_dim: usize,
+    /// MT-LRP's φ_pre layer widths (empty: the identity; absent in checkpoints from before
+    /// φ_pre existed, which all have the identity).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub phi_pre: Vec<usize>,
     pub normalization: NormalizationMeta,
     pub dataset: DatasetMeta,
     pub epochs: usize,
@@ -90,7 +94,8 @@ impl Meta {
                 GatedConfig::new()
                     .with_n_inputs(self.n_inputs)
                     .with_n_gates(self.n_gates)
-                    .with_state_dim(self.state_dim),
+                    .with_state_dim(self.state_dim)
+                    .with_phi_pre(self.phi_pre.clone()),
             ),
             Method::Lrp => {
                 EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(self.n_inputs).with_state_dim(self.state_dim))

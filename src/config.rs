@@ -153,11 +153,15 @@ pub struct ModelConfig {
     pub state_dim: usize,
     /// M of the LRP baseline (the paper reports LRP-4; LRP-2 too).
     pub lrp_state_dim: usize,
+    /// MT-LRP's φ_pre, features shared by every task before the gating tensor: `[]` is the
+    /// identity (the paper's experiments), `[F]` one linear layer of F features, `[H, F]` a
+    /// ReLU layer of H units and then F features (and so on).
+    pub phi_pre: Vec<usize>,
 }
 
 impl Default for ModelConfig {
     fn default() -> Self {
-        ModelConfig { method: Method::Mtlrp, gates: 5, state_dim: 2, lrp_state_dim: 4 }
+        ModelConfig { method: Method::Mtlrp, gates: 5, state_dim: 2, lrp_state_dim: 4, phi_pre: Vec::new() }
     }
 }
 
@@ -258,7 +262,11 @@ impl ModelConfig {
     pub fn encoder(&self, method: Method, n_inputs: usize) -> EncoderConfig {
         match method {
             Method::Mtlrp => EncoderConfig::Gated(
-                GatedConfig::new().with_n_inputs(n_inputs).with_n_gates(self.gates).with_state_dim(self.state_dim),
+                GatedConfig::new()
+                    .with_n_inputs(n_inputs)
+                    .with_n_gates(self.gates)
+                    .with_state_dim(self.state_dim)
+                    .with_phi_pre(self.phi_pre.clone()),
             ),
             Method::Lrp => {
                 EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(n_inputs).with_state_dim(self.lrp_state_dim))
@@ -444,6 +452,9 @@ impl Config {
         check.require((1..=64).contains(&m.gates), "model.gates", "from 1 to 64 gate units", m.gates)?;
         check.require((1..=64).contains(&m.state_dim), "model.state_dim", "from 1 to 64", m.state_dim)?;
         check.require((1..=64).contains(&m.lrp_state_dim), "model.lrp_state_dim", "from 1 to 64", m.lrp_state_dim)?;
+        let widths_ok = m.phi_pre.len() <= 4 && m.phi_pre.iter().all(|w| (1..=4096).contains(w));
+        let expected = "at most 4 layer widths, each from 1 to 4096 ([] for the identity)";
+        check.require(widths_ok, "model.phi_pre", expected, &m.phi_pre)?;
         let l = &self.loss;
         for (key, w) in [
             ("loss.temporal", l.temporal),

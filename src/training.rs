@@ -80,6 +80,10 @@ pub fn meta_for(trained: &Trained, method: Method, data: &Dataset, cfg: &Config,
         n_inputs: e.n_inputs(),
         n_gates: e.n_gates(),
         state_dim: e.state_dim(),
+        phi_pre: match e.config() {
+            mtlrp_model::EncoderConfig::Gated(c) => c.phi_pre,
+            mtlrp_model::EncoderConfig::Lrp(_) => Vec::new(),
+        },
         normalization: NormalizationMeta {
             kind: "per-pixel mean subtracted, then divided by one global standard deviation (of the training split)"
                 .into(),

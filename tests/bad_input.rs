@@ -33,7 +33,7 @@ fn at_least_30_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/two-cars-static.toml").to_string_lossy().into_owned();
 
     // Configs.
-    let configs: [(&str, &str, &str); 22] = [
+    let configs: [(&str, &str, &str); 23] = [
         ("unknown-key.toml", "[env]\nspeed = 1\n", "speed"),
         ("unknown-section.toml", "[nonsense]\na = 1\n", "nonsense"),
         ("wrong-type.toml", "[env]\nn_cars = \"two\"\n", "n_cars"),
@@ -50,6 +50,7 @@ fn at_least_30_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
         ("colour.toml", "[env]\nbackground_colour = [2.0, 0.0, 0.0]\n", "env.background_colour"),
         ("corners.toml", "[[env.track.corners]]\nradius = 0.2\n", "env.track.corners"),
         ("gates.toml", "[model]\ngates = 0\n", "model.gates"),
+        ("phi-pre.toml", "[model]\nphi_pre = [16, 0]\n", "model.phi_pre"),
         ("batch.toml", "[train]\nbatch_size = 1\n", "train.batch_size"),
         ("lr.toml", "[train]\nlr = -1.0\n", "train.lr"),
         ("coherence.toml", "[loss]\ntask_coherence = \"sometimes\"\n", "task_coherence"),

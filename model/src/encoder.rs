@@ -174,7 +174,13 @@ impl Encoder {
         match &self.net {
             Net::Gated(net) => {
                 let [n, t, m] = net.dims();
-                EncoderConfig::Gated(GatedConfig::new().with_n_inputs(n).with_n_gates(t).with_state_dim(m))
+                EncoderConfig::Gated(
+                    GatedConfig::new()
+                        .with_n_inputs(n)
+                        .with_n_gates(t)
+                        .with_state_dim(m)
+                        .with_phi_pre(net.phi_pre_widths()),
+                )
             }
             Net::Lrp(net) => {
                 let [n, m] = net.dims();

@@ -1,9 +1,15 @@
 //! The MT-LRP network (paper §4.1, Eq. 2).
 //!
-//! χ(o) = softmax(χ_pre(o)) with χ_pre a linear map N → T (with bias); φ_pre is the identity;
-//! a gating tensor G `[T, M, N]` holds T linear observation-state maps, and
+//! χ(o) = softmax(χ_pre(o)) with χ_pre a linear map N → T (with bias); φ_pre extracts F
+//! features shared by all tasks; a gating tensor G `[T, M, F]` holds T linear feature-state
+//! maps, and
 //!
-//! s_i = Σ_k χ_k(o) ⟨G[k, i, :], o⟩.                                             (Eq. 2)
+//! s_i = Σ_k χ_k(o) ⟨G[k, i, :], φ_pre(o)⟩.                                      (Eq. 2)
+//!
+//! φ_pre is the identity (F = N) by default, as in the paper's experiments. The option the
+//! paper names ("multi-task" features in the sense of Caruana) is a small MLP: layers of the
+//! given widths, ReLU between them, the last one linear — `[F]` is one shared linear layer,
+//! `[H, F]` a hidden ReLU layer of H units and then F features.
 
 use burn::config::Config;
 use burn::module::{Module, Param};
@@ -12,7 +18,7 @@ use rand::rngs::ChaCha8Rng;
 
 use crate::init::{xavier_uniform, zeros};
 use burn::optim::GradientsParams;
-use burn::tensor::activation::log_softmax;
+use burn::tensor::activation::{log_softmax, relu};
 use burn::tensor::{Device, Tensor};
 
 use crate::encoder::{add_grad, EncoderOutput};
@@ -29,26 +35,46 @@ pub struct GatedConfig {
     /// M: dimension of each task's state.
     #[config(default = 2)]
     pub state_dim: usize,
+    /// Widths of φ_pre's layers; empty for the identity (see the module docs).
+    #[config(default = "Vec::new()")]
+    pub phi_pre: Vec<usize>,
 }
 
-/// χ_pre (the gate's linear layer) and the gating tensor G.
+/// χ_pre (the gate's linear layer), φ_pre and the gating tensor G.
 #[derive(Module, Debug)]
 pub struct Gated {
     /// χ_pre: weight `[N, T]` (Burn stores linear weights input-major), bias `[T]`.
     pub gate: Linear,
-    /// G: `[T, M, N]`, one linear map N → M per gate unit.
+    /// G: `[T, M, F]`, one linear map F → M per gate unit.
     pub g: Param<Tensor<3>>,
+    /// φ_pre's layers (none for the identity); the first takes the N inputs.
+    pub phi_pre: Vec<Linear>,
 }
 
 impl GatedConfig {
     /// A network with Glorot (Xavier) uniform weights: χ_pre's weight with fans (N, T), each
-    /// G[k] with fans (N, M) as the N → M linear map it is. χ_pre's bias starts at zero (the
-    /// gate starts undecided), as in the PyTorch reference.
+    /// G[k] with fans (F, M) as the F → M linear map it is, each φ_pre layer with its own fans.
+    /// Biases start at zero (χ's: the gate starts undecided, as in the PyTorch reference).
+    /// φ_pre's weights are drawn after G, so the identity network is what it always was.
     pub fn init(&self, rng: &mut ChaCha8Rng, device: &Device) -> Gated {
         let (n, t, m) = (self.n_inputs, self.n_gates, self.state_dim);
+        let f = self.n_features();
         let gate = Linear { weight: xavier_uniform(rng, [n, t], n, t, device), bias: Some(zeros([t], device)) };
-        let g = xavier_uniform(rng, [t, m, n], n, m, device);
-        Gated { gate, g }
+        let g = xavier_uniform(rng, [t, m, f], f, m, device);
+        let widths = std::iter::once(n).chain(self.phi_pre.iter().copied()).collect::<Vec<_>>();
+        let phi_pre = widths
+            .windows(2)
+            .map(|w| Linear {
+                weight: xavier_uniform(rng, [w[0], w[1]], w[0], w[1], device),
+                bias: Some(zeros([w[1]], device)),
+            })
+            .collect();
+        Gated { gate, g, phi_pre }
+    }
+
+    /// F: what φ_pre puts out (N for the identity).
+    pub fn n_features(&self) -> usize {
+        self.phi_pre.last().copied().unwrap_or(self.n_inputs)
     }
 }
 
@@ -59,31 +85,56 @@ impl Gated {
         self.head(x.matmul(self.fused_weights()))
     }
 
-    /// [χ_pre's weight | G as N × M·T], `[N, T + M·T]`: every linear map of the network in one
-    /// matrix.
+    /// Every linear map of the network that reads the inputs, in one `[N, K]` matrix: χ_pre's
+    /// weight and, with the identity φ_pre, G as N × M·T (K = T + M·T), or else φ_pre's first
+    /// layer (K = T + its width).
     ///
     /// Burn's cost here is per operation and per pass over x, not per flop, so ONE matmul of
-    /// x with this matrix gives the gate logits and all projections. Column T + i·T + k is
-    /// G[k, i, :]: state dimension i's T projections side by side.
+    /// x with this matrix gives the gate logits and all projections (or first features).
     pub fn fused_weights(&self) -> Tensor<2> {
-        let [t, m, n] = self.g.lazy_shape().dims::<3>();
-        let g_flat = self.g.val().swap_dims(0, 1).reshape([m * t, n]).transpose();
-        Tensor::cat(vec![self.gate.weight.val(), g_flat], 1)
+        let second = match self.phi_pre.first() {
+            None => self.g_flat(),
+            Some(first) => first.weight.val(),
+        };
+        Tensor::cat(vec![self.gate.weight.val(), second], 1)
     }
 
-    /// Eq. 2 from the projections `z` = x · [`Self::fused_weights`] `[R, T + M·T]`: the gate
-    /// (bias, softmax) and the gating sum over k, M small row sums on `[R, T]`.
+    /// G as `[F, M·T]`: column i·T + k is G[k, i, :], state dimension i's T projections side by
+    /// side.
+    fn g_flat(&self) -> Tensor<2> {
+        let [t, m, f] = self.g.lazy_shape().dims::<3>();
+        self.g.val().swap_dims(0, 1).reshape([m * t, f]).transpose()
+    }
+
+    /// The projections ⟨G[k, i, :], φ_pre(o)⟩ `[R, M·T]` from the part of z after the gate
+    /// logits, x times φ_pre's first weight: the rest of φ_pre (first bias, ReLU, further
+    /// layers) and G finish them.
+    fn projections(&self, after_logits: Tensor<2>) -> Tensor<2> {
+        let (first, rest) = self.phi_pre.split_first().expect("a φ_pre layer");
+        let mut h = after_logits + first.bias.as_ref().expect("φ_pre layers have biases").val().unsqueeze_dim(0);
+        for layer in rest {
+            h = layer.forward(relu(h));
+        }
+        h.matmul(self.g_flat())
+    }
+
+    /// Eq. 2 from `z` = x · [`Self::fused_weights`]: the gate (bias, softmax), φ_pre's
+    /// remaining layers and G if any, and the gating sum over k, M small row sums on `[R, T]`.
     pub fn head(&self, z: Tensor<2>) -> EncoderOutput {
-        let [rows, _] = z.dims();
+        let [rows, k] = z.dims();
         let [t, m, _] = self.g.lazy_shape().dims::<3>();
         let bias = self.gate.bias.as_ref().expect("χ_pre has a bias").val();
         let logits = z.clone().slice([0..rows, 0..t]) + bias.unsqueeze_dim(0);
         let log_gates = log_softmax(logits, 1); // log χ, [R, T]
         let gates = log_gates.clone().exp(); // χ, [R, T]
-                                             // s_i = Σ_k χ_k ⟨G[k,i,:], o⟩
+                                             // ⟨G[k,i,:], φ_pre(o)⟩ at columns offset + i·T + k (with the identity φ_pre, z holds
+                                             // them already: no slice, one op less forward and back).
+        let (z, offset) =
+            if self.phi_pre.is_empty() { (z, t) } else { (self.projections(z.slice([0..rows, t..k])), 0) };
+        // s_i = Σ_k χ_k ⟨G[k,i,:], φ_pre(o)⟩
         let states = (0..m)
             .map(|i| {
-                let first = t + i * t;
+                let first = offset + i * t;
                 let projections = z.clone().slice([0..rows, first..first + t]); // [R, T]
                 (gates.clone() * projections).sum_dim(1) // [R, 1]
             })
@@ -92,25 +143,50 @@ impl Gated {
     }
 
     /// Hand the gradient of the loss with respect to [`Self::fused_weights`], given
-    /// transposed (`[T + M·T, N]`), to χ_pre's weight and G in `grads`, adding it to what
-    /// is there (G's L1 gradient).
+    /// transposed (`[K, N]`), to χ_pre's weight and to G or φ_pre's first weight in `grads`,
+    /// adding it to what is there (their L1 gradient).
     pub(crate) fn add_fused_weight_grads(&self, grad_t: Tensor<2>, grads: &mut GradientsParams) {
-        let [t, m, n] = self.g.lazy_shape().dims::<3>();
+        let [k, n] = grad_t.dims();
+        let [t, m, _] = self.g.lazy_shape().dims::<3>();
         let gate_grad = grad_t.clone().narrow(0, 0, t).transpose(); // [N, T]
-                                                                    // Rows T + i·T + k are G[k, i, :] (see `fused_weights`).
-        let g_grad = grad_t.narrow(0, t, m * t).reshape([m, t, n]).swap_dims(0, 1); // [T, M, N]
         add_grad(grads, self.gate.weight.id, gate_grad);
-        add_grad(grads, self.g.id, g_grad);
+        let rest = grad_t.narrow(0, t, k - t);
+        match self.phi_pre.first() {
+            // Rows T + i·T + k are G[k, i, :] (see `g_flat`).
+            None => add_grad(grads, self.g.id, rest.reshape([m, t, n]).swap_dims(0, 1)), // [T, M, N]
+            Some(first) => add_grad(grads, first.weight.id, rest.transpose()),           // [N, H]
+        }
     }
 
-    /// Σ |G|: the L1 norm of φ's weights (not χ's: see `crate::loss`).
+    /// Σ |weights of φ| — G and φ_pre's weights, not χ's and no biases (see `crate::loss`).
     pub fn phi_l1(&self) -> Tensor<1> {
-        self.g.val().abs().sum()
+        self.phi_pre.iter().fold(self.g.val().abs().sum(), |sum, layer| sum + layer.weight.val().abs().sum())
     }
 
     /// N, T, M.
     pub fn dims(&self) -> [usize; 3] {
-        let [t, m, n] = self.g.lazy_shape().dims::<3>();
+        let [n, t] = self.gate.weight.lazy_shape().dims::<2>();
+        let [_, m, _] = self.g.lazy_shape().dims::<3>();
         [n, t, m]
+    }
+
+    /// The widths of φ_pre's layers (empty for the identity).
+    pub fn phi_pre_widths(&self) -> Vec<usize> {
+        self.phi_pre.iter().map(|l| l.weight.lazy_shape().dims::<2>()[1]).collect()
+    }
+
+    /// φ's weights on the inputs as `[T, M, N]`, where φ is linear in o: G itself for the
+    /// identity φ_pre, G · W₁ᵀ for one linear layer; `None` for a φ_pre with a ReLU.
+    pub fn linear_phi_weights(&self) -> Option<Tensor<3>> {
+        match self.phi_pre.as_slice() {
+            [] => Some(self.g.val()),
+            [only] => {
+                let [t, m, f] = self.g.lazy_shape().dims::<3>();
+                let [n, _] = only.weight.lazy_shape().dims::<2>();
+                let w = self.g.val().reshape([t * m, f]).matmul(only.weight.val().transpose());
+                Some(w.reshape([t, m, n]))
+            }
+            _ => None,
+        }
     }
 }

@@ -4,7 +4,8 @@
 //!   + ω_τ (L_con + L_sep)                                       (L_τ, Eqs. 4–6)
 //!   + ω_1 Σ|φ's weights|                                        (L1 on φ, §5.1)
 //!
-//! The L1 term reaches φ's weights only — G for MT-LRP, W for LRP — because the paper
+//! The L1 term reaches φ's weights only — G (and φ_pre's weights, if any) for MT-LRP, W for
+//! LRP — because the paper
 //! regularises φ, the observation-state mapping, to make it sparse. The gate χ is left out on
 //! purpose: shrinking its weights would pull its logits together, i.e. push χ towards the
 //! uniform distribution, while task coherence needs it free to become confident (one gate per

@@ -143,6 +143,7 @@ fn save_then_load_gives_bitwise_identical_states() {
     let stats = NormStats::fit(&obs, 12, &(0..20).collect::<Vec<_>>());
     for config in [
         EncoderConfig::Gated(GatedConfig::new().with_n_inputs(12).with_n_gates(4)),
+        EncoderConfig::Gated(GatedConfig::new().with_n_inputs(12).with_n_gates(4).with_phi_pre(vec![6, 3])),
         EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(12)),
     ] {
         let encoder = config.init(&stats, 3, &device);
@@ -165,6 +166,9 @@ fn save_then_load_gives_bitwise_identical_states() {
         // A record does not load into an encoder of another shape or kind.
         let other = EncoderConfig::Gated(GatedConfig::new().with_n_inputs(12).with_n_gates(5));
         assert!(other.load(dir.path(), &device).is_err());
+        let other_phi_pre =
+            EncoderConfig::Gated(GatedConfig::new().with_n_inputs(12).with_n_gates(4).with_phi_pre(vec![6]));
+        assert!(other_phi_pre.load(dir.path(), &device).is_err(), "{config:?} loaded as {other_phi_pre:?}");
         assert!(config.load(&dir.path().join("missing"), &device).is_err());
     }
 }
@@ -194,8 +198,11 @@ fn the_training_step_gradient_is_the_autodiff_gradient() {
     let idx: Vec<usize> = (0..12).collect();
     let batch = Batch::gather(&data, &idx, &stats, &device);
     let loss = LossConfig::new();
+    let gated = GatedConfig::new().with_n_inputs(20).with_n_gates(3);
     for config in [
-        EncoderConfig::Gated(GatedConfig::new().with_n_inputs(20).with_n_gates(3)),
+        EncoderConfig::Gated(gated.clone()),
+        EncoderConfig::Gated(gated.clone().with_phi_pre(vec![6])),
+        EncoderConfig::Gated(gated.with_phi_pre(vec![7, 4])),
         EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(20)),
     ] {
         let encoder = config.init(&stats, 2, &device);
@@ -217,6 +224,11 @@ fn the_training_step_gradient_is_the_autodiff_gradient() {
                 compare(w, "χ weight", got.get::<2>(w).map(to_vec), want.get::<2>(w).map(to_vec));
                 compare(b, "χ bias", got.get::<1>(b).map(to_vec), want.get::<1>(b).map(to_vec));
                 compare(g, "G", got.get::<3>(g).map(to_vec), want.get::<3>(g).map(to_vec));
+                for layer in &net.phi_pre {
+                    let (w, b) = (layer.weight.id, layer.bias.as_ref().unwrap().id);
+                    compare(w, "φ_pre weight", got.get::<2>(w).map(to_vec), want.get::<2>(w).map(to_vec));
+                    compare(b, "φ_pre bias", got.get::<1>(b).map(to_vec), want.get::<1>(b).map(to_vec));
+                }
             }
             Net::Lrp(net) => {
                 let w = net.w.id;
@@ -224,4 +236,71 @@ fn the_training_step_gradient_is_the_autodiff_gradient() {
             }
         }
     }
+}
+
+/// Eq. 2 with φ_pre a small MLP (Linear, ReLU, Linear), against loops over the module's own
+/// weights.
+#[test]
+fn eq2_with_an_mlp_phi_pre_matches_explicit_loops() {
+    let device = ndarray_device();
+    let (n, t, m, widths) = (7, 3, 2, [5, 4]);
+    let config =
+        EncoderConfig::Gated(GatedConfig::new().with_n_inputs(n).with_n_gates(t).with_phi_pre(widths.to_vec()));
+    let encoder = config.init(&NormStats::identity(n), 4, &device);
+    assert_eq!(encoder.config(), config, "the shape, φ_pre included, reads back from the module");
+    let Net::Gated(net) = &encoder.net else { unreachable!() };
+    let f32s = |t: Tensor<2>| to_vec(t);
+    let (gw, gb) = (f32s(net.gate.weight.val()), to_vec(net.gate.bias.as_ref().unwrap().val()));
+    let layers: Vec<(Vec<f64>, Vec<f64>)> =
+        net.phi_pre.iter().map(|l| (f32s(l.weight.val()), to_vec(l.bias.as_ref().unwrap().val()))).collect();
+    let g = to_vec(net.g.val());
+    // A layer y = x W + b with W stored [in, out].
+    let linear = |x: &[f64], (w, b): &(Vec<f64>, Vec<f64>)| -> Vec<f64> {
+        (0..b.len()).map(|j| b[j] + x.iter().enumerate().map(|(i, xi)| xi * w[i * b.len() + j]).sum::<f64>()).collect()
+    };
+    let plain = PlainBatch::random(4, n, 9);
+    let out = encoder.forward(plain.inputs(&device));
+    let (states, gates) = (to_vec(out.states), to_vec(out.gates));
+    for (r, o) in plain.o.iter().chain(&plain.o_next).enumerate() {
+        let logits = linear(o, &(gw.clone(), gb.clone()));
+        let z: f64 = logits.iter().map(|l| l.exp()).sum();
+        let chi: Vec<f64> = logits.iter().map(|l| l.exp() / z).collect();
+        let hidden: Vec<f64> = linear(o, &layers[0]).into_iter().map(|h| h.max(0.0)).collect();
+        let features = linear(&hidden, &layers[1]);
+        let f = widths[1];
+        for i in 0..m {
+            let s: f64 =
+                (0..t).map(|k| chi[k] * (0..f).map(|j| g[(k * m + i) * f + j] * features[j]).sum::<f64>()).sum();
+            assert_close(states[r * m + i], s, 1e-5, "s_i");
+        }
+        for k in 0..t {
+            assert_close(gates[r * t + k], chi[k], 1e-5, "χ_k");
+        }
+    }
+}
+
+/// With a φ_pre, L1 reaches its weights too (they are φ's), but not its biases.
+#[test]
+fn l1_reaches_phi_pre_weights_but_not_biases() {
+    let device = ndarray_autodiff_device();
+    let plain = PlainBatch::random(6, 8, 2);
+    let (obs, rows) = plain.interleaved();
+    let data = plain.transitions(&obs, &rows);
+    let config = EncoderConfig::Gated(GatedConfig::new().with_n_inputs(8).with_n_gates(3).with_phi_pre(vec![4]));
+    let encoder = config.init(&NormStats::identity(8), 1, &device);
+    let batch = Batch::gather(&data, &(0..6).collect::<Vec<_>>(), &NormStats::identity(8), &device);
+    let only_l1 = LossConfig::new()
+        .with_temporal(0.0)
+        .with_proportionality(0.0)
+        .with_causality(0.0)
+        .with_repeatability(0.0)
+        .with_task_coherence_weight(0.0)
+        .with_l1(1.0);
+    let grads = loss_terms(&encoder, &batch, &only_l1).total.backward();
+    let Net::Gated(net) = &encoder.net else { unreachable!() };
+    let layer = &net.phi_pre[0];
+    let signs: Vec<f64> = to_vec(layer.weight.val()).iter().map(|x| x.signum()).collect();
+    assert_eq!(to_vec(layer.weight.val().grad(&grads).unwrap()), signs, "∂L1/∂W_pre = sign(W_pre)");
+    let bias = layer.bias.as_ref().unwrap().val().grad(&grads);
+    assert!(bias.is_none_or(|t| to_vec(t).iter().all(|&x| x == 0.0)), "φ_pre's bias gets no L1 gradient");
 }

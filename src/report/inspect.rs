@@ -104,9 +104,14 @@ pub fn inspect(encoder: &LearnedEncoder, data: &Dataset, out: &Path) -> Result<V
     crate::rl::stage::write_json(&gates_path, &report)?;
     let fig4 = out.join("fig4-states.png");
     states_figure(&fig4, &states, &argmax_rows(&gates), &tasks, encoder.encoder().n_gates())?;
-    let fig6 = out.join("fig6-weights.png");
-    write_png(&fig6, &weights_image(encoder.encoder(), data.observation_len())?)?;
-    Ok(vec![fig4, fig6, gates_path])
+    let mut written = vec![fig4, gates_path];
+    // Fig. 6 draws φ's weights on the pixels, which exist only where φ is linear in o.
+    if let Some(weights) = phi_weights(encoder.encoder()) {
+        let fig6 = out.join("fig6-weights.png");
+        write_png(&fig6, &weights_image(weights, data.observation_len())?)?;
+        written.insert(1, fig6);
+    }
+    Ok(written)
 }
 
 fn states_figure(path: &Path, states: &Array2<f32>, gates: &[usize], tasks: &[i64], n_gates: usize) -> Result<()> {
@@ -121,33 +126,26 @@ fn states_figure(path: &Path, states: &Array2<f32>, gates: &[usize], tasks: &[i6
     scatter(path, &labels, &points, &colours, &markers)
 }
 
-/// φ's weights [blocks, M, N] (a block per gate for MT-LRP, one for LRP).
-fn phi_weights(encoder: &Encoder) -> (Vec<f32>, [usize; 3]) {
-    let (tensor, dims) = match &encoder.net {
-        Net::Gated(g) => {
-            let t = g.g.val();
-            let d = t.dims();
-            (t.into_data(), d)
-        }
-        Net::Lrp(l) => {
-            let t = l.w.val();
-            let [m, n] = t.dims();
-            (t.into_data(), [1, m, n])
-        }
+/// φ's weights on the inputs, [blocks, M, N] (a block per gate for MT-LRP, one for LRP);
+/// `None` for an MT-LRP whose φ_pre is not linear.
+fn phi_weights(encoder: &Encoder) -> Option<(Vec<f32>, [usize; 3])> {
+    let tensor = match &encoder.net {
+        Net::Gated(g) => g.linear_phi_weights()?,
+        Net::Lrp(l) => l.w.val().unsqueeze_dim(0),
     };
-    (tensor.convert::<f32>().try_to_vec::<f32>().expect("f32 weights"), dims)
+    let dims = tensor.dims();
+    Some((tensor.into_data().convert::<f32>().try_to_vec::<f32>().expect("f32 weights"), dims))
 }
 
 /// Fig. 6: for each block (gate), a row per state dimension and a column per RGB channel, each
 /// cell the weights over the 16 × 16 image (red positive, blue negative, white zero; scaled
 /// per block).
-fn weights_image(encoder: &Encoder, n_inputs: usize) -> Result<RgbImage> {
+fn weights_image((w, [blocks, m, n]): (Vec<f32>, [usize; 3]), n_inputs: usize) -> Result<RgbImage> {
     let side = ((n_inputs / 3) as f64).sqrt() as usize;
     if side * side * 3 != n_inputs {
         let message = format!("weights can be drawn only for square RGB observations, not width {n_inputs}");
         return Err(Error::Argument { arg: "--encoder".into(), message });
     }
-    let (w, [blocks, m, n]) = phi_weights(encoder);
     let zoom = 8usize;
     let cell = side * zoom + 4;
     let gap = 12;

@@ -39,6 +39,7 @@ impl Params {
                 bias: Some(Param::from_data(TensorData::new(f(&self.b), [t]), device)),
             },
             g: Param::from_data(TensorData::new(f(&self.g), [t, m, n]), device),
+            phi_pre: Vec::new(),
         }
     }
 
