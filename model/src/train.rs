@@ -180,14 +180,11 @@ pub fn train(
         // On a rayon worker thread, burn-ndarray's many small `rayon::scope`s (one per matmul)
         // run inline instead of each handing a job to the pool and waiting for it.
         model = rayon::scope(|_| {
-            let mut model = model;
-            for indices in order.chunks_exact(b) {
-                let batch = Batch::gather(data, indices, &stats, &device);
+            fold_batches(data, &order, b, &stats, &device, model, |model, batch| {
                 let (terms, grads) = loss_and_grads(&model, &batch, loss);
                 sum.add(terms.vector, terms.total);
-                model = optim.step(train_config.learning_rate, model, grads);
-            }
-            model
+                optim.step(train_config.learning_rate, model, grads)
+            })
         });
         let train_values = sum.mean();
         if !train_values.is_finite() {
@@ -252,6 +249,31 @@ fn check_data(data: &Transitions, n_inputs: usize) -> Result<(), TrainError> {
         return Err(TrainError::InvalidData(format!("{} transitions: the pair priors need at least 2", data.len())));
     }
     Ok(())
+}
+
+/// Folds `step` over the minibatches `order.chunks_exact(b)`, in order. They are gathered
+/// (copied, normalised, masks built: about a tenth of a training step) on a second thread,
+/// one batch ahead of the step that uses them.
+fn fold_batches(
+    data: &Transitions,
+    order: &[usize],
+    b: usize,
+    stats: &crate::normalization::NormStats,
+    device: &Device,
+    model: Encoder,
+    step: impl FnMut(Encoder, Batch) -> Encoder,
+) -> Encoder {
+    std::thread::scope(|scope| {
+        let (sender, batches) = std::sync::mpsc::sync_channel(1);
+        scope.spawn(move || {
+            for indices in order.chunks_exact(b) {
+                if sender.send(Batch::gather(data, indices, stats, device)).is_err() {
+                    return;
+                }
+            }
+        });
+        batches.into_iter().fold(model, step)
+    })
 }
 
 /// Mean terms over fixed validation batches, evaluated without autodiff.
