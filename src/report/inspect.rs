@@ -8,8 +8,7 @@ use std::path::{Path, PathBuf};
 
 use mtlrp_model::{gate_metrics, Encoder, GateMetrics, Net};
 
-use super::frames::write_png;
-use super::plot::{scatter, Labels, ScatterPoint};
+use super::plot::{annotated_image, scatter, Labels, ScatterPoint};
 use crate::dataset::Dataset;
 use crate::encoders::learned::{argmax_rows, LearnedEncoder};
 use crate::encoders::EncoderInput;
@@ -108,7 +107,8 @@ pub fn inspect(encoder: &LearnedEncoder, data: &Dataset, out: &Path) -> Result<V
     // Fig. 6 draws φ's weights on the pixels, which exist only where φ is linear in o.
     if let Some(weights) = phi_weights(encoder.encoder()) {
         let fig6 = out.join("fig6-weights.png");
-        write_png(&fig6, &weights_image(weights, data.observation_len())?)?;
+        let (img, labels) = weights_image(weights, data.observation_len())?;
+        annotated_image(&fig6, &img, (LABEL_WIDTH, LABEL_HEIGHT), &labels)?;
         written.insert(1, fig6);
     }
     Ok(written)
@@ -137,10 +137,18 @@ fn phi_weights(encoder: &Encoder) -> Option<(Vec<f32>, [usize; 3])> {
     Some((tensor.into_data().convert::<f32>().try_to_vec::<f32>().expect("f32 weights"), dims))
 }
 
+/// Margins of Fig. 6 for the row titles (left) and the column titles (top), in pixels.
+const LABEL_WIDTH: u32 = 110;
+const LABEL_HEIGHT: u32 = 24;
+
+/// Fig. 6 without its margins, and its row and column titles in the coordinates of the whole
+/// figure.
+type Figure6 = (RgbImage, Vec<(String, (i32, i32))>);
+
 /// Fig. 6: for each block (gate), a row per state dimension and a column per RGB channel, each
 /// cell the weights over the 16 × 16 image (red positive, blue negative, white zero; scaled
-/// per block).
-fn weights_image((w, [blocks, m, n]): (Vec<f32>, [usize; 3]), n_inputs: usize) -> Result<RgbImage> {
+/// per block, the scale in the row title).
+fn weights_image((w, [blocks, m, n]): (Vec<f32>, [usize; 3]), n_inputs: usize) -> Result<Figure6> {
     let side = ((n_inputs / 3) as f64).sqrt() as usize;
     if side * side * 3 != n_inputs {
         let message = format!("weights can be drawn only for square RGB observations, not width {n_inputs}");
@@ -152,10 +160,20 @@ fn weights_image((w, [blocks, m, n]): (Vec<f32>, [usize; 3]), n_inputs: usize) -
     let width = 3 * cell + 4;
     let height = blocks * (m * cell + gap) + 4;
     let mut img = RgbImage::from_pixel(width as u32, height as u32, Rgb([255, 255, 255]));
+    let (left, top) = (LABEL_WIDTH as i32, LABEL_HEIGHT as i32);
+    let mut labels: Vec<(String, (i32, i32))> = ["red", "green", "blue"]
+        .iter()
+        .enumerate()
+        .map(|(c, name)| (name.to_string(), (left + (c * cell + cell / 2) as i32 - 16, 4)))
+        .collect();
     for b in 0..blocks {
         let block = &w[b * m * n..(b + 1) * m * n];
         let scale = block.iter().fold(0.0f32, |a, v| a.max(v.abs())).max(1e-12);
         for i in 0..m {
+            let row_y = top + (b * (m * cell + gap) + i * cell + cell / 2) as i32;
+            let name = if blocks > 1 { format!("gate {b}, s{}", i + 1) } else { format!("s{}", i + 1) };
+            labels.push((name, (4, row_y - 16)));
+            labels.push((format!("|w| ≤ {scale:.3}"), (4, row_y + 2)));
             for c in 0..3 {
                 let (x0, y0) = (c * cell + 2, b * (m * cell + gap) + i * cell + 2);
                 for y in 0..side * zoom {
@@ -167,7 +185,7 @@ fn weights_image((w, [blocks, m, n]): (Vec<f32>, [usize; 3]), n_inputs: usize) -
             }
         }
     }
-    Ok(img)
+    Ok((img, labels))
 }
 
 /// Blue (−1) – white (0) – red (+1).

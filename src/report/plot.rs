@@ -71,6 +71,26 @@ fn render(
     write_png(path, &img)
 }
 
+/// Writes `img` below and right of a white margin of `left` × `top` pixels, with text labels
+/// at pixel positions of the whole picture (e.g. row and column titles in the margin).
+pub fn annotated_image(
+    path: &Path,
+    img: &image::RgbImage,
+    (left, top): (u32, u32),
+    labels: &[(String, (i32, i32))],
+) -> Result<()> {
+    render(path, (img.width() + left, img.height() + top), |root| {
+        for (x, y, p) in img.enumerate_pixels() {
+            root.draw_pixel(((x + left) as i32, (y + top) as i32), &RGBColor(p[0], p[1], p[2])).map_err(e)?;
+        }
+        let font = ("sans-serif", 14).into_font().color(&BLACK);
+        for (text, at) in labels {
+            root.draw_text(text, &font, *at).map_err(e)?;
+        }
+        Ok(())
+    })
+}
+
 fn plot_error(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::Write { path: path.to_path_buf(), message: e.to_string() }
 }
