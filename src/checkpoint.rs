@@ -144,6 +144,34 @@ fn replace_dir(staged: &Path, dir: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Writes the encoder of a loaded checkpoint to `path` as safetensors (see
+/// [`Encoder::export_safetensors`]), with the metadata a reader needs to use it.
+pub fn export_safetensors(checkpoint: &Checkpoint, path: &Path) -> Result<()> {
+    let m = &checkpoint.meta;
+    let method = serde_json::to_value(m.method).expect("serialises").as_str().unwrap_or_default().to_string();
+    let forward = match m.method {
+        Method::Mtlrp => {
+            "x = (o - normalization.mean) / normalization.std; \
+             chi = softmax(x @ net.gate.weight.T + net.gate.bias); \
+             f = x, then for each layer K of net.phi_pre: f = f @ W.T + b, with a ReLU between layers; \
+             s_i = sum_k chi_k <net.g[k, i, :], f>"
+        }
+        Method::Lrp => "x = (o - normalization.mean) / normalization.std; s = net.w @ x",
+    };
+    let metadata = [
+        ("mtlrp_method", method),
+        ("mtlrp_n_inputs", m.n_inputs.to_string()),
+        ("mtlrp_n_gates", m.n_gates.to_string()),
+        ("mtlrp_state_dim", m.state_dim.to_string()),
+        ("mtlrp_phi_pre", format!("{:?}", m.phi_pre)),
+        ("mtlrp_forward", forward.to_string()),
+    ];
+    checkpoint
+        .encoder
+        .export_safetensors(path, &metadata)
+        .map_err(|message| Error::Write { path: path.to_path_buf(), message })
+}
+
 /// Loads a checkpoint folder onto `device`, checking its format version and shapes.
 pub fn load(dir: &Path, device: &Device) -> Result<Checkpoint> {
     if !dir.is_dir() {

@@ -124,6 +124,14 @@ enum Command {
         #[command(flatten)]
         backend: BackendArg,
     },
+    /// Write a checkpoint's encoder as safetensors (PyTorch layout) for PyTorch and numpy users.
+    Export {
+        #[arg(long)]
+        encoder: PathBuf,
+        /// Output file (default: CKPT/encoder.safetensors).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Every loss term of a checkpoint on a dataset, as JSON.
     Loss {
         #[arg(long)]
@@ -338,6 +346,13 @@ fn run(cli: Cli) -> Result<(), Error> {
             let (states, gates) = encoder.states_and_gates(EncoderInput::of_dataset(&dataset))?;
             write_states(&out, &states, &gates)?;
             say!("wrote {} (states {:?}, gates {:?})", out.display(), states.dim(), gates.dim());
+            Ok(())
+        }
+        Command::Export { encoder, out } => {
+            let out = out.unwrap_or_else(|| encoder.join("encoder.safetensors"));
+            let checkpoint = mtlrp::checkpoint::load(&encoder, &mtlrp_model::ndarray_device())?;
+            mtlrp::checkpoint::export_safetensors(&checkpoint, &out)?;
+            say!("wrote {}", out.display());
             Ok(())
         }
         Command::Loss { encoder, data, backend } => {

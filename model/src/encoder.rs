@@ -211,6 +211,22 @@ impl Encoder {
         Ok(path)
     }
 
+    /// Write the weights and the normalisation to a safetensors file at `path` (replacing it
+    /// atomically), for PyTorch and numpy users: linear weights in PyTorch's `[out, in]`
+    /// layout, G as `[T, M, F]`, `normalization.mean` `[N]` and `normalization.std` `[1]`;
+    /// `metadata` goes into the file's header beside Burn's own.
+    pub fn export_safetensors(&self, path: &Path, metadata: &[(&str, String)]) -> Result<(), String> {
+        use burn::store::{BurnToPyTorchAdapter, ModuleSnapshot, SafetensorsStore};
+        let mut store = SafetensorsStore::from_file(path)
+            .overwrite(true)
+            .skip_enum_variants(true)
+            .with_to_adapter(BurnToPyTorchAdapter);
+        for (key, value) in metadata {
+            store = store.metadata(*key, value.clone());
+        }
+        self.valid().save_into(&mut store).map_err(|e| e.to_string())
+    }
+
     /// States and gate probabilities of `n_rows` raw observations (row-major, N per row),
     /// computed without autodiff in chunks of `chunk` rows. Returns (states `[n_rows × M]`,
     /// χ `[n_rows × T]`), row-major.
