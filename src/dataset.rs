@@ -65,6 +65,18 @@ impl Dataset {
         self.len() == 0
     }
 
+    /// The ground truth, or an error naming `path` (the file this dataset came from) and
+    /// what needs it.
+    pub fn require_ground_truth(&self, path: &Path, needed_by: &str) -> Result<&GroundTruthArrays> {
+        self.ground_truth.as_ref().ok_or_else(|| {
+            Error::dataset(
+                path,
+                "positions",
+                format!("{needed_by} needs the ground truth (`positions`, `tasks`), which this file lacks"),
+            )
+        })
+    }
+
     /// Width of an observation row.
     pub fn observation_len(&self) -> usize {
         self.observations.ncols()

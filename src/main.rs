@@ -365,6 +365,7 @@ fn run(cli: Cli) -> Result<(), Error> {
         Command::Inspect { encoder, data, out, backend } => {
             let encoder = LearnedEncoder::load(&encoder, &backend.open()?)?;
             let dataset = Dataset::read_npz(&data)?;
+            dataset.require_ground_truth(&data, "inspect (it compares χ with the true tasks)")?;
             for path in inspect(&encoder, &dataset, &out)? {
                 say!("wrote {}", path.display());
             }
@@ -376,6 +377,9 @@ fn run(cli: Cli) -> Result<(), Error> {
                 cfg.rl.test_episodes_per_task = n.max(1);
             }
             let dataset = Dataset::read_npz(&data)?;
+            if baseline == Some(Baseline::TruePosition) {
+                dataset.require_ground_truth(&data, "--baseline true-position")?;
+            }
             let report = match (encoder, baseline) {
                 (Some(path), _) => {
                     let encoder = LearnedEncoder::load(&path, &backend.open()?)?;

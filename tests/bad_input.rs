@@ -169,12 +169,16 @@ fn at_least_30_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
     });
     cases.push(Case { name: "empty", args: train("empty.npz"), expect: vec![s("empty.npz"), s("empty")] });
     cases.push(Case { name: "garbage", args: train("garbage.npz"), expect: vec![s("garbage.npz")] });
+    write_dataset(&d.join("no-truth.npz"), obs(), Array1::from(vec![0, 1, 2, 3]), Array1::zeros(4), starts());
     cases.push(Case {
         name: "no ground truth",
-        args: rl("lengths.npz", "true-position"),
-        expect: vec![s("lengths.npz")],
+        args: rl("no-truth.npz", "true-position"),
+        expect: vec![s("no-truth.npz"), s("positions")],
     });
     cases.push(Case { name: "missing data", args: train("absent.npz"), expect: vec![s("absent.npz")] });
+    let mut inspect = encode("no-truth.npz");
+    inspect[0] = s("inspect");
+    cases.push(Case { name: "inspect without truth", args: inspect, expect: vec![s("no-truth.npz"), s("tasks")] });
     cases.push(Case {
         name: "missing checkpoint",
         args: vec![
@@ -203,14 +207,18 @@ fn at_least_30_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
     });
 
     let small_data = small.join("dataset.npz").to_string_lossy().into_owned();
-    let mut on_backend = |backend: &str, expect: Vec<String>| {
+    let mut on_backend = |name: &'static str, backend: &str, expect: Vec<String>| {
         let mut args = train(&small_data);
         args.extend([s("--backend"), s(backend)]);
-        cases.push(Case { name: "backend", args, expect });
+        cases.push(Case { name, args, expect });
     };
-    on_backend("tpu", vec![s("unknown backend 'tpu'"), s("ndarray, flex, wgpu, cuda")]);
+    on_backend("unknown backend", "tpu", vec![s("unknown backend 'tpu'"), s("ndarray, flex, wgpu, cuda")]);
     if !cfg!(feature = "cuda") {
-        on_backend("cuda", vec![s("backend 'cuda' is not built"), s("built: ndarray"), s("--features cuda")]);
+        on_backend(
+            "backend not built",
+            "cuda",
+            vec![s("backend 'cuda' is not built"), s("built: ndarray"), s("--features cuda")],
+        );
     }
 
     assert!(cases.len() >= 30, "{} cases", cases.len());
@@ -218,6 +226,8 @@ fn at_least_30_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
         let run = Command::cargo_bin("mtlrp").unwrap().args(&case.args).output().unwrap();
         let stderr = String::from_utf8_lossy(&run.stderr);
         assert_eq!(run.status.code(), Some(2), "{}: {stderr}", case.name);
+        // The table of the closing note (`--nocapture` prints it).
+        eprintln!("| {} | {} | {:?} |", case.name, stderr.trim().replace('\n', " "), run.status.code());
         for e in &case.expect {
             assert!(stderr.contains(e.as_str()), "{}: expected {e:?} in: {stderr}", case.name);
         }
