@@ -1,4 +1,4 @@
-//! `cargo bench -p mtlrp-model --bench phases [-- lrp]`: microseconds per training step spent
+//! `cargo bench -p mtlrp-model --bench phases [--features flex] [-- lrp] [flex]`: microseconds per training step spent
 //! gathering the batch, in forward + loss, in backward and in Adam (synthetic data, B = 100),
 //! for the step as `train` takes it (`loss_and_grads`: x · W outside autodiff, first-layer
 //! gradient by hand). "forward+loss" and "backward" are split by one extra loss evaluation
@@ -14,7 +14,8 @@ fn main() {
     let lrp = std::env::args().any(|a| a == "lrp");
     let data = SyntheticData::new(80, 100, 768, 0);
     let tr = data.transitions();
-    let device = ndarray_autodiff_device();
+    let backend = if std::env::args().any(|a| a == "flex") { Backend::Flex } else { Backend::Ndarray };
+    let device = backend.device().expect("the backend is built").autodiff();
     let stats = NormStats::fit(&data.observations, 768, &tr.observation_rows());
     let cfg = if lrp { EncoderConfig::Lrp(LrpConfig::new()) } else { EncoderConfig::Gated(GatedConfig::new()) };
     let mut model = cfg.init(&stats, 0, &device);
