@@ -97,6 +97,17 @@ fn loss_gradient_matches_central_finite_differences() {
     }
 }
 
+/// Only the L1 term, with weight 1: every other weight 0.
+fn only_l1() -> LossConfig {
+    LossConfig::new()
+        .with_temporal(0.0)
+        .with_proportionality(0.0)
+        .with_causality(0.0)
+        .with_repeatability(0.0)
+        .with_task_coherence_weight(0.0)
+        .with_l1(1.0)
+}
+
 #[test]
 fn l1_reaches_g_only() {
     let params = Params::random(6, 3, 2, 8);
@@ -107,14 +118,7 @@ fn l1_reaches_g_only() {
     encoder.normalization = mtlrp_model::Normalization::new(&NormStats::fit(&obs, 6, &[0, 1, 2]), &device);
     let idx: Vec<usize> = (0..8).collect();
     let batch = Batch::gather(&data, &idx, &encoder.normalization.stats(), &device);
-    // Only the L1 term, with weight 1: every other weight 0.
-    let config = LossConfig::new()
-        .with_temporal(0.0)
-        .with_proportionality(0.0)
-        .with_causality(0.0)
-        .with_repeatability(0.0)
-        .with_task_coherence_weight(0.0)
-        .with_l1(1.0);
+    let config = only_l1();
     let grads = loss_terms(&encoder, &batch, &config).total.backward();
     let Net::Gated(net) = &encoder.net else { unreachable!() };
     let g_grad = to_vec(net.g.val().grad(&grads).unwrap());
@@ -289,14 +293,7 @@ fn l1_reaches_phi_pre_weights_but_not_biases() {
     let config = EncoderConfig::Gated(GatedConfig::new().with_n_inputs(8).with_n_gates(3).with_phi_pre(vec![4]));
     let encoder = config.init(&NormStats::identity(8), 1, &device);
     let batch = Batch::gather(&data, &(0..6).collect::<Vec<_>>(), &NormStats::identity(8), &device);
-    let only_l1 = LossConfig::new()
-        .with_temporal(0.0)
-        .with_proportionality(0.0)
-        .with_causality(0.0)
-        .with_repeatability(0.0)
-        .with_task_coherence_weight(0.0)
-        .with_l1(1.0);
-    let grads = loss_terms(&encoder, &batch, &only_l1).total.backward();
+    let grads = loss_terms(&encoder, &batch, &only_l1()).total.backward();
     let Net::Gated(net) = &encoder.net else { unreachable!() };
     let layer = &net.phi_pre[0];
     let signs: Vec<f64> = to_vec(layer.weight.val()).iter().map(|x| x.signum()).collect();
