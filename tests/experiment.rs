@@ -74,6 +74,23 @@ fn an_output_folder_of_another_config_is_refused() {
         .unwrap();
     assert_eq!(result.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&result.stderr).contains("another config"));
+
+    // The same config on another backend is refused too (backends round differently), with
+    // the backend to resume on. Flex may not be built here: the claim file says it ran there.
+    std::fs::write(&config, SMALL.replace("episodes_per_task = 6", "episodes_per_task = 2")).unwrap();
+    let claim = out.join("experiment.json");
+    std::fs::write(&claim, read(&claim).replace("\"backend\": \"ndarray\"", "\"backend\": \"flex\"")).unwrap();
+    let result = Command::cargo_bin("mtlrp")
+        .unwrap()
+        .args(["experiment", "--config"])
+        .arg(&config)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(result.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert!(stderr.contains("holds a run on backend flex") && stderr.contains("--backend flex"), "{stderr}");
 }
 
 #[test]
