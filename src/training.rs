@@ -302,13 +302,13 @@ pub enum BenchBackends {
 }
 
 impl std::str::FromStr for BenchBackends {
-    type Err = mtlrp_model::BackendError;
+    type Err = String;
 
     fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
         if s == "all" {
             Ok(BenchBackends::All)
         } else {
-            s.parse().map(BenchBackends::One)
+            s.parse().map(BenchBackends::One).map_err(|e: mtlrp_model::BackendError| format!("{e}, or all"))
         }
     }
 }
@@ -319,15 +319,26 @@ pub struct BackendComparison {
     pub runs: Vec<TrainBench>,
     /// Each backend's median seconds per epoch over ndarray's (below 1: faster).
     pub relative_to_ndarray: std::collections::BTreeMap<String, f64>,
+    /// Built backends that could not start here (a GPU backend without a GPU), and why.
+    pub skipped: std::collections::BTreeMap<String, String>,
 }
 
-/// Runs [`bench_train`] on every built backend. Peak memory is the process's, so after the
-/// first run it is the largest so far, not the run's own.
+/// Runs [`bench_train`] on every built backend that starts (ndarray always does). Peak memory
+/// is the process's, so after the first run it is the largest so far, not the run's own.
 pub fn compare_backends(data: Option<&Path>, epochs: usize) -> Result<BackendComparison> {
-    let runs = Backend::built().into_iter().map(|b| bench_train(data, epochs, b)).collect::<Result<Vec<_>>>()?;
+    let (mut runs, mut skipped) = (Vec::new(), std::collections::BTreeMap::new());
+    for backend in Backend::built() {
+        match bench_train(data, epochs, backend) {
+            Ok(run) => runs.push(run),
+            Err(Error::Backend(e @ mtlrp_model::BackendError::Unavailable { .. })) => {
+                skipped.insert(backend.name().to_string(), e.to_string());
+            }
+            Err(e) => return Err(e),
+        }
+    }
     let base = runs[0].median_seconds_per_epoch;
     let relative_to_ndarray = runs.iter().map(|r| (r.backend.clone(), r.median_seconds_per_epoch / base)).collect();
-    Ok(BackendComparison { runs, relative_to_ndarray })
+    Ok(BackendComparison { runs, relative_to_ndarray, skipped })
 }
 
 fn peak_memory_mib() -> Option<f64> {

@@ -185,3 +185,27 @@ fn a_checkpoint_trained_on_flex_loads_on_ndarray() {
     let norm: f64 = flex.iter().map(|a| (*a as f64).powi(2)).sum::<f64>().sqrt();
     assert!(norm > 0.0 && diff / norm <= 1e-4, "flex vs ndarray states: relative difference {}", diff / norm);
 }
+
+/// Fig. 6 draws φ's weights on the pixels: `inspect` writes it for a linear φ_pre (G · W₁ᵀ)
+/// and leaves it out for one with a ReLU.
+#[test]
+fn inspect_draws_fig6_only_where_phi_is_linear() {
+    let mut cfg = scenario("two-cars-static.toml");
+    cfg.train.epochs = 1;
+    let data = random_data(&cfg, 2);
+    let dir = tempfile::tempdir().unwrap();
+    for (widths, drawn) in [(vec![8], true), (vec![8, 4], false)] {
+        cfg.model.phi_pre = widths.clone();
+        let trained = train_encoder(&cfg, Method::Mtlrp, &data, 1, &ndarray_device(), &mut Silent).unwrap();
+        let ckpt = dir.path().join(format!("ckpt-{}", widths.len()));
+        save_trained(&ckpt, &trained, &meta_for(&trained, Method::Mtlrp, &data, &cfg, 1), &cfg).unwrap();
+        let encoder = LearnedEncoder::load(&ckpt, &ndarray_device()).unwrap();
+        assert_eq!(encoder.checkpoint.meta.phi_pre, widths, "meta.json keeps φ_pre");
+        let out = dir.path().join(format!("inspect-{}", widths.len()));
+        let written = mtlrp::report::inspect::inspect(&encoder, &data, &out).unwrap();
+        let fig6 = out.join("fig6-weights.png");
+        assert_eq!(written.contains(&fig6), drawn, "{widths:?}: {written:?}");
+        assert_eq!(fig6.exists(), drawn, "{widths:?}");
+        assert!(out.join("fig4-states.png").exists() && out.join("gates.json").exists());
+    }
+}

@@ -91,6 +91,12 @@ fn an_output_folder_of_another_config_is_refused() {
     assert_eq!(result.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&result.stderr);
     assert!(stderr.contains("holds a run on backend flex") && stderr.contains("--backend flex"), "{stderr}");
+
+    // A folder from before backends were recorded (a bare config) resumes as an ndarray run.
+    let text = read(&claim);
+    let value: serde_json::Value = serde_json::from_str(&text).unwrap();
+    std::fs::write(&claim, serde_json::to_string_pretty(&value["config"]).unwrap()).unwrap();
+    assert!(experiment(&config, &out, 2).status().unwrap().success(), "an old folder of the same config resumes");
 }
 
 #[test]

@@ -98,6 +98,10 @@ impl Backend {
     /// without a usable GPU (no driver, no adapter) is an error here rather than a panic in
     /// the middle of a run.
     pub fn open(self) -> Result<Device, BackendError> {
+        // The panic hook is process-wide: probes take turns, so that each restores the hook it
+        // found (a poisoned lock only means an earlier probe panicked, which it catches).
+        static PROBE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let _turn = PROBE.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
         let device = self.device()?;
         let probe = device.clone();
         let previous = std::panic::take_hook();

@@ -2,7 +2,7 @@
 
 mod common;
 
-use burn::module::Module;
+use burn::module::{Module, Param};
 use burn::optim::GradientsParams;
 use burn::tensor::{Tensor, TensorData};
 use common::*;
@@ -242,43 +242,85 @@ fn the_training_step_gradient_is_the_autodiff_gradient() {
     }
 }
 
-/// Eq. 2 with φ_pre a small MLP (Linear, ReLU, Linear), against loops over the module's own
-/// weights.
-#[test]
-fn eq2_with_an_mlp_phi_pre_matches_explicit_loops() {
-    let device = ndarray_device();
-    let (n, t, m, widths) = (7, 3, 2, [5, 4]);
-    let config =
-        EncoderConfig::Gated(GatedConfig::new().with_n_inputs(n).with_n_gates(t).with_phi_pre(widths.to_vec()));
-    let encoder = config.init(&NormStats::identity(n), 4, &device);
-    assert_eq!(encoder.config(), config, "the shape, φ_pre included, reads back from the module");
-    let Net::Gated(net) = &encoder.net else { unreachable!() };
-    let f32s = |t: Tensor<2>| to_vec(t);
-    let (gw, gb) = (f32s(net.gate.weight.val()), to_vec(net.gate.bias.as_ref().unwrap().val()));
-    let layers: Vec<(Vec<f64>, Vec<f64>)> =
-        net.phi_pre.iter().map(|l| (f32s(l.weight.val()), to_vec(l.bias.as_ref().unwrap().val()))).collect();
-    let g = to_vec(net.g.val());
-    // A layer y = x W + b with W stored [in, out].
-    let linear = |x: &[f64], (w, b): &(Vec<f64>, Vec<f64>)| -> Vec<f64> {
-        (0..b.len()).map(|j| b[j] + x.iter().enumerate().map(|(i, xi)| xi * w[i * b.len() + j]).sum::<f64>()).collect()
+/// Gives every bias of a gated network (χ_pre's and φ_pre's) non-zero values, so that tests
+/// see them (they start at zero).
+fn randomise_biases(encoder: &mut mtlrp_model::Encoder, seed: u64) {
+    let Net::Gated(net) = &mut encoder.net else { unreachable!() };
+    let device = net.g.val().device();
+    let mut state = seed;
+    let mut values = |n: usize| -> Param<Tensor<1>> {
+        let v: Vec<f32> = (0..n)
+            .map(|_| {
+                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                ((state >> 40) as f32 / (1u64 << 24) as f32) - 0.5
+            })
+            .collect();
+        Param::from_data(TensorData::new(v, [n]), &device)
     };
-    let plain = PlainBatch::random(4, n, 9);
-    let out = encoder.forward(plain.inputs(&device));
-    let (states, gates) = (to_vec(out.states), to_vec(out.gates));
-    for (r, o) in plain.o.iter().chain(&plain.o_next).enumerate() {
-        let logits = linear(o, &(gw.clone(), gb.clone()));
-        let z: f64 = logits.iter().map(|l| l.exp()).sum();
-        let chi: Vec<f64> = logits.iter().map(|l| l.exp() / z).collect();
-        let hidden: Vec<f64> = linear(o, &layers[0]).into_iter().map(|h| h.max(0.0)).collect();
-        let features = linear(&hidden, &layers[1]);
-        let f = widths[1];
-        for i in 0..m {
-            let s: f64 =
-                (0..t).map(|k| chi[k] * (0..f).map(|j| g[(k * m + i) * f + j] * features[j]).sum::<f64>()).sum();
-            assert_close(states[r * m + i], s, 1e-5, "s_i");
+    let layers = std::iter::once(&mut net.gate).chain(net.phi_pre.iter_mut());
+    for layer in layers {
+        let n = layer.bias.as_ref().unwrap().val().dims()[0];
+        layer.bias = Some(values(n));
+    }
+}
+
+/// Eq. 2 with φ_pre one shared linear layer or a small MLP (Linear, ReLU, Linear), against
+/// loops over the module's own weights; and, for the linear φ_pre, the weights φ has on the
+/// pixels (G · W₁ᵀ, what Fig. 6 draws).
+#[test]
+fn eq2_with_a_phi_pre_matches_explicit_loops() {
+    let device = ndarray_device();
+    let (n, t, m) = (7, 3, 2);
+    for widths in [vec![6], vec![5, 4]] {
+        let config =
+            EncoderConfig::Gated(GatedConfig::new().with_n_inputs(n).with_n_gates(t).with_phi_pre(widths.clone()));
+        let mut encoder = config.init(&NormStats::identity(n), 4, &device);
+        randomise_biases(&mut encoder, 3);
+        assert_eq!(encoder.config(), config, "the shape, φ_pre included, reads back from the module");
+        let Net::Gated(net) = &encoder.net else { unreachable!() };
+        let bias = |l: &burn::nn::Linear| to_vec(l.bias.as_ref().unwrap().val());
+        let gate = (to_vec(net.gate.weight.val()), bias(&net.gate));
+        let layers: Vec<(Vec<f64>, Vec<f64>)> = net.phi_pre.iter().map(|l| (to_vec(l.weight.val()), bias(l))).collect();
+        let g = to_vec(net.g.val());
+        let f = *widths.last().unwrap();
+        // A layer y = x W + b with W stored [in, out].
+        let linear = |x: &[f64], (w, b): &(Vec<f64>, Vec<f64>)| -> Vec<f64> {
+            let out = b.len();
+            (0..out).map(|j| b[j] + x.iter().enumerate().map(|(i, xi)| xi * w[i * out + j]).sum::<f64>()).collect()
+        };
+        let plain = PlainBatch::random(4, n, 9);
+        let out = encoder.forward(plain.inputs(&device));
+        let (states, gates) = (to_vec(out.states), to_vec(out.gates));
+        for (r, o) in plain.o.iter().chain(&plain.o_next).enumerate() {
+            let logits = linear(o, &gate);
+            let z: f64 = logits.iter().map(|l| l.exp()).sum();
+            let chi: Vec<f64> = logits.iter().map(|l| l.exp() / z).collect();
+            let mut features = o.clone();
+            for (k, layer) in layers.iter().enumerate() {
+                if k > 0 {
+                    features.iter_mut().for_each(|h| *h = h.max(0.0));
+                }
+                features = linear(&features, layer);
+            }
+            for i in 0..m {
+                let s: f64 =
+                    (0..t).map(|k| chi[k] * (0..f).map(|j| g[(k * m + i) * f + j] * features[j]).sum::<f64>()).sum();
+                assert_close(states[r * m + i], s, 1e-5, "s_i");
+            }
+            for k in 0..t {
+                assert_close(gates[r * t + k], chi[k], 1e-5, "χ_k");
+            }
         }
-        for k in 0..t {
-            assert_close(gates[r * t + k], chi[k], 1e-5, "χ_k");
+        match net.linear_phi_weights() {
+            Some(w) => {
+                assert_eq!(widths.len(), 1, "only a linear φ_pre has weights on the pixels");
+                let (w, w1) = (to_vec(w), &layers[0].0);
+                for (k, i, p) in (0..t).flat_map(|k| (0..m).flat_map(move |i| (0..n).map(move |p| (k, i, p)))) {
+                    let want: f64 = (0..f).map(|j| g[(k * m + i) * f + j] * w1[p * f + j]).sum();
+                    assert_close(w[(k * m + i) * n + p], want, 1e-5, "(G · W₁ᵀ)[k, i, p]");
+                }
+            }
+            None => assert_eq!(widths.len(), 2, "a φ_pre with a ReLU has none"),
         }
     }
 }
@@ -291,7 +333,9 @@ fn l1_reaches_phi_pre_weights_but_not_biases() {
     let (obs, rows) = plain.interleaved();
     let data = plain.transitions(&obs, &rows);
     let config = EncoderConfig::Gated(GatedConfig::new().with_n_inputs(8).with_n_gates(3).with_phi_pre(vec![4]));
-    let encoder = config.init(&NormStats::identity(8), 1, &device);
+    let mut encoder = config.init(&NormStats::identity(8), 1, &device);
+    // Non-zero biases: a bias at 0 would get no L1 gradient even if L1 reached it.
+    randomise_biases(&mut encoder, 5);
     let batch = Batch::gather(&data, &(0..6).collect::<Vec<_>>(), &NormStats::identity(8), &device);
     let grads = loss_terms(&encoder, &batch, &only_l1()).total.backward();
     let Net::Gated(net) = &encoder.net else { unreachable!() };

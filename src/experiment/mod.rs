@@ -131,6 +131,19 @@ struct Claim {
     config: serde_json::Value,
 }
 
+impl Claim {
+    /// The claim in `text`; a bare config is a folder from before backends were recorded,
+    /// when every run was on ndarray.
+    fn parse(text: &str) -> Option<Claim> {
+        let value: serde_json::Value = serde_json::from_str(text).ok()?;
+        if value.get("backend").is_some() && value.get("config").is_some() {
+            serde_json::from_value(value).ok()
+        } else {
+            Some(Claim { backend: Backend::Ndarray.name().into(), config: value })
+        }
+    }
+}
+
 /// Records `cfg` and `backend` in `out/experiment.json`, or checks that the folder holds a
 /// run of the same config on the same backend (a resumed run must not mix results of two).
 /// The thread count may differ.
@@ -142,18 +155,19 @@ fn claim_output_folder(cfg: &Config, backend: Backend, out: &Path) -> Result<()>
         Claim { backend: backend.name().into(), config: serde_json::to_value(&canonical).expect("configs serialise") };
     let refuse = |what: String| Error::Argument {
         arg: "--out".into(),
-        message: format!("{} holds a run {what}; choose another output folder or delete it", out.display()),
+        message: format!("{} holds {what}; choose another output folder or delete it", out.display()),
     };
     let Ok(text) = std::fs::read_to_string(&path) else {
         let text = serde_json::to_string_pretty(&claim).expect("claims serialise") + "\n";
         return crate::atomic::write_text(&path, &text);
     };
-    match serde_json::from_str::<Claim>(&text) {
-        Ok(existing) if existing == claim => Ok(()),
-        Ok(existing) if existing.config == claim.config => Err(refuse(format!(
-            "on backend {} (resume it with --backend {}, or start afresh)",
+    match Claim::parse(&text) {
+        Some(existing) if existing == claim => Ok(()),
+        Some(existing) if existing.config == claim.config => Err(refuse(format!(
+            "a run on backend {} (resume it with --backend {}, or start afresh)",
             existing.backend, existing.backend
         ))),
-        _ => Err(refuse(format!("of another config ({} differs)", path.display()))),
+        Some(_) => Err(refuse(format!("a run of another config ({} differs)", path.display()))),
+        None => Err(refuse(format!("an unreadable {} (not JSON)", path.display()))),
     }
 }

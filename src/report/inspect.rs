@@ -89,7 +89,8 @@ pub fn position_r2(states: &Array2<f32>, positions: ndarray::ArrayView2<f32>, ta
     }
 }
 
-/// Writes `fig4-states.png`, `fig6-weights.png` and `gates.json` into `out`.
+/// Writes `fig4-states.png`, `fig6-weights.png` (where φ is linear in the pixels, see
+/// [`phi_weights`]) and `gates.json` into `out`; returns the paths written.
 pub fn inspect(encoder: &LearnedEncoder, data: &Dataset, out: &Path) -> Result<Vec<PathBuf>> {
     let tasks =
         data.ground_truth.as_ref().map(|g| g.tasks.to_vec()).ok_or_else(|| {
