@@ -104,6 +104,25 @@ impl Meta {
     }
 }
 
+impl Meta {
+    /// Shapes within what mtlrp trains (the bounds of the config checks), so that a
+    /// hand-edited meta.json cannot make the loader allocate a huge blank encoder.
+    fn check_shapes(&self) -> std::result::Result<(), String> {
+        let ok = (1..=1 << 20).contains(&self.n_inputs)
+            && (1..=64).contains(&self.n_gates)
+            && (1..=64).contains(&self.state_dim)
+            && self.phi_pre.len() <= 4
+            && self.phi_pre.iter().all(|w| (1..=4096).contains(w));
+        if ok {
+            return Ok(());
+        }
+        Err(format!(
+            "shapes out of range (n_inputs {}, n_gates {}, state_dim {}, phi_pre {:?})",
+            self.n_inputs, self.n_gates, self.state_dim, self.phi_pre
+        ))
+    }
+}
+
 fn bad(dir: &Path, message: impl Into<String>) -> Error {
     Error::Checkpoint { path: dir.to_path_buf(), message: message.into() }
 }
@@ -187,6 +206,7 @@ pub fn load(dir: &Path, device: &Device) -> Result<Checkpoint> {
         None => return Err(bad(dir, "meta.json has no `format_version`")),
     }
     let meta: Meta = serde_json::from_value(version).map_err(|e| bad(dir, format!("meta.json: {e}")))?;
+    meta.check_shapes().map_err(|message| bad(dir, format!("meta.json: {message}")))?;
     let config_text = std::fs::read_to_string(dir.join("config.json"))
         .map_err(|e| bad(dir, format!("cannot read config.json: {e}")))?;
     let config: Config = serde_json::from_str(&config_text).map_err(|e| bad(dir, format!("config.json: {e}")))?;

@@ -123,10 +123,15 @@ fn bad_checkpoints_are_refused_with_exit_code_2() {
     let shape = fresh("shape");
     let text = std::fs::read_to_string(shape.join("meta.json")).unwrap().replace("\"n_gates\": 5", "\"n_gates\": 3");
     std::fs::write(shape.join("meta.json"), text).unwrap();
+    let huge = fresh("huge");
+    let text =
+        std::fs::read_to_string(huge.join("meta.json")).unwrap().replace("\"n_gates\": 5", "\"n_gates\": 1000000000");
+    std::fs::write(huge.join("meta.json"), text).unwrap();
     for (ckpt, expected) in [
         (truncated, "encoder.bpk"),
         (version, "format version 99"),
         (shape, "encoder.bpk does not hold"),
+        (huge, "shapes out of range"),
         (dir.path().join("missing"), "not a checkpoint folder"),
     ] {
         let out = Command::cargo_bin("mtlrp")
