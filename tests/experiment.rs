@@ -56,6 +56,13 @@ fn a_killed_experiment_resumes_to_the_uninterrupted_results_and_threads_do_not_m
     assert_eq!(read(&resumed.join("summary.json")), read(&reference.join("summary.json")));
 }
 
+/// The message of an experiment run that must be refused as bad input (exit code 2).
+fn refusal(config: &Path, out: &Path) -> String {
+    let result = experiment(config, out, 2).stderr(std::process::Stdio::piped()).output().unwrap();
+    assert_eq!(result.status.code(), Some(2));
+    String::from_utf8_lossy(&result.stderr).into_owned()
+}
+
 #[test]
 fn an_output_folder_of_another_config_is_refused() {
     let dir = tempfile::tempdir().unwrap();
@@ -64,32 +71,14 @@ fn an_output_folder_of_another_config_is_refused() {
     let out = dir.path().join("out");
     assert!(experiment(&config, &out, 2).status().unwrap().success());
     std::fs::write(&config, SMALL).unwrap();
-    let result = Command::cargo_bin("mtlrp")
-        .unwrap()
-        .args(["experiment", "--config"])
-        .arg(&config)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert_eq!(result.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&result.stderr).contains("another config"));
+    assert!(refusal(&config, &out).contains("another config"));
 
     // The same config on another backend is refused too (backends round differently), with
     // the backend to resume on. Flex may not be built here: the claim file says it ran there.
     std::fs::write(&config, SMALL.replace("episodes_per_task = 6", "episodes_per_task = 2")).unwrap();
     let claim = out.join("experiment.json");
     std::fs::write(&claim, read(&claim).replace("\"backend\": \"ndarray\"", "\"backend\": \"flex\"")).unwrap();
-    let result = Command::cargo_bin("mtlrp")
-        .unwrap()
-        .args(["experiment", "--config"])
-        .arg(&config)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert_eq!(result.status.code(), Some(2));
-    let stderr = String::from_utf8_lossy(&result.stderr);
+    let stderr = refusal(&config, &out);
     assert!(stderr.contains("holds a run on backend flex") && stderr.contains("--backend flex"), "{stderr}");
 
     // A folder from before backends were recorded (a bare config) resumes as an ndarray run.
