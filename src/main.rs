@@ -52,7 +52,7 @@ struct Cli {
 #[derive(clap::Args, Clone, Copy)]
 struct BackendArg {
     /// Burn backend: ndarray (default), or flex, wgpu, cuda where built with that cargo feature.
-    #[arg(long = "backend", value_name = "NAME", default_value_t = Backend::Ndarray)]
+    #[arg(id = "backend", long = "backend", value_name = "NAME", default_value_t = Backend::Ndarray)]
     name: Backend,
 }
 
@@ -207,9 +207,8 @@ enum Command {
         /// Gather the finished points of the sweep in DIR into sweep.csv and a PNG per key.
         #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "out", "shard", "backend"])]
         merge: Option<PathBuf>,
-        /// Burn backend (see `train --help`).
-        #[arg(long = "backend", value_name = "NAME", default_value_t = Backend::Ndarray)]
-        backend: Backend,
+        #[command(flatten)]
+        backend: BackendArg,
     },
     /// Every figure of the paper (Fig. 3–7) from the embedded configs, and report.md.
     Reproduce {
@@ -423,7 +422,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             }
             let (config, out) = (config.expect("clap requires --config"), out.expect("clap requires --out"));
             let sweep = Sweep::load(&config)?;
-            let done = run_sweep(&sweep, &out, shard, backend)?;
+            let done = run_sweep(&sweep, &out, shard, backend.name)?;
             say!("{} of {} points finished in {}", done.len(), sweep.points.len(), out.display());
             Ok(())
         }
