@@ -19,7 +19,7 @@ use rand::rngs::ChaCha8Rng;
 use crate::init::{xavier_uniform, zeros};
 use burn::optim::GradientsParams;
 use burn::tensor::activation::{log_softmax, relu};
-use burn::tensor::{Device, Tensor};
+use burn::tensor::{Device, Tensor, TensorData};
 
 use crate::encoder::{add_grad, EncoderOutput};
 
@@ -106,8 +106,8 @@ impl Gated {
         self.g.val().swap_dims(0, 1).reshape([m * t, f]).transpose()
     }
 
-    /// The projections ⟨G[k, i, :], φ_pre(o)⟩ `[R, M·T]` from the part of z after the gate
-    /// logits, x times φ_pre's first weight: the rest of φ_pre (first bias, ReLU, further
+    /// The projections ⟨G[k, i, :], φ_pre(o)⟩ `[R, M·T]` (column i·T + k) from the part of z
+    /// after the gate logits, x times φ_pre's first weight: the rest of φ_pre (first bias, ReLU, further
     /// layers) and G finish them.
     fn projections(&self, after_logits: Tensor<2>) -> Tensor<2> {
         let (first, rest) = self.phi_pre.split_first().expect("a φ_pre layer");
@@ -119,27 +119,29 @@ impl Gated {
     }
 
     /// Eq. 2 from `z` = x · [`Self::fused_weights`]: the gate (bias, softmax), φ_pre's
-    /// remaining layers and G if any, and the gating sum over k, M small row sums on `[R, T]`.
+    /// remaining layers and G if any, and the gating sum over k.
+    ///
+    /// Written for few tensor operations, and for ones that are cheap on every CPU backend:
+    /// the bias enters as the outer product 1 · bᵀ (its gradient a matmul, not a reduction
+    /// over rows), and the gating sum is two matmuls with 0/1 matrices rather than a slice,
+    /// a product and a row sum per state dimension.
     pub fn head(&self, z: Tensor<2>) -> EncoderOutput {
         let [rows, k] = z.dims();
         let [t, m, _] = self.g.lazy_shape().dims::<3>();
-        let bias = self.gate.bias.as_ref().expect("χ_pre has a bias").val();
-        let logits = z.clone().slice([0..rows, 0..t]) + bias.unsqueeze_dim(0);
+        let device = z.device();
+        let bias = self.gate.bias.as_ref().expect("χ_pre has a bias").val().unsqueeze_dim(0); // [1, T]
+        let logits = z.clone().slice([0..rows, 0..t]) + Tensor::ones([rows, 1], &device).matmul(bias);
         let log_gates = log_softmax(logits, 1); // log χ, [R, T]
         let gates = log_gates.clone().exp(); // χ, [R, T]
-                                             // ⟨G[k,i,:], φ_pre(o)⟩ at columns offset + i·T + k (with the identity φ_pre, z holds
-                                             // them already: no slice, one op less forward and back).
-        let (z, offset) =
-            if self.phi_pre.is_empty() { (z, t) } else { (self.projections(z.slice([0..rows, t..k])), 0) };
-        // s_i = Σ_k χ_k ⟨G[k,i,:], φ_pre(o)⟩
-        let states = (0..m)
-            .map(|i| {
-                let first = offset + i * t;
-                let projections = z.clone().slice([0..rows, first..first + t]); // [R, T]
-                (gates.clone() * projections).sum_dim(1) // [R, 1]
-            })
-            .collect();
-        EncoderOutput { states: Tensor::cat(states, 1), gates, log_gates }
+                                             // ⟨G[k,i,:], φ_pre(o)⟩ at column i·T + k, [R, M·T]
+        let z_rest = z.slice([0..rows, t..k]);
+        let projections = if self.phi_pre.is_empty() { z_rest } else { self.projections(z_rest) };
+        // s_i = Σ_k χ_k ⟨G[k,i,:], φ_pre(o)⟩: χ repeated once per state dimension, times the
+        // projections, summed in blocks of T columns.
+        let repeat = block_matrix([t, m * t], |r, c| c % t == r, &device);
+        let block_sums = block_matrix([m * t, m], |r, c| r / t == c, &device);
+        let states = (gates.clone().matmul(repeat) * projections).matmul(block_sums);
+        EncoderOutput { states, gates, log_gates }
     }
 
     /// Hand the gradient of the loss with respect to [`Self::fused_weights`], given
@@ -189,4 +191,11 @@ impl Gated {
             _ => None,
         }
     }
+}
+
+/// A `[rows, cols]` 0/1 matrix, 1 where `one(r, c)`.
+fn block_matrix(shape: [usize; 2], one: impl Fn(usize, usize) -> bool, device: &Device) -> Tensor<2> {
+    let [rows, cols] = shape;
+    let values = (0..rows * cols).map(|at| if one(at / cols, at % cols) { 1.0f32 } else { 0.0 }).collect();
+    Tensor::from_data(TensorData::new(values, shape), device)
 }

@@ -4,7 +4,7 @@ mod common;
 
 use burn::tensor::{Tensor, TensorData};
 use common::*;
-use mtlrp_model::pairs::PairMasks;
+use mtlrp_model::pairs::{ActionPairs, PairMasks};
 use mtlrp_model::priors::robotic_priors;
 use mtlrp_model::task_coherence::task_coherence as tc;
 use mtlrp_model::{loss_terms, ndarray_device, Batch, LossConfig};
@@ -114,4 +114,42 @@ fn whole_loss_matches_the_f64_reference() {
         assert_close(got_terms[k], want[k], 1e-5, name);
     }
     assert_close(got.total, want_total, 1e-5, "total");
+}
+
+#[test]
+fn both_pair_gathers_give_the_loop_reference_and_the_same_gradient() {
+    // 12 transitions, 3 actions, random states: both ways of taking x_i − x_j for the
+    // same-action pairs (difference matrix; gather by index, used for big batches).
+    let device = ndarray_device().autodiff();
+    let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(5);
+    let mut draw = |n: usize| (0..n).map(|_| rand::RngExt::random::<f64>(&mut rng) * 2.0 - 1.0).collect::<Vec<_>>();
+    let (s, s1) = (draw(24), draw(24));
+    let actions: Vec<i64> = (0..12).map(|i| (i * 5 % 3) as i64).collect();
+    let rewards: Vec<f32> = (0..12).map(|i| (i % 2) as f32).collect();
+    let rows = |v: &[f64]| v.chunks(2).map(|r| r.to_vec()).collect::<Vec<_>>();
+    let want = priors(&rows(&s), &rows(&s1), &actions, &rewards);
+    let tensor = |v: &[f64]| {
+        let v: Vec<f32> = v.iter().map(|&x| x as f32).collect();
+        Tensor::<2>::from_data(TensorData::new(v, [12, 2]), &device).require_grad()
+    };
+
+    let mut gradients = Vec::new();
+    for limit in [usize::MAX, 0] {
+        let mut masks = PairMasks::new(&actions, &rewards, &[0; 12], &device);
+        masks.same_action = ActionPairs::with_limit(&actions, &rewards, limit, &device);
+        assert_eq!(masks.same_action.gathers_by_index(), limit == 0);
+        let (s, s1) = (tensor(&s), tensor(&s1));
+        let p = robotic_priors(s.clone(), s1, &masks, 1e-10);
+        let got = [p.temporal, p.proportionality, p.causality, p.repeatability];
+        for k in 0..4 {
+            assert_close(scalar(got[k].clone()), want[k], 1e-5, &format!("term {k}, limit {limit}"));
+        }
+        let total = Tensor::cat(got.to_vec(), 0).sum();
+        gradients.push(to_vec(s.grad(&total.backward()).unwrap()));
+    }
+    let scale = gradients[0].iter().fold(0.0f64, |m, g| m.max(g.abs()));
+    assert!(scale > 1e-3, "the priors should depend on s: {scale}");
+    for (a, b) in gradients[0].iter().zip(&gradients[1]) {
+        assert_close(*a, *b, 1e-5 * scale, "gradient, matrix vs index gather");
+    }
 }
