@@ -107,8 +107,8 @@ impl Gated {
     }
 
     /// The projections ⟨G[k, i, :], φ_pre(o)⟩ `[R, M·T]` (column i·T + k) from the part of z
-    /// after the gate logits, x times φ_pre's first weight: the rest of φ_pre (first bias, ReLU, further
-    /// layers) and G finish them.
+    /// after the gate logits, x times φ_pre's first weight: the rest of φ_pre (first bias,
+    /// ReLU, further layers) and G finish them.
     fn projections(&self, after_logits: Tensor<2>) -> Tensor<2> {
         let (first, rest) = self.phi_pre.split_first().expect("a φ_pre layer");
         let mut h = after_logits + first.bias.as_ref().expect("φ_pre layers have biases").val().unsqueeze_dim(0);
@@ -133,7 +133,8 @@ impl Gated {
         let logits = z.clone().slice([0..rows, 0..t]) + Tensor::ones([rows, 1], &device).matmul(bias);
         let log_gates = log_softmax(logits, 1); // log χ, [R, T]
         let gates = log_gates.clone().exp(); // χ, [R, T]
-                                             // ⟨G[k,i,:], φ_pre(o)⟩ at column i·T + k, [R, M·T]
+
+        // ⟨G[k,i,:], φ_pre(o)⟩ at column i·T + k, [R, M·T]
         let z_rest = z.slice([0..rows, t..k]);
         let projections = if self.phi_pre.is_empty() { z_rest } else { self.projections(z_rest) };
         // s_i = Σ_k χ_k ⟨G[k,i,:], φ_pre(o)⟩: χ repeated once per state dimension, times the

@@ -7,10 +7,11 @@
 //! 0 / 0 = NaN.
 //!
 //! Task coherence compares χ of every ordered pair of different episodes, nearly all B²
-//! of them, so its sets are dense `[B, B]` masks. The three same-action priors need far
-//! fewer pairs and are symmetric, so [`ActionPairs`] lists the unordered ones.
+//! of them, so its sets are dense `[B, B]` masks. The three same-action priors often need
+//! far fewer pairs and are symmetric, so [`ActionPairs`] lists the unordered ones when that
+//! is cheaper.
 
-use burn::tensor::{Device, Int, Tensor, TensorData};
+use burn::tensor::{Device, Tensor, TensorData};
 
 /// Pairs (i, j) selected by a predicate, as weights `1 / count` (0 elsewhere).
 #[derive(Debug, Clone)]
@@ -39,22 +40,45 @@ impl PairMask {
     }
 }
 
-/// Above this many entries (16 MB of f32) the difference matrix of [`ActionPairs`] gives way
-/// to gathering rows by index. It has P · B entries, up to B³ / 2 when every transition of
-/// the batch has the same action: 0.5 M at the paper's B = 100, but 62 M at B = 500.
+/// The same-action pairs are listed while at most this fraction of the batch's unordered
+/// pairs share an action: a listed pair costs about what five entries of the B × B masks do
+/// (measured on ndarray and flex; the two ways break even near 20 % on ndarray and 30 % on
+/// flex). With ten actions chosen at random about 10 % of pairs share one; data from
+/// greedy policies, which favour a few actions, have 25–30 %.
+pub const MAX_LISTED_FRACTION: f64 = 0.2;
+
+/// Pairs are listed only while their difference matrix (P · B entries) stays this small
+/// (16 MB of f32).
 pub const MAX_DIFFERENCE_ENTRIES: usize = 1 << 22;
 
-/// The unordered pairs {i, j}, i < j, of transitions with the same action: the pairs of
-/// proportionality, causality and repeatability.
-///
-/// Those three priors are symmetric in i and j, and so are their pair sets, so their mean
-/// over the ordered pairs (i ≠ j) of Eq. 1 equals the mean over these unordered ones. With
-/// ten actions only about one pair in ten shares its action, so the pair terms are computed
-/// on the ~B²/20 pairs listed here rather than on all B² pairs of the batch.
+/// The pairs of transitions with the same action, which proportionality, causality and
+/// repeatability average over, in one of two forms that give the same means: the listed
+/// pairs when they are few, else `[B, B]` masks.
+// One per minibatch: the variants' sizes (a Burn tensor is 256 bytes) do not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
-pub struct ActionPairs {
-    /// How [`Self::differences`] takes x_i − x_j.
-    gather: PairGather,
+pub enum ActionPairs {
+    /// The unordered pairs, listed.
+    Listed(ListedPairs),
+    /// Masks over the ordered pairs (i ≠ j).
+    Masks {
+        /// a_i = a_j, i ≠ j: proportionality and repeatability.
+        same_action: PairMask,
+        /// a_i = a_j and r_i ≠ r_j: causality.
+        other_reward: PairMask,
+    },
+}
+
+/// The unordered pairs {i, j}, i < j, with a_i = a_j.
+///
+/// The three priors are symmetric in i and j, and so are their pair sets, so their mean over
+/// the ordered pairs (i ≠ j) of Eq. 1 equals the mean over these unordered ones.
+#[derive(Debug, Clone)]
+pub struct ListedPairs {
+    /// `[P, B]`, row p = e_i − e_j for pair p = {i, j}: `difference · x` is every x_i − x_j
+    /// in one matmul, and its gradient is one more (gathers by index cost several times that
+    /// on ndarray).
+    pub difference: Tensor<2>,
     /// `[P, 1]`: `1 / count` for every pair, the weights of the mean over all of them
     /// (proportionality, repeatability).
     pub same: Tensor<2>,
@@ -67,32 +91,57 @@ pub struct ActionPairs {
     pub other_reward_count: usize,
 }
 
-// One per minibatch: the variants' sizes (a Burn tensor is 256 bytes) do not matter.
-#[allow(clippy::large_enum_variant)]
-#[derive(Debug, Clone)]
-enum PairGather {
-    /// `[P, B]`, row p = e_i − e_j for pair p = {i, j}: one matmul gives every x_i − x_j, and
-    /// its gradient is one more. Gathers by index cost several times that on ndarray.
-    Difference(Tensor<2>),
-    /// i and j of each pair, `[P]` each: memory linear in P, for batches where the
-    /// difference matrix would exceed [`MAX_DIFFERENCE_ENTRIES`].
-    Indices(Tensor<1, Int>, Tensor<1, Int>),
-}
-
 impl ActionPairs {
-    /// The pairs of one minibatch; `rewards[i]` is r_{t+1} of transition i.
+    /// The pairs of one minibatch, listed or as masks by [`MAX_LISTED_FRACTION`] and
+    /// [`MAX_DIFFERENCE_ENTRIES`]; `rewards[i]` is r_{t+1} of transition i.
     pub fn new(actions: &[i64], rewards: &[f32], device: &Device) -> Self {
-        Self::with_limit(actions, rewards, MAX_DIFFERENCE_ENTRIES, device)
+        let b = actions.len();
+        let pairs = same_action_pairs(actions, rewards);
+        let all = b * b.saturating_sub(1) / 2;
+        let few = pairs.len() as f64 <= MAX_LISTED_FRACTION * all as f64;
+        if few && pairs.len() * b <= MAX_DIFFERENCE_ENTRIES {
+            Self::Listed(ListedPairs::new(pairs, b, device))
+        } else {
+            Self::masks(actions, rewards, device)
+        }
     }
 
-    /// As [`Self::new`], gathering by index when the difference matrix would have more than
-    /// `max_difference_entries` entries.
-    pub fn with_limit(actions: &[i64], rewards: &[f32], max_difference_entries: usize, device: &Device) -> Self {
+    /// The pairs, listed whatever their number.
+    pub fn listed(actions: &[i64], rewards: &[f32], device: &Device) -> Self {
+        Self::Listed(ListedPairs::new(same_action_pairs(actions, rewards), actions.len(), device))
+    }
+
+    /// The pairs as `[B, B]` masks whatever their number.
+    pub fn masks(actions: &[i64], rewards: &[f32], device: &Device) -> Self {
         let b = actions.len();
-        let mut pairs = Vec::new();
+        let (mut same_a, mut other_r) = (vec![0.0f32; b * b], vec![0.0f32; b * b]);
         for i in 0..b {
-            pairs.extend((i + 1..b).filter(|&j| actions[i] == actions[j]).map(|j| (i, j, rewards[i] != rewards[j])));
+            for j in (0..b).filter(|&j| j != i && actions[i] == actions[j]) {
+                same_a[i * b + j] = 1.0;
+                if rewards[i] != rewards[j] {
+                    other_r[i * b + j] = 1.0;
+                }
+            }
         }
+        Self::Masks {
+            same_action: PairMask::from_indicator(same_a, b, device),
+            other_reward: PairMask::from_indicator(other_r, b, device),
+        }
+    }
+}
+
+/// (i, j, r_i ≠ r_j) for i < j with a_i = a_j.
+fn same_action_pairs(actions: &[i64], rewards: &[f32]) -> Vec<(usize, usize, bool)> {
+    let b = actions.len();
+    let mut pairs = Vec::new();
+    for i in 0..b {
+        pairs.extend((i + 1..b).filter(|&j| actions[i] == actions[j]).map(|j| (i, j, rewards[i] != rewards[j])));
+    }
+    pairs
+}
+
+impl ListedPairs {
+    fn new(mut pairs: Vec<(usize, usize, bool)>, b: usize, device: &Device) -> Self {
         let count = pairs.len();
         let other_reward_count = pairs.iter().filter(|p| p.2).count();
         let mean_weight = |n: usize| if n > 0 { 1.0 / n as f32 } else { 0.0 };
@@ -106,45 +155,19 @@ impl ActionPairs {
             same = vec![0.0];
             other = vec![0.0];
         }
-        let column = |v: Vec<f32>| Tensor::from_data(TensorData::new(v, [pairs.len(), 1]), device);
-        Self {
-            gather: PairGather::new(&pairs, b, max_difference_entries, device),
-            same: column(same),
-            other_reward: column(other),
-            count,
-            other_reward_count,
-        }
-    }
-
-    /// x_i − x_j for every pair, `[P, D]`, from `x` `[B, D]`.
-    pub fn differences(&self, x: Tensor<2>) -> Tensor<2> {
-        match &self.gather {
-            PairGather::Difference(d) => d.clone().matmul(x),
-            PairGather::Indices(i, j) => x.clone().select(0, i.clone()) - x.select(0, j.clone()),
-        }
-    }
-
-    /// Whether the pairs are gathered by index (see [`MAX_DIFFERENCE_ENTRIES`]).
-    pub fn gathers_by_index(&self) -> bool {
-        matches!(self.gather, PairGather::Indices(..))
-    }
-}
-
-impl PairGather {
-    fn new(pairs: &[(usize, usize, bool)], b: usize, max_difference_entries: usize, device: &Device) -> Self {
-        if pairs.len() * b > max_difference_entries {
-            let index = |pick: fn(&(usize, usize, bool)) -> usize| {
-                let v: Vec<i64> = pairs.iter().map(|p| pick(p) as i64).collect();
-                Tensor::from_data(TensorData::new(v, [pairs.len()]), device)
-            };
-            return Self::Indices(index(|p| p.0), index(|p| p.1));
-        }
         let mut difference = vec![0.0f32; pairs.len() * b];
         for (p, &(i, j, _)) in pairs.iter().enumerate() {
             difference[p * b + i] += 1.0;
             difference[p * b + j] -= 1.0;
         }
-        Self::Difference(Tensor::from_data(TensorData::new(difference, [pairs.len(), b]), device))
+        let column = |v: Vec<f32>| Tensor::from_data(TensorData::new(v, [pairs.len(), 1]), device);
+        Self {
+            difference: Tensor::from_data(TensorData::new(difference, [pairs.len(), b]), device),
+            same: column(same),
+            other_reward: column(other),
+            count,
+            other_reward_count,
+        }
     }
 }
 
@@ -181,4 +204,23 @@ impl PairMasks {
             other_episode: PairMask::from_indicator(other_e, b, device),
         }
     }
+}
+
+/// ‖x_i − x_j‖² for all pairs of rows of `x` `[B, D]`: `[B, B]`.
+///
+/// One matmul, [x_i, ‖x_i‖², 1] · [−2x_j, 1, ‖x_j‖²] = ‖x_i‖² + ‖x_j‖² − 2 x_i·x_j, rather than
+/// a `[B, B, D]` broadcast: on ndarray a broadcasting op over B²·D elements, and the
+/// reduction in its backward pass, cost several times a small matmul. (The rounding error,
+/// ~1e-7 ‖x‖², does not matter inside exp(−·) and a mean of squares.)
+pub fn pairwise_sq_dist(x: Tensor<2>) -> Tensor<2> {
+    let sq = x.clone().square().sum_dim(1); // [B, 1]
+    let ones = Tensor::ones_like(&sq);
+    let left = Tensor::cat(vec![x.clone(), sq.clone(), ones.clone()], 1);
+    let right = Tensor::cat(vec![x.mul_scalar(-2.0), ones, sq], 1);
+    left.matmul(right.transpose())
+}
+
+/// (a_j − a_i)² for all pairs of a column `a` `[B, 1]`: `[B, B]`, element [i, j].
+pub fn pairwise_sq_diff(a: Tensor<2>) -> Tensor<2> {
+    (a.clone().transpose() - a).square()
 }

@@ -10,7 +10,7 @@ use std::ops::Range;
 
 use burn::tensor::{Device, Tensor, TensorData};
 
-use crate::pairs::PairMasks;
+use crate::pairs::{pairwise_sq_diff, pairwise_sq_dist, ActionPairs, ListedPairs, PairMasks};
 
 /// The four terms of Eq. 1 (unweighted), each a `[1]` tensor.
 #[derive(Debug, Clone)]
@@ -29,6 +29,26 @@ pub struct PriorTerms {
 ///
 /// `norm_eps` goes inside the square root of ‖Δs‖: the root's derivative is infinite at 0,
 /// and a transition whose state does not move is common (e.g. velocity-0 actions).
+pub fn robotic_priors(s: Tensor<2>, s_next: Tensor<2>, masks: &PairMasks, norm_eps: f64) -> PriorTerms {
+    let ds = s_next - s.clone(); // Δs, [B, M]
+    let ds_sq = ds.clone().square().sum_dim(1); // ‖Δs_i‖², [B, 1]
+    let temporal = ds_sq.clone().mean();
+    let ds_norm = ds_sq.add_scalar(norm_eps).sqrt(); // ‖Δs_i‖, [B, 1]
+    let [proportionality, causality, repeatability] = match &masks.same_action {
+        ActionPairs::Listed(pairs) => listed_pair_terms(s, ds, ds_norm, pairs),
+        ActionPairs::Masks { same_action, other_reward } => {
+            let similarity = pairwise_sq_dist(s).neg().exp(); // exp(−‖s_j − s_i‖²)
+            [
+                same_action.mean(pairwise_sq_diff(ds_norm)), // (‖Δs_j‖ − ‖Δs_i‖)²
+                other_reward.mean(similarity.clone()),
+                same_action.mean(similarity * pairwise_sq_dist(ds)), // ·‖Δs_j − Δs_i‖²
+            ]
+        }
+    };
+    PriorTerms { temporal, proportionality, causality, repeatability }
+}
+
+/// Proportionality, causality and repeatability over listed pairs.
 ///
 /// Every pair quantity is a squared distance between rows i and j of [s | Δs | ‖Δs‖]: the
 /// pairs' row differences, squared, and three small matmuls that add up their columns give
@@ -36,30 +56,22 @@ pub struct PriorTerms {
 /// the kind of tensor operations, so this is written for few of them, and for ones that are
 /// cheap on every CPU backend: no column slices and no reductions along the pair dimension,
 /// which on ndarray cost 10–35 µs each.
-pub fn robotic_priors(s: Tensor<2>, s_next: Tensor<2>, masks: &PairMasks, norm_eps: f64) -> PriorTerms {
+fn listed_pair_terms(s: Tensor<2>, ds: Tensor<2>, ds_norm: Tensor<2>, pairs: &ListedPairs) -> [Tensor<1>; 3] {
     let [_, m] = s.dims();
-    let pairs = &masks.same_action;
-    let ds = s_next - s.clone(); // Δs, [B, M]
-    let ds_sq = ds.clone().square().sum_dim(1); // ‖Δs_i‖², [B, 1]
-    let temporal = ds_sq.clone().mean();
-    let ds_norm = ds_sq.add_scalar(norm_eps).sqrt(); // ‖Δs_i‖, [B, 1]
-
     let rows = Tensor::cat(vec![s, ds, ds_norm], 1); // [B, 2M + 1]
-    let diff_sq = pairs.differences(rows).square(); // [P, 2M + 1]
+    let diff_sq = pairs.difference.clone().matmul(rows).square(); // [P, 2M + 1]
     let device = diff_sq.device();
     let sum_of = |columns: Range<usize>| diff_sq.clone().matmul(selector(2 * m + 1, columns, &device));
     let state_dist = sum_of(0..m); // ‖s_j − s_i‖², [P, 1]
     let change_dist = sum_of(m..2 * m); // ‖Δs_j − Δs_i‖²
     let norm_diff = sum_of(2 * m..2 * m + 1); // (‖Δs_j‖ − ‖Δs_i‖)²
     let similarity = state_dist.neg().exp(); // exp(−‖s_j − s_i‖²)
-
     let mean = |x: Tensor<2>, weights: &Tensor<2>| (x * weights.clone()).sum();
-    PriorTerms {
-        temporal,
-        proportionality: mean(norm_diff, &pairs.same),
-        causality: mean(similarity.clone(), &pairs.other_reward),
-        repeatability: mean(similarity * change_dist, &pairs.same),
-    }
+    [
+        mean(norm_diff, &pairs.same),
+        mean(similarity.clone(), &pairs.other_reward),
+        mean(similarity * change_dist, &pairs.same),
+    ]
 }
 
 /// `[n, 1]`: ones at `columns`, so that `x · selector` sums those columns of x.

@@ -117,9 +117,8 @@ fn whole_loss_matches_the_f64_reference() {
 }
 
 #[test]
-fn both_pair_gathers_give_the_loop_reference_and_the_same_gradient() {
-    // 12 transitions, 3 actions, random states: both ways of taking x_i − x_j for the
-    // same-action pairs (difference matrix; gather by index, used for big batches).
+fn listed_pairs_and_masks_give_the_loop_reference_and_the_same_gradient() {
+    // 12 transitions, 3 actions, random states: both forms of the same-action pairs.
     let device = ndarray_device().autodiff();
     let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(5);
     let mut draw = |n: usize| (0..n).map(|_| rand::RngExt::random::<f64>(&mut rng) * 2.0 - 1.0).collect::<Vec<_>>();
@@ -134,15 +133,18 @@ fn both_pair_gathers_give_the_loop_reference_and_the_same_gradient() {
     };
 
     let mut gradients = Vec::new();
-    for limit in [usize::MAX, 0] {
+    for listed in [true, false] {
         let mut masks = PairMasks::new(&actions, &rewards, &[0; 12], &device);
-        masks.same_action = ActionPairs::with_limit(&actions, &rewards, limit, &device);
-        assert_eq!(masks.same_action.gathers_by_index(), limit == 0);
+        masks.same_action = if listed {
+            ActionPairs::listed(&actions, &rewards, &device)
+        } else {
+            ActionPairs::masks(&actions, &rewards, &device)
+        };
         let (s, s1) = (tensor(&s), tensor(&s1));
         let p = robotic_priors(s.clone(), s1, &masks, 1e-10);
         let got = [p.temporal, p.proportionality, p.causality, p.repeatability];
         for k in 0..4 {
-            assert_close(scalar(got[k].clone()), want[k], 1e-5, &format!("term {k}, limit {limit}"));
+            assert_close(scalar(got[k].clone()), want[k], 1e-5, &format!("term {k}, listed {listed}"));
         }
         let total = Tensor::cat(got.to_vec(), 0).sum();
         gradients.push(to_vec(s.grad(&total.backward()).unwrap()));
@@ -150,6 +152,24 @@ fn both_pair_gathers_give_the_loop_reference_and_the_same_gradient() {
     let scale = gradients[0].iter().fold(0.0f64, |m, g| m.max(g.abs()));
     assert!(scale > 1e-3, "the priors should depend on s: {scale}");
     for (a, b) in gradients[0].iter().zip(&gradients[1]) {
-        assert_close(*a, *b, 1e-5 * scale, "gradient, matrix vs index gather");
+        assert_close(*a, *b, 1e-5 * scale, "gradient, listed pairs vs masks");
+    }
+}
+
+#[test]
+fn few_same_action_pairs_are_listed_and_many_are_masks() {
+    let device = ndarray_device();
+    let rewards = [0.0f32; 100];
+    // Ten actions in turn: 450 of the 4 950 pairs (9 %) share one.
+    let varied: Vec<i64> = (0..100).map(|i| i % 10).collect();
+    match ActionPairs::new(&varied, &rewards, &device) {
+        ActionPairs::Listed(pairs) => assert_eq!(pairs.count, 450),
+        ActionPairs::Masks { .. } => panic!("9 % of pairs should be listed"),
+    }
+    // Two actions: 2 450 pairs (49 %).
+    let two: Vec<i64> = (0..100).map(|i| i % 2).collect();
+    match ActionPairs::new(&two, &rewards, &device) {
+        ActionPairs::Masks { same_action, .. } => assert_eq!(same_action.count, 2 * 2450),
+        ActionPairs::Listed(_) => panic!("49 % of pairs should be masks"),
     }
 }
