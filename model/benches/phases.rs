@@ -4,6 +4,7 @@
 //! gradient by hand). "forward+loss" and "backward" are split by one extra loss evaluation
 //! without backward; "loss+grads" is the step's real cost.
 
+use burn::module::Module;
 use burn::optim::AdamConfig;
 use mtlrp_model::bench::SyntheticData;
 use mtlrp_model::train::loss_and_grads;
@@ -32,7 +33,7 @@ fn main() {
             let t1 = Instant::now();
             // The forward pass alone, as the step computes it (its graph is dropped unused).
             let x = batch.inputs.clone().without_autodiff();
-            let z = x.matmul(model.fused_weights().without_autodiff()).autodiff().require_grad();
+            let z = x.matmul(model.valid().fused_weights().transpose()).autodiff().require_grad();
             let _ = mtlrp_model::loss::loss_terms_of(model.head(z), &model, &batch, &loss);
             let t2 = Instant::now();
             let (_terms, grads) = loss_and_grads(&model, &batch, &loss);

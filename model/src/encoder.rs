@@ -135,8 +135,9 @@ impl Encoder {
         }
     }
 
-    /// Every linear map of the network as one `[N, K]` matrix (K = T + M·T for MT-LRP, M
-    /// for LRP): the forward pass is `head(x · fused_weights)`.
+    /// Every linear map of the network that reads the inputs, as the rows of one `[K, N]`
+    /// matrix (K = T + M·T for MT-LRP, M for LRP): the forward pass is
+    /// `head(x · fused_weightsᵀ)`.
     pub fn fused_weights(&self) -> Tensor<2> {
         match &self.net {
             Net::Gated(net) => net.fused_weights(),
@@ -144,7 +145,7 @@ impl Encoder {
         }
     }
 
-    /// The rest of the network after the projections `z` = x · [`Self::fused_weights`].
+    /// The rest of the network after the projections `z` = x · [`Self::fused_weights`]ᵀ.
     pub fn head(&self, z: Tensor<2>) -> EncoderOutput {
         match &self.net {
             Net::Gated(net) => net.head(z),
@@ -152,12 +153,12 @@ impl Encoder {
         }
     }
 
-    /// Add the gradient with respect to [`Self::fused_weights`], given transposed
-    /// (`[K, N]`), to the parameters it is made of.
-    pub(crate) fn add_fused_weight_grads(&self, grad_t: Tensor<2>, grads: &mut GradientsParams) {
+    /// Add the gradient with respect to [`Self::fused_weights`] (`[K, N]`) to the parameters
+    /// it is made of.
+    pub(crate) fn add_fused_weight_grads(&self, grad: Tensor<2>, grads: &mut GradientsParams) {
         match &self.net {
-            Net::Gated(net) => net.add_fused_weight_grads(grad_t, grads),
-            Net::Lrp(net) => net.add_fused_weight_grads(grad_t, grads),
+            Net::Gated(net) => net.add_fused_weight_grads(grad, grads),
+            Net::Lrp(net) => net.add_fused_weight_grads(grad, grads),
         }
     }
 

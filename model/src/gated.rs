@@ -80,30 +80,32 @@ impl GatedConfig {
 
 impl Gated {
     /// Eq. 2 on a batch of (already normalised) inputs `x` `[R, N]`: the head applied to
-    /// x · [`Self::fused_weights`].
+    /// z = x · [`Self::fused_weights`]ᵀ.
     pub fn forward(&self, x: Tensor<2>) -> EncoderOutput {
-        self.head(x.matmul(self.fused_weights()))
+        self.head(x.matmul(self.fused_weights().transpose()))
     }
 
-    /// Every linear map of the network that reads the inputs, in one `[N, K]` matrix: χ_pre's
-    /// weight and, with the identity φ_pre, G as N × M·T (K = T + M·T), or else φ_pre's first
-    /// layer (K = T + its width).
+    /// Every linear map of the network that reads the inputs, as the rows of one `[K, N]`
+    /// matrix: χ_pre's weight (T rows) and, with the identity φ_pre, G (M·T rows, see
+    /// [`Self::g_rows`]; K = T + M·T), or else φ_pre's first weight (K = T + its width).
     ///
     /// Burn's cost here is per operation and per pass over x, not per flop, so ONE matmul of
     /// x with this matrix gives the gate logits and all projections (or first features).
+    /// Rows rather than columns: G's rows are contiguous in G, so the matrix is built from
+    /// two block copies, and the first layer's gradient (∂L/∂z)ᵀ · x comes out in its layout.
     pub fn fused_weights(&self) -> Tensor<2> {
         let second = match self.phi_pre.first() {
-            None => self.g_flat(),
-            Some(first) => first.weight.val(),
+            None => self.g_rows(),
+            Some(first) => first.weight.val().transpose(),
         };
-        Tensor::cat(vec![self.gate.weight.val(), second], 1)
+        Tensor::cat(vec![self.gate.weight.val().transpose(), second], 0)
     }
 
-    /// G as `[F, M·T]`: column i·T + k is G[k, i, :], state dimension i's T projections side by
-    /// side.
-    fn g_flat(&self) -> Tensor<2> {
+    /// G as `[M·T, F]`: row i·T + k is G[k, i, :], state dimension i's T projections one
+    /// after the other.
+    fn g_rows(&self) -> Tensor<2> {
         let [t, m, f] = self.g.lazy_shape().dims::<3>();
-        self.g.val().swap_dims(0, 1).reshape([m * t, f]).transpose()
+        self.g.val().swap_dims(0, 1).reshape([m * t, f])
     }
 
     /// The projections ⟨G[k, i, :], φ_pre(o)⟩ `[R, M·T]` (column i·T + k) from the part of z
@@ -115,10 +117,10 @@ impl Gated {
         for layer in rest {
             h = layer.forward(relu(h));
         }
-        h.matmul(self.g_flat())
+        h.matmul(self.g_rows().transpose())
     }
 
-    /// Eq. 2 from `z` = x · [`Self::fused_weights`]: the gate (bias, softmax), φ_pre's
+    /// Eq. 2 from `z` = x · [`Self::fused_weights`]ᵀ: the gate (bias, softmax), φ_pre's
     /// remaining layers and G if any, and the gating sum over k.
     ///
     /// Written for few tensor operations, and for ones that are cheap on every CPU backend:
@@ -145,17 +147,17 @@ impl Gated {
         EncoderOutput { states, gates, log_gates }
     }
 
-    /// Hand the gradient of the loss with respect to [`Self::fused_weights`], given
-    /// transposed (`[K, N]`), to χ_pre's weight and to G or φ_pre's first weight in `grads`,
-    /// adding it to what is there (their L1 gradient).
-    pub(crate) fn add_fused_weight_grads(&self, grad_t: Tensor<2>, grads: &mut GradientsParams) {
-        let [k, n] = grad_t.dims();
+    /// Hand the gradient of the loss with respect to [`Self::fused_weights`] (`[K, N]`) to
+    /// χ_pre's weight and to G or φ_pre's first weight in `grads`, adding it to what is
+    /// there (their L1 gradient).
+    pub(crate) fn add_fused_weight_grads(&self, grad: Tensor<2>, grads: &mut GradientsParams) {
+        let [k, n] = grad.dims();
         let [t, m, _] = self.g.lazy_shape().dims::<3>();
-        let gate_grad = grad_t.clone().narrow(0, 0, t).transpose(); // [N, T]
+        let gate_grad = grad.clone().narrow(0, 0, t).transpose(); // [N, T]
         add_grad(grads, self.gate.weight.id, gate_grad);
-        let rest = grad_t.narrow(0, t, k - t);
+        let rest = grad.narrow(0, t, k - t);
         match self.phi_pre.first() {
-            // Rows T + i·T + k are G[k, i, :] (see `g_flat`).
+            // Rows T + i·T + k are G[k, i, :] (see `g_rows`).
             None => add_grad(grads, self.g.id, rest.reshape([m, t, n]).swap_dims(0, 1)), // [T, M, N]
             Some(first) => add_grad(grads, first.weight.id, rest.transpose()),           // [N, H]
         }

@@ -38,14 +38,14 @@ impl LrpConfig {
 
 impl Lrp {
     /// States of (already normalised) inputs `x` `[R, N]`: the head applied to
-    /// x · [`Self::fused_weights`].
+    /// z = x · [`Self::fused_weights`]ᵀ.
     pub fn forward(&self, x: Tensor<2>) -> EncoderOutput {
-        self.head(x.matmul(self.fused_weights()))
+        self.head(x.matmul(self.fused_weights().transpose()))
     }
 
-    /// Wᵀ, `[N, M]`.
+    /// W itself, `[M, N]`.
     pub fn fused_weights(&self) -> Tensor<2> {
-        self.w.val().transpose()
+        self.w.val()
     }
 
     /// The output for the projections `z` = x Wᵀ `[R, M]`, which are the states. With no
@@ -61,10 +61,10 @@ impl Lrp {
         }
     }
 
-    /// Hand the gradient of the loss with respect to [`Self::fused_weights`], given
-    /// transposed (`[M, N]`, W's own layout), to W in `grads`, adding it to what is there.
-    pub(crate) fn add_fused_weight_grads(&self, grad_t: Tensor<2>, grads: &mut GradientsParams) {
-        add_grad(grads, self.w.id, grad_t);
+    /// Hand the gradient of the loss with respect to [`Self::fused_weights`] (`[M, N]`) to W
+    /// in `grads`, adding it to what is there.
+    pub(crate) fn add_fused_weight_grads(&self, grad: Tensor<2>, grads: &mut GradientsParams) {
+        add_grad(grads, self.w.id, grad);
     }
 
     /// Σ |W|: the L1 norm of φ's weights.

@@ -41,9 +41,9 @@ impl PairMask {
 }
 
 /// The same-action pairs are listed while at most this fraction of the batch's unordered
-/// pairs share an action: a listed pair costs about what five entries of the B × B masks do
-/// (measured on ndarray and flex; the two ways break even near 20 % on ndarray and 30 % on
-/// flex). With ten actions chosen at random about 10 % of pairs share one; data from
+/// pairs share an action; beyond it the `[B, B]` masks are cheaper. Measured at B = 100 (the
+/// prior terms forward and backward): the two forms break even near 20 % on ndarray and 30 %
+/// on flex. With ten actions chosen at random about 10 % of pairs share one; data from
 /// greedy policies, which favour a few actions, have 25–30 %.
 pub const MAX_LISTED_FRACTION: f64 = 0.2;
 

@@ -208,15 +208,17 @@ pub fn train(
 /// `GradientsParams::from_grads(loss_terms(..).total.backward(), encoder)`, up to float
 /// rounding. `encoder` must be on an autodiff device.
 ///
-/// The first layer's gradient is taken by hand. Autodiff would compute ∂L/∂W = xᵀ · ∂L/∂z
-/// for z = x · W, and burn-ndarray's matmul copies the transposed x `[N, 2B]` element by
-/// element into a contiguous buffer first — the most expensive single step of a training
-/// step. Here z is computed outside the graph and enters it as a leaf, autodiff stops at
-/// ∂L/∂z `[2B, K]`, and (∂L/∂W)ᵀ = (∂L/∂z)ᵀ · x only transposes that small matrix while
-/// x is read in its own layout.
+/// The first layer's gradient is taken by hand. For z = x · Wᵀ (W = the fused weights
+/// `[K, N]`) autodiff would compute ∂L/∂W from xᵀ, and burn-ndarray's matmul copies the
+/// transposed x `[N, 2B]` element by element into a contiguous buffer first — the most
+/// expensive single step of a training step. Here z is computed outside the graph (from
+/// the weights' values: building W adds no nodes to it) and enters it as a leaf, autodiff
+/// stops at ∂L/∂z `[2B, K]`, and ∂L/∂W = (∂L/∂z)ᵀ · x only transposes that small matrix
+/// while x is read in its own layout.
 pub fn loss_and_grads(model: &Encoder, batch: &Batch, loss: &LossConfig) -> (LossTerms, GradientsParams) {
     let x = batch.inputs.clone().without_autodiff();
-    let z = x.clone().matmul(model.fused_weights().without_autodiff()).autodiff().require_grad();
+    let w = model.valid().fused_weights(); // [K, N]
+    let z = x.clone().matmul(w.transpose()).autodiff().require_grad();
     let terms = loss_terms_of(model.head(z.clone()), model, batch, loss);
     let mut autodiff_grads = terms.total.backward();
     let dz = z.grad_remove(&mut autodiff_grads).expect("z is a leaf of the loss");
