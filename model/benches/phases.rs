@@ -1,6 +1,6 @@
 //! `cargo bench -p mtlrp-model --bench phases [--features flex] [-- lrp] [flex]`: microseconds per training step spent
 //! gathering the batch, in forward + loss, in backward and in Adam (synthetic data, B = 100),
-//! for the step as `train` takes it (`loss_and_grads`: x · W outside autodiff, first-layer
+//! for the step as `train` takes it (`loss_and_grads`: x · Wᵀ outside autodiff, first-layer
 //! gradient by hand). "forward+loss" and "backward" are split by one extra loss evaluation
 //! without backward; "loss+grads" is the step's real cost.
 

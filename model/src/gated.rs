@@ -91,8 +91,9 @@ impl Gated {
     ///
     /// Burn's cost here is per operation and per pass over x, not per flop, so ONE matmul of
     /// x with this matrix gives the gate logits and all projections (or first features).
-    /// Rows rather than columns: G's rows are contiguous in G, so the matrix is built from
-    /// two block copies, and the first layer's gradient (∂L/∂z)ᵀ · x comes out in its layout.
+    /// Rows rather than columns: each of G's rows is a contiguous run of G, so building the
+    /// matrix copies whole rows (and χ_pre's small `[N, T]` weight transposed), and the first
+    /// layer's gradient (∂L/∂z)ᵀ · x comes out in its layout.
     pub fn fused_weights(&self) -> Tensor<2> {
         let second = match self.phi_pre.first() {
             None => self.g_rows(),

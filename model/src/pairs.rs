@@ -6,8 +6,9 @@
 //! `(x · w).sum()`, and a set with no pair has all-zero weights, so its mean is 0 — never
 //! 0 / 0 = NaN.
 //!
-//! Task coherence compares χ of every ordered pair of different episodes, nearly all B²
-//! of them, so its sets are dense `[B, B]` masks. The three same-action priors often need
+//! Task separation compares χ of every ordered pair of different episodes, nearly all B²
+//! of them, and task consistency reads the same `[B, B]` matrix of cross-entropies, so
+//! both sets are dense `[B, B]` masks. The three same-action priors often need
 //! far fewer pairs and are symmetric, so [`ActionPairs`] lists the unordered ones when that
 //! is cheaper.
 
@@ -99,27 +100,36 @@ impl ActionPairs {
         let pairs = same_action_pairs(actions, rewards);
         let all = b * b.saturating_sub(1) / 2;
         let few = pairs.len() as f64 <= MAX_LISTED_FRACTION * all as f64;
-        if few && pairs.len() * b <= MAX_DIFFERENCE_ENTRIES {
+        if b > 0 && few && pairs.len() * b <= MAX_DIFFERENCE_ENTRIES {
             Self::Listed(ListedPairs::new(pairs, b, device))
         } else {
-            Self::masks(actions, rewards, device)
+            Self::masks_of(&pairs, b, device)
         }
     }
 
-    /// The pairs, listed whatever their number.
+    /// The pairs, listed whatever their number (as masks for an empty batch, which has no
+    /// row for the placeholder pair).
     pub fn listed(actions: &[i64], rewards: &[f32], device: &Device) -> Self {
-        Self::Listed(ListedPairs::new(same_action_pairs(actions, rewards), actions.len(), device))
+        let (pairs, b) = (same_action_pairs(actions, rewards), actions.len());
+        if b == 0 {
+            return Self::masks_of(&pairs, b, device);
+        }
+        Self::Listed(ListedPairs::new(pairs, b, device))
     }
 
     /// The pairs as `[B, B]` masks whatever their number.
     pub fn masks(actions: &[i64], rewards: &[f32], device: &Device) -> Self {
-        let b = actions.len();
+        Self::masks_of(&same_action_pairs(actions, rewards), actions.len(), device)
+    }
+
+    /// Masks over both orders (i, j) and (j, i) of each listed pair.
+    fn masks_of(pairs: &[(usize, usize, bool)], b: usize, device: &Device) -> Self {
         let (mut same_a, mut other_r) = (vec![0.0f32; b * b], vec![0.0f32; b * b]);
-        for i in 0..b {
-            for j in (0..b).filter(|&j| j != i && actions[i] == actions[j]) {
-                same_a[i * b + j] = 1.0;
-                if rewards[i] != rewards[j] {
-                    other_r[i * b + j] = 1.0;
+        for &(i, j, other_reward) in pairs {
+            for at in [i * b + j, j * b + i] {
+                same_a[at] = 1.0;
+                if other_reward {
+                    other_r[at] = 1.0;
                 }
             }
         }
@@ -174,7 +184,8 @@ impl ListedPairs {
 /// The pair sets of the robotic and task-coherence priors.
 #[derive(Debug, Clone)]
 pub struct PairMasks {
-    /// a_i = a_j (i < j): proportionality, causality (also r_i ≠ r_j) and repeatability.
+    /// a_i = a_j: proportionality, causality (also r_i ≠ r_j) and repeatability; listed as
+    /// i < j, or masks over i ≠ j.
     pub same_action: ActionPairs,
     /// Same episode, i ≠ j: task consistency.
     pub same_episode: PairMask,

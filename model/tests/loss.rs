@@ -2,7 +2,7 @@
 
 mod common;
 
-use burn::tensor::{Tensor, TensorData};
+use burn::tensor::{Device, Tensor, TensorData};
 use common::*;
 use mtlrp_model::pairs::{ActionPairs, PairMasks};
 use mtlrp_model::priors::robotic_priors;
@@ -17,29 +17,39 @@ fn t2(rows: &[[f64; 2]]) -> Tensor<2> {
 const S: [[f64; 2]; 4] = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]];
 const S1: [[f64; 2]; 4] = [[0.5, 0.0], [1.0, 1.0], [0.0, 1.0], [2.0, 1.0]];
 
+/// The masks of a batch with its same-action pairs in each of the two forms, listed and
+/// `[B, B]`, whichever `ActionPairs::new` would choose.
+fn both_forms(actions: &[i64], rewards: &[f32], episodes: &[i64], device: &Device) -> [PairMasks; 2] {
+    let with =
+        |same_action: ActionPairs| PairMasks { same_action, ..PairMasks::new(actions, rewards, episodes, device) };
+    [with(ActionPairs::listed(actions, rewards, device)), with(ActionPairs::masks(actions, rewards, device))]
+}
+
 #[test]
 fn robotic_priors_match_hand_values() {
     // Δs = (0.5,0), (0,1), (0,0), (1,0); transitions 0, 1, 3 share action 0.
-    let masks = PairMasks::new(&[0, 0, 1, 0], &[1.0, 2.0, 0.0, 1.0], &[0, 0, 1, 1], &ndarray_device());
-    let p = robotic_priors(t2(&S), t2(&S1), &masks, 1e-10);
-    let e1 = (-1.0f64).exp();
-    let e2 = (-2.0f64).exp();
-    // (0.25 + 1 + 0 + 1) / 4
-    assert_close(scalar(p.temporal.clone()), 0.5625, 1e-6, "temporal");
-    // ‖Δs‖ = 0.5, 1, 1 on the 6 ordered same-action pairs: 4 · 0.25 / 6
-    assert_close(scalar(p.proportionality.clone()), 1.0 / 6.0, 1e-6, "proportionality");
-    // same action, other reward: (0,1), (1,0), (1,3), (3,1), all at ‖s_j − s_i‖² = 1
-    assert_close(scalar(p.causality.clone()), e1, 1e-6, "causality");
-    // (0,1): e⁻¹·1.25, (0,3): e⁻²·0.25, (1,3): e⁻¹·2, each twice, over 6 pairs
-    let rep = (1.25 * e1 + 0.25 * e2 + 2.0 * e1) / 3.0;
-    assert_close(scalar(p.repeatability.clone()), rep, 1e-6, "repeatability");
+    for masks in both_forms(&[0, 0, 1, 0], &[1.0, 2.0, 0.0, 1.0], &[0, 0, 1, 1], &ndarray_device()) {
+        let form = if matches!(masks.same_action, ActionPairs::Listed(_)) { "listed" } else { "masks" };
+        let p = robotic_priors(t2(&S), t2(&S1), &masks, 1e-10);
+        let e1 = (-1.0f64).exp();
+        let e2 = (-2.0f64).exp();
+        // (0.25 + 1 + 0 + 1) / 4
+        assert_close(scalar(p.temporal.clone()), 0.5625, 1e-6, "temporal");
+        // ‖Δs‖ = 0.5, 1, 1 on the 6 ordered same-action pairs: 4 · 0.25 / 6
+        assert_close(scalar(p.proportionality.clone()), 1.0 / 6.0, 1e-6, &format!("proportionality, {form}"));
+        // same action, other reward: (0,1), (1,0), (1,3), (3,1), all at ‖s_j − s_i‖² = 1
+        assert_close(scalar(p.causality.clone()), e1, 1e-6, &format!("causality, {form}"));
+        // (0,1): e⁻¹·1.25, (0,3): e⁻²·0.25, (1,3): e⁻¹·2, each twice, over 6 pairs
+        let rep = (1.25 * e1 + 0.25 * e2 + 2.0 * e1) / 3.0;
+        assert_close(scalar(p.repeatability.clone()), rep, 1e-6, &format!("repeatability, {form}"));
 
-    // The same numbers from the f64 loop reference.
-    let v = |x: &[[f64; 2]; 4]| x.iter().map(|r| r.to_vec()).collect::<Vec<_>>();
-    let want = priors(&v(&S), &v(&S1), &[0, 0, 1, 0], &[1.0, 2.0, 0.0, 1.0]);
-    let got = [p.temporal, p.proportionality, p.causality, p.repeatability].map(scalar);
-    for k in 0..4 {
-        assert_close(got[k], want[k], 1e-6, "prior vs loop");
+        // The same numbers from the f64 loop reference.
+        let v = |x: &[[f64; 2]; 4]| x.iter().map(|r| r.to_vec()).collect::<Vec<_>>();
+        let want = priors(&v(&S), &v(&S1), &[0, 0, 1, 0], &[1.0, 2.0, 0.0, 1.0]);
+        let got = [p.temporal, p.proportionality, p.causality, p.repeatability].map(scalar);
+        for k in 0..4 {
+            assert_close(got[k], want[k], 1e-6, &format!("prior {k} vs loop, {form}"));
+        }
     }
 }
 
@@ -86,13 +96,14 @@ fn terms_without_qualifying_pairs_are_zero_not_nan() {
 #[test]
 fn a_zero_state_change_keeps_finite_terms_and_gradients() {
     let device = ndarray_device().autodiff();
-    let s = t2(&S).autodiff().require_grad();
-    let masks = PairMasks::new(&[0; 4], &[0.0; 4], &[0; 4], &device);
-    let p = robotic_priors(s.clone(), s.clone(), &masks, 1e-10);
-    let total = p.temporal + p.proportionality + p.causality + p.repeatability;
-    let grads = total.backward();
-    let g = to_vec(s.grad(&grads).unwrap());
-    assert!(g.iter().all(|x| x.is_finite()), "{g:?}");
+    for masks in both_forms(&[0; 4], &[0.0; 4], &[0; 4], &device) {
+        let s = t2(&S).autodiff().require_grad();
+        let p = robotic_priors(s.clone(), s.clone(), &masks, 1e-10);
+        let total = p.temporal + p.proportionality + p.causality + p.repeatability;
+        let grads = total.backward();
+        let g = to_vec(s.grad(&grads).unwrap());
+        assert!(g.iter().all(|x| x.is_finite()), "{g:?}");
+    }
 }
 
 #[test]
@@ -133,21 +144,16 @@ fn listed_pairs_and_masks_give_the_loop_reference_and_the_same_gradient() {
     };
 
     let mut gradients = Vec::new();
-    for listed in [true, false] {
-        let mut masks = PairMasks::new(&actions, &rewards, &[0; 12], &device);
-        masks.same_action = if listed {
-            ActionPairs::listed(&actions, &rewards, &device)
-        } else {
-            ActionPairs::masks(&actions, &rewards, &device)
-        };
+    for (masks, listed) in both_forms(&actions, &rewards, &[0; 12], &device).into_iter().zip([true, false]) {
         let (s, s1) = (tensor(&s), tensor(&s1));
-        let p = robotic_priors(s.clone(), s1, &masks, 1e-10);
+        let p = robotic_priors(s.clone(), s1.clone(), &masks, 1e-10);
         let got = [p.temporal, p.proportionality, p.causality, p.repeatability];
         for k in 0..4 {
             assert_close(scalar(got[k].clone()), want[k], 1e-5, &format!("term {k}, listed {listed}"));
         }
         let total = Tensor::cat(got.to_vec(), 0).sum();
-        gradients.push(to_vec(s.grad(&total.backward()).unwrap()));
+        let grads = total.backward();
+        gradients.push([to_vec(s.grad(&grads).unwrap()), to_vec(s1.grad(&grads).unwrap())].concat());
     }
     let scale = gradients[0].iter().fold(0.0f64, |m, g| m.max(g.abs()));
     assert!(scale > 1e-3, "the priors should depend on s: {scale}");
