@@ -155,9 +155,9 @@ impl ListedPairs {
         let count = pairs.len();
         let other_reward_count = pairs.iter().filter(|p| p.2).count();
         let mean_weight = |n: usize| if n > 0 { 1.0 / n as f32 } else { 0.0 };
-        let (same, other) = (mean_weight(count), mean_weight(other_reward_count));
-        let mut same = vec![same; count];
-        let mut other: Vec<f32> = pairs.iter().map(|&(_, _, r)| if r { other } else { 0.0 }).collect();
+        let (same_weight, other_weight) = (mean_weight(count), mean_weight(other_reward_count));
+        let mut same = vec![same_weight; count];
+        let mut other: Vec<f32> = pairs.iter().map(|&(_, _, r)| if r { other_weight } else { 0.0 }).collect();
         // Without a pair, one pair (0, 0) of weight 0: the terms are then 0, never the mean
         // over nothing, and no tensor has a zero-length dimension.
         if pairs.is_empty() {
