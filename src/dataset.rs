@@ -21,9 +21,8 @@ use std::fs::File;
 use std::io::{BufReader, Read, Seek};
 use std::path::Path;
 
-use crate::atomic::write_atomic;
-use crate::env::GroundTruth;
 use crate::error::{Error, Result};
+use crate::io::write_atomic;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dataset {
@@ -34,12 +33,35 @@ pub struct Dataset {
     pub ground_truth: Option<GroundTruthArrays>,
 }
 
+/// The ground truth of one step, as the simulator knows it and a learner must not: for
+/// evaluation only (a row of [`GroundTruthArrays`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GroundTruth {
+    /// The controlled car's centre on the image plane, x right and y down, in [0, 1].
+    pub position: [f64; 2],
+    /// The controlled car's lap progress in [0, 1).
+    pub progress: f64,
+    pub task: usize,
+}
+
 /// Ground truth kept for evaluation; absent from a user's own data.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GroundTruthArrays {
     pub positions: Array2<f32>,
     pub tasks: Array1<i64>,
     pub progress: Option<Array1<f32>>,
+}
+
+/// A dataset's transitions as parallel arrays (transition t goes from row `rows[t]` to
+/// `rows[t] + 1`), for the learners that take them in bulk.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TransitionArrays {
+    pub rows: Vec<usize>,
+    pub actions: Vec<i64>,
+    /// r_{t+1}: the reward that followed `actions[t]`.
+    pub rewards: Vec<f32>,
+    /// Episode index of each transition (0-based, in file order).
+    pub episodes: Vec<i64>,
 }
 
 /// One transition, borrowing its observations from the dataset.
@@ -77,6 +99,19 @@ impl Dataset {
         })
     }
 
+    /// An error naming `path` (the file this dataset came from) if an action is not one of
+    /// the `n_actions` of the scenario its policies are learned for.
+    pub fn require_actions_below(&self, path: &Path, n_actions: usize) -> Result<()> {
+        match self.actions.iter().position(|&a| a < 0 || a as usize >= n_actions) {
+            None => Ok(()),
+            Some(t) => Err(Error::dataset(
+                path,
+                "actions",
+                format!("row {t} holds action {}, but the scenario has {n_actions} actions", self.actions[t]),
+            )),
+        }
+    }
+
     /// Width of an observation row.
     pub fn observation_len(&self) -> usize {
         self.observations.ncols()
@@ -104,6 +139,18 @@ impl Dataset {
     /// Rows t that begin a transition: t + 1 exists and does not start a new episode.
     pub fn transition_rows(&self) -> Vec<usize> {
         (0..self.len().saturating_sub(1)).filter(|&t| !self.episode_starts[t + 1]).collect()
+    }
+
+    /// The per-transition arrays: source rows, a_t, r_{t+1} and episode ids, in file order.
+    pub fn transition_arrays(&self) -> TransitionArrays {
+        let rows = self.transition_rows();
+        let ids = self.episode_ids();
+        TransitionArrays {
+            actions: rows.iter().map(|&r| self.actions[r]).collect(),
+            rewards: rows.iter().map(|&r| self.rewards[r + 1]).collect(),
+            episodes: rows.iter().map(|&r| ids[r] as i64).collect(),
+            rows,
+        }
     }
 
     /// Every transition in file order, without copying observations.

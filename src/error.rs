@@ -29,10 +29,16 @@ pub enum Error {
     #[error("training failed: {0}")]
     Training(String),
 
+    /// Input that does not fit what it is used with, where no file names it (a dataset built
+    /// in memory, say); `what` says what it is.
+    #[error("{what}: {message}")]
+    Input { what: String, message: String },
+
+    /// A command-line argument (only the command line raises these).
     #[error("invalid argument {arg}: {message}")]
     Argument { arg: String, message: String },
 
-    #[error("--backend: {0}")]
+    #[error("{0}")]
     Backend(#[from] mtlrp_model::BackendError),
 }
 
@@ -41,6 +47,10 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 impl Error {
     pub fn io(path: &Path, source: std::io::Error) -> Self {
         Error::Io { path: path.to_path_buf(), source }
+    }
+
+    pub fn input(what: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::Input { what: what.into(), message: message.into() }
     }
 
     pub fn dataset(path: &Path, array: &str, message: impl Into<String>) -> Self {

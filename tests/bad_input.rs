@@ -1,22 +1,16 @@
 //! Bad input of every kind: each case runs the CLI and asserts exit code 2, a message that
 //! names the file and the key or array, no panic, and no output left behind.
 
-use assert_cmd::Command;
-use ndarray::{Array1, Array2};
-use std::path::{Path, PathBuf};
+mod common;
+use common::{config_path, mtlrp, write_dataset};
 
-use mtlrp::dataset::Dataset;
+use ndarray::{Array1, Array2};
+use std::path::PathBuf;
 
 struct Case {
     name: &'static str,
     args: Vec<String>,
     expect: Vec<String>,
-}
-
-fn write_dataset(path: &Path, obs: Array2<f32>, actions: Array1<i64>, rewards: Array1<f32>, starts: Array1<bool>) {
-    Dataset { observations: obs, actions, rewards, episode_starts: starts, ground_truth: None }
-        .write_npz(path)
-        .unwrap();
 }
 
 fn s(v: &str) -> String {
@@ -29,8 +23,7 @@ fn at_least_30_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
     let d = dir.path();
     let p = |name: &str| d.join(name).to_string_lossy().into_owned();
     let out = d.join("out");
-    let good_config =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/two-cars-static.toml").to_string_lossy().into_owned();
+    let good_config = config_path("two-cars-static.toml").to_string_lossy().into_owned();
 
     // Configs.
     let configs: [(&str, &str, &str); 23] = [
@@ -133,18 +126,16 @@ fn at_least_30_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
     cases.push(Case {
         name: "action range",
         args: rl("actions.npz", "raw"),
-        expect: vec![s("--data"), s("action 11")],
+        expect: vec![s("actions.npz"), s("`actions`"), s("action 11")],
     });
     let ckpt = d.join("ckpt");
     let small = d.join("small");
-    Command::cargo_bin("mtlrp")
-        .unwrap()
+    mtlrp()
         .args(["collect", "--config", &good_config, "--episodes-per-task", "1", "--out"])
         .arg(&small)
         .assert()
         .success();
-    Command::cargo_bin("mtlrp")
-        .unwrap()
+    mtlrp()
         .args(["train", "--config", &good_config, "--epochs", "1", "--data"])
         .arg(small.join("dataset.npz"))
         .arg("--out")
@@ -221,9 +212,60 @@ fn at_least_30_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
         );
     }
 
+    // Command-line overrides follow the config file's rules: 0 is an error, not clamped to 1.
+    let out_arg = out.to_string_lossy().into_owned();
+    let overrides: [(&'static str, Vec<String>, &str); 4] = [
+        ("--epochs 0", [train(&small_data), vec![s("--epochs"), s("0")]].concat(), "train.epochs"),
+        (
+            "--test-episodes 0",
+            [rl(&small_data, "raw"), vec![s("--test-episodes"), s("0")]].concat(),
+            "rl.test_episodes_per_task",
+        ),
+        (
+            "--episodes-per-task 0",
+            vec![
+                s("collect"),
+                s("--config"),
+                good_config.clone(),
+                s("--episodes-per-task"),
+                s("0"),
+                s("--out"),
+                out_arg.clone(),
+            ],
+            "collect.episodes_per_task",
+        ),
+        (
+            "--repetitions 0",
+            vec![
+                s("experiment"),
+                s("--config"),
+                good_config.clone(),
+                s("--repetitions"),
+                s("0"),
+                s("--out"),
+                out_arg.clone(),
+            ],
+            "experiment.repetitions",
+        ),
+    ];
+    for (name, args, key) in overrides {
+        let flag = name.split_whitespace().next().unwrap();
+        cases.push(Case { name, args, expect: vec![s("two-cars-static.toml"), s(flag), s(key), s("at least 1")] });
+    }
+    cases.push(Case {
+        name: "--rounds 0",
+        args: vec![s("calibrate"), s("--config"), good_config.clone(), s("--rounds"), s("0")],
+        expect: vec![s("--rounds"), s("0")],
+    });
+    cases.push(Case {
+        name: "--baseline of a trained method",
+        args: rl(&small_data, "lrp-4"),
+        expect: vec![s("--baseline"), s("lrp-4"), s("--encoder")],
+    });
+
     assert!(cases.len() >= 30, "{} cases", cases.len());
     for case in &cases {
-        let run = Command::cargo_bin("mtlrp").unwrap().args(&case.args).output().unwrap();
+        let run = mtlrp().args(&case.args).output().unwrap();
         let stderr = String::from_utf8_lossy(&run.stderr);
         assert_eq!(run.status.code(), Some(2), "{}: {stderr}", case.name);
         // The table of the closing note (`--nocapture` prints it).

@@ -1,22 +1,16 @@
 //! The `mtlrp` binary end to end: collect, render, and clear errors on bad configs.
 
-use assert_cmd::Command;
-use std::path::{Path, PathBuf};
+mod common;
+use common::{config_path, mtlrp};
 
-fn config(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("configs").join(name)
-}
-
-fn mtlrp() -> Command {
-    Command::cargo_bin("mtlrp").unwrap()
-}
+use std::path::PathBuf;
 
 #[test]
 fn collect_writes_8000_rows_for_two_tasks_and_prints_a_summary() {
     let dir = tempfile::tempdir().unwrap();
     let out = mtlrp()
         .args(["collect", "--config"])
-        .arg(config("two-cars-static.toml"))
+        .arg(config_path("two-cars-static.toml"))
         .args(["--episodes-per-task", "40", "--seed", "1", "--out"])
         .arg(dir.path())
         .output()
@@ -35,7 +29,7 @@ fn render_writes_readable_pngs() {
     let dir = tempfile::tempdir().unwrap();
     mtlrp()
         .args(["render", "--config"])
-        .arg(config("three-cars-static.toml"))
+        .arg(config_path("three-cars-static.toml"))
         .arg("--out")
         .arg(dir.path())
         .assert()

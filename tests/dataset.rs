@@ -1,21 +1,16 @@
 //! Datasets: the `.npz` layout, numpy interoperability, transitions and determinism.
 
-use std::path::{Path, PathBuf};
+mod common;
+use common::{fixture, random_data, write_dataset};
+
 use std::process::Command;
 
-use mtlrp::collect::collect;
 use mtlrp::config::EnvConfig;
 use mtlrp::dataset::Dataset;
-use mtlrp::policy::RandomPolicy;
 use ndarray::{array, Array1, Array2};
 
-fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name)
-}
-
 fn small_dataset(seed: u64) -> Dataset {
-    let cfg = EnvConfig::default();
-    collect(&cfg, RandomPolicy { n_actions: 10 }, 0.3, 3, seed, |_| {}).0
+    random_data(&EnvConfig::default(), 0.3, 3, seed)
 }
 
 #[test]
@@ -103,17 +98,12 @@ print(int(d["actions"].sum()), int(d["episode_starts"].sum()), float(d["observat
     assert!((ours - theirs).abs() < 1e-3 * ours.abs(), "{ours} vs {theirs}");
 }
 
-fn write_arrays(path: &Path, obs: Array2<f32>, actions: Array1<i64>, rewards: Array1<f32>, starts: Array1<bool>) {
-    let d = Dataset { observations: obs, actions, rewards, episode_starts: starts, ground_truth: None };
-    d.write_npz(path).unwrap();
-}
-
 #[test]
 fn bad_datasets_are_refused_naming_file_and_array() {
     let dir = tempfile::tempdir().unwrap();
     let case = |name: &str, obs: Array2<f32>, actions: Array1<i64>, rewards: Array1<f32>, starts: Array1<bool>| {
         let path = dir.path().join(name);
-        write_arrays(&path, obs, actions, rewards, starts);
+        write_dataset(&path, obs, actions, rewards, starts);
         let msg = Dataset::read_npz(&path).unwrap_err().to_string();
         assert!(msg.contains(name), "{msg}");
         msg

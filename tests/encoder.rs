@@ -1,39 +1,33 @@
 //! Training encoders on simulator data: the gate finds the tasks (§5.2), the task-coherence
 //! ablation shows the paper's pattern, and checkpoints reload bit for bit in another process.
 
-use assert_cmd::Command;
-use std::path::Path;
+mod common;
+use common::{config_path, load_config, mtlrp, mtlrp_ok, random_data};
 
-use mtlrp::collect::collect;
-use mtlrp::config::{Config, Method};
+use mtlrp::config::{Config, EncoderKind};
 use mtlrp::dataset::Dataset;
-use mtlrp::encoders::learned::LearnedEncoder;
-use mtlrp::encoders::EncoderInput;
-use mtlrp::policy::RandomPolicy;
-use mtlrp::report::inspect::{gate_report, GateReport};
-use mtlrp::training::{meta_for, save_trained, train_encoder};
+use mtlrp::representation::inspect::{gate_report, GateReport};
+use mtlrp::representation::learned::LearnedEncoder;
+use mtlrp::representation::training::{meta_for, save_trained, train_encoder};
+use mtlrp::representation::EncoderInput;
 use mtlrp_model::{ndarray_device, Silent, TaskCoherence};
 
-fn scenario(name: &str) -> Config {
-    Config::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("configs").join(name)).unwrap()
-}
-
-/// 8 000 random-exploration transitions (40 episodes per task).
-fn random_data(cfg: &Config, episodes_per_task: usize) -> Dataset {
-    collect(&cfg.env, RandomPolicy { n_actions: cfg.env.velocities.len() }, 1.0, episodes_per_task, 1, |_| {}).0
+/// Random-exploration data, `episodes_per_task` episodes per task (40: 8 000 rows with two cars).
+fn random_rounds(cfg: &Config, episodes_per_task: usize) -> Dataset {
+    random_data(&cfg.env, 1.0, episodes_per_task, 1)
 }
 
 fn gates_after_training(cfg: &Config, data: &Dataset) -> GateReport {
-    let trained = train_encoder(cfg, Method::Mtlrp, data, 3, &ndarray_device(), &mut Silent).unwrap();
+    let trained = train_encoder(cfg, EncoderKind::Mtlrp, data, 3, &ndarray_device(), &mut Silent).unwrap();
     let (_, chi) = trained.encoder.encode(data.observations.as_slice().unwrap(), 1000);
     let chi = ndarray::Array2::from_shape_vec((data.len(), cfg.model.gates), chi).unwrap();
     gate_report(&chi, data.ground_truth.as_ref().unwrap().tasks.as_slice().unwrap())
 }
 
 #[test]
-fn mtlrp_gate_finds_the_tasks_of_the_two_car_static_scenario() {
-    let cfg = scenario("two-cars-static.toml");
-    let data = random_data(&cfg, 40);
+fn mtlrp_gate_finds_the_tasks_of_the_two_car_static_load_config() {
+    let cfg = load_config("two-cars-static.toml");
+    let data = random_rounds(&cfg, 40);
     assert_eq!(data.len(), 8000);
     let r = gates_after_training(&cfg, &data);
     assert!(r.metrics.purity >= 0.95, "{r:?}");
@@ -42,8 +36,8 @@ fn mtlrp_gate_finds_the_tasks_of_the_two_car_static_scenario() {
 
 #[test]
 fn task_coherence_ablation_shows_the_papers_pattern() {
-    let mut cfg = scenario("two-cars-static.toml");
-    let data = random_data(&cfg, 40);
+    let mut cfg = load_config("two-cars-static.toml");
+    let data = random_rounds(&cfg, 40);
     let mut run = |tc: TaskCoherence| {
         cfg.loss.task_coherence = tc;
         gates_after_training(&cfg, &data).metrics
@@ -62,20 +56,19 @@ fn task_coherence_ablation_shows_the_papers_pattern() {
 
 #[test]
 fn a_checkpoint_loaded_in_another_process_gives_identical_states() {
-    let mut cfg = scenario("two-cars-dynamic.toml");
+    let mut cfg = load_config("two-cars-dynamic.toml");
     cfg.train.epochs = 2;
-    let data = random_data(&cfg, 3);
+    let data = random_rounds(&cfg, 3);
     let dir = tempfile::tempdir().unwrap();
     let data_path = dir.path().join("d.npz");
     data.write_npz(&data_path).unwrap();
-    for method in [Method::Mtlrp, Method::Lrp] {
+    for method in [EncoderKind::Mtlrp, EncoderKind::Lrp] {
         let trained = train_encoder(&cfg, method, &data, 5, &ndarray_device(), &mut Silent).unwrap();
         let ckpt = dir.path().join(format!("{method:?}"));
         save_trained(&ckpt, &trained, &meta_for(&trained, method, &data, &cfg, 5), &cfg).unwrap();
         let (states, chi) = trained.encoder.encode(data.observations.as_slice().unwrap(), 64);
         let out = dir.path().join("states.npz");
-        Command::cargo_bin("mtlrp")
-            .unwrap()
+        mtlrp()
             .args(["encode", "--encoder"])
             .arg(&ckpt)
             .arg("--data")
@@ -98,14 +91,14 @@ fn a_checkpoint_loaded_in_another_process_gives_identical_states() {
 
 #[test]
 fn bad_checkpoints_are_refused_with_exit_code_2() {
-    let mut cfg = scenario("two-cars-static.toml");
+    let mut cfg = load_config("two-cars-static.toml");
     cfg.train.epochs = 1;
-    let data = random_data(&cfg, 2);
+    let data = random_rounds(&cfg, 2);
     let dir = tempfile::tempdir().unwrap();
     let data_path = dir.path().join("d.npz");
     data.write_npz(&data_path).unwrap();
-    let trained = train_encoder(&cfg, Method::Mtlrp, &data, 1, &ndarray_device(), &mut Silent).unwrap();
-    let meta = meta_for(&trained, Method::Mtlrp, &data, &cfg, 1);
+    let trained = train_encoder(&cfg, EncoderKind::Mtlrp, &data, 1, &ndarray_device(), &mut Silent).unwrap();
+    let meta = meta_for(&trained, EncoderKind::Mtlrp, &data, &cfg, 1);
     let fresh = |name: &str| {
         let p = dir.path().join(name);
         save_trained(&p, &trained, &meta, &cfg).unwrap();
@@ -134,14 +127,7 @@ fn bad_checkpoints_are_refused_with_exit_code_2() {
         (huge, "shapes out of range"),
         (dir.path().join("missing"), "not a checkpoint folder"),
     ] {
-        let out = Command::cargo_bin("mtlrp")
-            .unwrap()
-            .args(["loss", "--encoder"])
-            .arg(&ckpt)
-            .arg("--data")
-            .arg(&data_path)
-            .output()
-            .unwrap();
+        let out = mtlrp().args(["loss", "--encoder"]).arg(&ckpt).arg("--data").arg(&data_path).output().unwrap();
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{}: {stderr}", ckpt.display());
         assert!(stderr.contains(expected) && stderr.contains(&*ckpt.to_string_lossy()), "{stderr}");
@@ -154,16 +140,16 @@ fn bad_checkpoints_are_refused_with_exit_code_2() {
 #[cfg(feature = "flex")]
 #[test]
 fn a_checkpoint_trained_on_flex_loads_on_ndarray() {
-    let cfg = scenario("two-cars-static.toml");
-    let data = random_data(&cfg, 3);
+    let cfg = load_config("two-cars-static.toml");
+    let data = random_rounds(&cfg, 3);
     let dir = tempfile::tempdir().unwrap();
     let (data_path, ckpt) = (dir.path().join("d.npz"), dir.path().join("ckpt"));
     data.write_npz(&data_path).unwrap();
     let mtlrp = |args: &[&str]| {
-        Command::cargo_bin("mtlrp").unwrap().args(args).assert().success();
+        mtlrp_ok(args);
     };
     let (data_arg, ckpt_arg) = (data_path.to_str().unwrap(), ckpt.to_str().unwrap());
-    let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/two-cars-static.toml");
+    let config = config_path("two-cars-static.toml");
     mtlrp(&[
         "train",
         "--config",
@@ -195,19 +181,19 @@ fn a_checkpoint_trained_on_flex_loads_on_ndarray() {
 /// and leaves it out for one with a ReLU.
 #[test]
 fn inspect_draws_fig6_only_where_phi_is_linear() {
-    let mut cfg = scenario("two-cars-static.toml");
+    let mut cfg = load_config("two-cars-static.toml");
     cfg.train.epochs = 1;
-    let data = random_data(&cfg, 2);
+    let data = random_rounds(&cfg, 2);
     let dir = tempfile::tempdir().unwrap();
     for (widths, drawn) in [(vec![8], true), (vec![8, 4], false)] {
         cfg.model.phi_pre = widths.clone();
-        let trained = train_encoder(&cfg, Method::Mtlrp, &data, 1, &ndarray_device(), &mut Silent).unwrap();
+        let trained = train_encoder(&cfg, EncoderKind::Mtlrp, &data, 1, &ndarray_device(), &mut Silent).unwrap();
         let ckpt = dir.path().join(format!("ckpt-{}", widths.len()));
-        save_trained(&ckpt, &trained, &meta_for(&trained, Method::Mtlrp, &data, &cfg, 1), &cfg).unwrap();
+        save_trained(&ckpt, &trained, &meta_for(&trained, EncoderKind::Mtlrp, &data, &cfg, 1), &cfg).unwrap();
         let encoder = LearnedEncoder::load(&ckpt, &ndarray_device()).unwrap();
         assert_eq!(encoder.checkpoint.meta.phi_pre, widths, "meta.json keeps φ_pre");
         let out = dir.path().join(format!("inspect-{}", widths.len()));
-        let written = mtlrp::report::inspect::inspect(&encoder, &data, &out).unwrap();
+        let written = mtlrp::representation::inspect::inspect(&encoder, &data, &out).unwrap();
         let fig6 = out.join("fig6-weights.png");
         assert_eq!(written.contains(&fig6), drawn, "{widths:?}: {written:?}");
         assert_eq!(fig6.exists(), drawn, "{widths:?}");

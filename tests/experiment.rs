@@ -1,7 +1,9 @@
 //! The experiment protocol end to end: `reproduce --quick` makes every figure, a run killed at
 //! any point resumes to the same results, and results do not depend on the thread count.
 
-use assert_cmd::Command;
+mod common;
+use common::{config_path, mtlrp};
+
 use std::path::Path;
 use std::time::Duration;
 
@@ -92,7 +94,7 @@ fn an_output_folder_of_another_config_is_refused() {
 fn reproduce_quick_writes_every_figure_and_sane_results() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("quick");
-    let run = Command::cargo_bin("mtlrp").unwrap().args(["reproduce", "--quick", "--out"]).arg(&out).output().unwrap();
+    let run = mtlrp().args(["reproduce", "--quick", "--out"]).arg(&out).output().unwrap();
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     for figure in [
         "fig3-static/learning-curves.png",
@@ -121,7 +123,7 @@ fn reproduce_quick_writes_every_figure_and_sane_results() {
 #[test]
 fn a_sweep_split_over_two_shards_merges_into_one_table() {
     let dir = tempfile::tempdir().unwrap();
-    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/fig7-task-coherence.toml");
+    let base = config_path("fig7-task-coherence.toml");
     let sweep = dir.path().join("sweep.toml");
     let text = format!(
         "base = {base:?}\n[set]\n\"experiment.methods\" = [\"mtlrp\"]\n\"experiment.repetitions\" = 1\n\"experiment.episodes_per_task\" = 3\n\"experiment.retrain_every\" = 3\n[grid]\n\"model.gates\" = [2, 3, 4]\n"
@@ -129,8 +131,7 @@ fn a_sweep_split_over_two_shards_merges_into_one_table() {
     std::fs::write(&sweep, text).unwrap();
     let out = dir.path().join("out");
     for shard in ["0/2", "1/2"] {
-        Command::cargo_bin("mtlrp")
-            .unwrap()
+        mtlrp()
             .args(["sweep", "--config"])
             .arg(&sweep)
             .arg("--out")
@@ -146,7 +147,7 @@ fn a_sweep_split_over_two_shards_merges_into_one_table() {
     assert_eq!(points.len(), 3, "{points:?}");
     let config = read(&out.join("points/p001_model.gates=3/config.toml"));
     assert!(config.contains("gates = 3"), "the resolved config is saved beside its results:\n{config}");
-    Command::cargo_bin("mtlrp").unwrap().args(["sweep", "--merge"]).arg(&out).assert().success();
+    mtlrp().args(["sweep", "--merge"]).arg(&out).assert().success();
     let csv = read(&out.join("sweep.csv"));
     assert_eq!(csv.lines().count(), 1 + 3, "{csv}");
     assert!(csv.lines().nth(2).unwrap().starts_with("p001_model.gates=3,3,mtlrp,600,1,"), "{csv}");

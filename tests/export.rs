@@ -1,22 +1,17 @@
 //! `mtlrp export`: numpy alone, following the file's own description, computes from the
 //! safetensors file the states that `mtlrp encode` gives.
 
-use assert_cmd::Command;
-use std::path::Path;
+mod common;
+use common::{mtlrp_ok, random_data};
 
-use mtlrp::collect::collect;
 use mtlrp::config::Config;
-use mtlrp::policy::RandomPolicy;
-
-fn mtlrp(args: &[&str]) {
-    Command::cargo_bin("mtlrp").unwrap().args(args).assert().success();
-}
+use std::path::Path;
 
 #[test]
 fn numpy_reproduces_the_states_of_an_exported_encoder() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let cfg = Config::load(&root.join("configs/two-cars-static.toml")).unwrap();
-    let data = collect(&cfg.env, RandomPolicy { n_actions: cfg.env.velocities.len() }, 1.0, 2, 1, |_| {}).0;
+    let data = random_data(&cfg.env, 1.0, 2, 1);
     let dir = tempfile::tempdir().unwrap();
     let path = |name: &str| dir.path().join(name).to_string_lossy().into_owned();
     data.write_npz(&dir.path().join("d.npz")).unwrap();
@@ -24,9 +19,9 @@ fn numpy_reproduces_the_states_of_an_exported_encoder() {
         std::fs::write(dir.path().join("c.toml"), format!("[model]\nphi_pre = {phi_pre}\n")).unwrap();
         let ckpt = path(name);
         let (config, data) = (path("c.toml"), path("d.npz"));
-        mtlrp(&["train", "--config", &config, "--method", method, "--data", &data, "--out", &ckpt, "--epochs", "2"]);
-        mtlrp(&["export", "--encoder", &ckpt]);
-        mtlrp(&["encode", "--encoder", &ckpt, "--data", &path("d.npz"), "--out", &path("states.npz")]);
+        mtlrp_ok(&["train", "--config", &config, "--method", method, "--data", &data, "--out", &ckpt, "--epochs", "2"]);
+        mtlrp_ok(&["export", "--encoder", &ckpt]);
+        mtlrp_ok(&["encode", "--encoder", &ckpt, "--data", &path("d.npz"), "--out", &path("states.npz")]);
         let script = root.join("tests/fixtures/safetensors_forward.py");
         let weights = format!("{ckpt}/encoder.safetensors");
         let run = std::process::Command::new("python3")

@@ -1,23 +1,18 @@
 //! The RL stage on the simulator: the true-position baseline against the oracle, and policies
 //! that survive a save and reload.
 
-use std::path::Path;
+mod common;
+use common::{load_config, random_data};
 
-use mtlrp::calibrate::calibrate;
-use mtlrp::collect::collect;
-use mtlrp::config::Config;
-use mtlrp::encoders::{EncoderInput, StateEncoder, TruePosition};
-use mtlrp::policy::{OraclePolicy, RandomPolicy};
+use mtlrp::representation::{EncoderInput, StateEncoder, TruePosition};
 use mtlrp::rl::{evaluate, Agent, TaskPolicies};
-
-fn config() -> Config {
-    Config::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/two-cars-static.toml")).unwrap()
-}
+use mtlrp::sim::calibrate::calibrate;
+use mtlrp::sim::policy::OraclePolicy;
 
 #[test]
 fn true_position_policy_reaches_90_percent_of_the_oracle_and_beats_every_constant_velocity() {
-    let cfg = config();
-    let (data, _) = collect(&cfg.env, RandomPolicy { n_actions: 10 }, 1.0, 40, 1, |_| {});
+    let cfg = load_config("two-cars-static.toml");
+    let data = random_data(&cfg.env, 1.0, 40, 1);
     assert_eq!(data.len(), 8000);
     let encoder = TruePosition;
     let encoded = encoder.encode(EncoderInput::of_dataset(&data)).unwrap();
@@ -37,8 +32,8 @@ fn true_position_policy_reaches_90_percent_of_the_oracle_and_beats_every_constan
 
 #[test]
 fn policies_saved_and_reloaded_act_identically() {
-    let cfg = config();
-    let (data, _) = collect(&cfg.env, RandomPolicy { n_actions: 10 }, 1.0, 5, 2, |_| {});
+    let cfg = load_config("two-cars-static.toml");
+    let data = random_data(&cfg.env, 1.0, 5, 2);
     let encoder = TruePosition;
     let encoded = encoder.encode(EncoderInput::of_dataset(&data)).unwrap();
     let policies = TaskPolicies::learn(&encoded, &data, 1, 10, &cfg.rl, 0).unwrap();

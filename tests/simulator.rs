@@ -1,17 +1,17 @@
 //! The slot-car simulator against its specification: calibration, the oracle, crash rule,
 //! velocity noise, cues, distractors and observations.
 
-use std::path::Path;
+mod common;
+use common::load_config;
 
-use mtlrp::calibrate::calibrate;
-use mtlrp::config::{Config, CornerConfig, Cue, EnvConfig, TrackConfig};
-use mtlrp::env::SlotCarEnv;
-use mtlrp::policy::{OraclePolicy, Policy, RandomPolicy};
-use mtlrp::rollout::{run_rounds, Summary};
+use mtlrp::config::{CornerConfig, Cue, EnvConfig, TrackConfig};
+use mtlrp::sim::calibrate::calibrate;
+use mtlrp::sim::env::SlotCarEnv;
+use mtlrp::sim::policy::{OraclePolicy, Policy, RandomPolicy};
+use mtlrp::sim::rollout::{run_rounds, EpisodeSummary};
 
 fn scenario(name: &str) -> EnvConfig {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs").join(name);
-    Config::load(&path).unwrap().env
+    load_config(name).env
 }
 
 #[test]
@@ -21,7 +21,7 @@ fn random_agent_matches_the_papers_baseline_in_both_two_car_scenarios() {
         let cfg = scenario(name);
         let mut env = SlotCarEnv::new(&cfg);
         let mut policy = RandomPolicy { n_actions: env.n_actions() };
-        let s = Summary::of(&run_rounds(&mut env, &mut policy, 300, 2024, None, |_| {}));
+        let s = EpisodeSummary::of(&run_rounds(&mut env, &mut policy, 300, 2024, None, |_| {}));
         assert_eq!(s.episodes, 600);
         assert!((s.mean_reward + 85.0).abs() <= 3.0, "{name}: random agent {:.2} ± {:.2}", s.mean_reward, s.sem_reward);
     }
@@ -227,7 +227,7 @@ fn observations_are_16x16_rgb_in_the_unit_interval_and_show_the_cars() {
         changes += (obs != previous) as usize;
         previous.clone_from(&obs);
         let truth = env.ground_truth();
-        let a = policy.act(&mtlrp::policy::Observation { pixels: &obs, truth: &truth }, &mut rng);
+        let a = policy.act(&mtlrp::sim::policy::Observation { pixels: &obs, truth: &truth }, &mut rng);
         env.step(a);
     }
     assert!(changes >= 45, "the image changes as the cars move ({changes} of 50)");

@@ -1,13 +1,13 @@
 //! `cargo bench -p mtlrp-model --bench phases [--features flex] [-- lrp] [flex]`: microseconds per training step spent
 //! gathering the batch, in forward + loss, in backward and in Adam (synthetic data, B = 100),
-//! for the step as `train` takes it (`loss_and_grads`: x · Wᵀ outside autodiff, first-layer
-//! gradient by hand). "forward+loss" and "backward" are split by one extra loss evaluation
+//! for the step as `train` takes it (`first_layer::loss_and_grads`: x · Wᵀ outside autodiff,
+//! first-layer gradient by hand). "forward+loss" and "backward" are split by one extra loss evaluation
 //! without backward; "loss+grads" is the step's real cost.
 
 use burn::module::Module;
 use burn::optim::AdamConfig;
 use mtlrp_model::bench::SyntheticData;
-use mtlrp_model::train::loss_and_grads;
+use mtlrp_model::first_layer::loss_and_grads;
 use mtlrp_model::*;
 use std::time::Instant;
 

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use burn::config::Config;
-use burn::module::{Module, ParamId};
+use burn::module::Module;
 use burn::optim::GradientsParams;
 use burn::store::RecordError;
 use burn::tensor::{Device, Tensor, TensorData};
@@ -12,8 +12,11 @@ use rand::rngs::ChaCha8Rng;
 use rand::SeedableRng;
 
 use crate::gated::{Gated, GatedConfig};
+use crate::limits::{MAX_GATES, MAX_INPUTS, MAX_PHI_PRE_LAYERS, MAX_PHI_PRE_WIDTH, MAX_STATE_DIM};
 use crate::linear::{Lrp, LrpConfig};
 use crate::normalization::{NormStats, Normalization};
+/// Re-exported from [`crate::output`], where it lives, so that this path keeps working.
+pub use crate::output::EncoderOutput;
 
 /// File name of the encoder's burnpack record inside a checkpoint folder.
 pub const RECORD_FILE: &str = "encoder.bpk";
@@ -45,18 +48,49 @@ pub struct Encoder {
     pub net: Net,
 }
 
-/// What an encoder computes for a batch of R observations.
-#[derive(Debug, Clone)]
-pub struct EncoderOutput {
-    /// s = φ(o), `[R, M]`.
-    pub states: Tensor<2>,
-    /// χ(o), `[R, T]` (T = 1 and χ = 1 for LRP).
-    pub gates: Tensor<2>,
-    /// log χ(o) from a log-softmax, `[R, T]` (never the log of a rounded zero).
-    pub log_gates: Tensor<2>,
-}
-
 impl EncoderConfig {
+    /// An MT-LRP network: N inputs, T gates, M state dimensions, φ_pre's layer widths
+    /// (empty for the identity).
+    pub fn gated(n_inputs: usize, n_gates: usize, state_dim: usize, phi_pre: Vec<usize>) -> Self {
+        Self::Gated(
+            GatedConfig::new()
+                .with_n_inputs(n_inputs)
+                .with_n_gates(n_gates)
+                .with_state_dim(state_dim)
+                .with_phi_pre(phi_pre),
+        )
+    }
+
+    /// An LRP network: N inputs, M state dimensions.
+    pub fn lrp(n_inputs: usize, state_dim: usize) -> Self {
+        Self::Lrp(LrpConfig::new().with_n_inputs(n_inputs).with_state_dim(state_dim))
+    }
+
+    /// `Ok` when the shape is one mtlrp trains (the bounds of [`crate::limits`]): 1 to
+    /// [`MAX_INPUTS`] inputs, 1 to [`MAX_GATES`] gates, 1 to [`MAX_STATE_DIM`] state
+    /// dimensions and at most [`MAX_PHI_PRE_LAYERS`] φ_pre widths, each 1 to
+    /// [`MAX_PHI_PRE_WIDTH`]; else a message naming the shape. Check before
+    /// [`Self::init`] or [`Self::load`] allocate the encoder.
+    pub fn check_shape(&self) -> Result<(), String> {
+        let (n_inputs, n_gates, state_dim) = (self.n_inputs(), self.n_gates(), self.state_dim());
+        let phi_pre: &[usize] = match self {
+            Self::Gated(c) => &c.phi_pre,
+            Self::Lrp(_) => &[],
+        };
+        let ok = (1..=MAX_INPUTS).contains(&n_inputs)
+            && (1..=MAX_GATES).contains(&n_gates)
+            && (1..=MAX_STATE_DIM).contains(&state_dim)
+            && phi_pre.len() <= MAX_PHI_PRE_LAYERS
+            && phi_pre.iter().all(|w| (1..=MAX_PHI_PRE_WIDTH).contains(w));
+        if ok {
+            return Ok(());
+        }
+        Err(format!(
+            "shapes out of range (n_inputs {}, n_gates {}, state_dim {}, phi_pre {:?})",
+            n_inputs, n_gates, state_dim, phi_pre
+        ))
+    }
+
     /// N.
     pub fn n_inputs(&self) -> usize {
         match self {
@@ -109,15 +143,6 @@ impl EncoderConfig {
         };
         Encoder { normalization: Normalization::new(stats, device), net }
     }
-}
-
-/// `grads[id] += grad` (or `= grad` when there is none yet).
-pub(crate) fn add_grad<const D: usize>(grads: &mut GradientsParams, id: ParamId, grad: Tensor<D>) {
-    let sum = match grads.remove::<D>(id) {
-        Some(other) => other + grad,
-        None => grad,
-    };
-    grads.register(id, sum);
 }
 
 impl Encoder {
@@ -175,17 +200,11 @@ impl Encoder {
         match &self.net {
             Net::Gated(net) => {
                 let [n, t, m] = net.dims();
-                EncoderConfig::Gated(
-                    GatedConfig::new()
-                        .with_n_inputs(n)
-                        .with_n_gates(t)
-                        .with_state_dim(m)
-                        .with_phi_pre(net.phi_pre_widths()),
-                )
+                EncoderConfig::gated(n, t, m, net.phi_pre_widths())
             }
             Net::Lrp(net) => {
                 let [n, m] = net.dims();
-                EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(n).with_state_dim(m))
+                EncoderConfig::lrp(n, m)
             }
         }
     }
@@ -243,5 +262,67 @@ impl Encoder {
             gates.extend(out.gates.into_data().try_to_vec::<f32>().expect("f32 gates"));
         }
         (states, gates)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn check_shape_accepts_exactly_the_limits() {
+        let gated = |n, t, m, phi_pre: &[usize]| EncoderConfig::gated(n, t, m, phi_pre.to_vec());
+        let max_phi_pre = vec![MAX_PHI_PRE_WIDTH; MAX_PHI_PRE_LAYERS];
+        for valid in [
+            gated(768, 5, 2, &[]),
+            gated(1, 1, 1, &[1]),
+            gated(MAX_INPUTS, MAX_GATES, MAX_STATE_DIM, &max_phi_pre),
+            EncoderConfig::lrp(768, 4),
+            EncoderConfig::lrp(1, 1),
+            EncoderConfig::lrp(MAX_INPUTS, MAX_STATE_DIM),
+        ] {
+            assert_eq!(valid.check_shape(), Ok(()), "{valid:?}");
+        }
+
+        let too_many_layers = vec![8; MAX_PHI_PRE_LAYERS + 1];
+        for invalid in [
+            gated(MAX_INPUTS + 1, 5, 2, &[]),
+            gated(768, MAX_GATES + 1, 2, &[]),
+            gated(768, 5, MAX_STATE_DIM + 1, &[]),
+            gated(768, 5, 2, &too_many_layers),
+            gated(768, 5, 2, &[16, MAX_PHI_PRE_WIDTH + 1]),
+            gated(0, 5, 2, &[]),
+            gated(768, 0, 2, &[]),
+            gated(768, 5, 0, &[]),
+            gated(768, 5, 2, &[16, 0]),
+            EncoderConfig::lrp(MAX_INPUTS + 1, 4),
+            EncoderConfig::lrp(768, MAX_STATE_DIM + 1),
+            EncoderConfig::lrp(0, 4),
+            EncoderConfig::lrp(768, 0),
+        ] {
+            assert!(invalid.check_shape().is_err(), "{invalid:?}");
+        }
+    }
+
+    #[test]
+    fn the_constructors_are_the_builder_chains() {
+        let chain = GatedConfig::new().with_n_inputs(12).with_n_gates(4).with_state_dim(3).with_phi_pre(vec![6]);
+        assert_eq!(EncoderConfig::gated(12, 4, 3, vec![6]), EncoderConfig::Gated(chain));
+        let chain = LrpConfig::new().with_n_inputs(12).with_state_dim(3);
+        assert_eq!(EncoderConfig::lrp(12, 3), EncoderConfig::Lrp(chain));
+    }
+
+    #[test]
+    fn check_shape_names_the_shape() {
+        let gated = EncoderConfig::gated(768, 0, 2, vec![16, 8]);
+        assert_eq!(
+            gated.check_shape(),
+            Err("shapes out of range (n_inputs 768, n_gates 0, state_dim 2, phi_pre [16, 8])".to_string())
+        );
+        let lrp = EncoderConfig::lrp(0, 4);
+        assert_eq!(
+            lrp.check_shape(),
+            Err("shapes out of range (n_inputs 0, n_gates 1, state_dim 4, phi_pre [])".to_string())
+        );
     }
 }

@@ -16,12 +16,12 @@ use burn::module::{Module, Param};
 use burn::nn::Linear;
 use rand::rngs::ChaCha8Rng;
 
-use crate::init::{xavier_uniform, zeros};
 use burn::optim::GradientsParams;
 use burn::tensor::activation::{log_softmax, relu};
 use burn::tensor::{Device, Tensor, TensorData};
 
-use crate::encoder::{add_grad, EncoderOutput};
+use crate::init::{xavier_uniform, zeros};
+use crate::output::{add_grad, EncoderOutput};
 
 /// Shape of an MT-LRP network.
 #[derive(Config, Debug, PartialEq)]
@@ -53,7 +53,7 @@ pub struct Gated {
 
 impl GatedConfig {
     /// A network with Glorot (Xavier) uniform weights: χ_pre's weight with fans (N, T), each
-    /// G[k] with fans (F, M) as the F → M linear map it is, each φ_pre layer with its own fans.
+    /// `G[k]` with fans (F, M) as the F → M linear map it is, each φ_pre layer with its own fans.
     /// Biases start at zero (χ's: the gate starts undecided, as in the PyTorch reference).
     /// φ_pre's weights are drawn after G, so the identity network is what it always was.
     pub fn init(&self, rng: &mut ChaCha8Rng, device: &Device) -> Gated {
@@ -86,14 +86,16 @@ impl Gated {
     }
 
     /// Every linear map of the network that reads the inputs, as the rows of one `[K, N]`
-    /// matrix: χ_pre's weight (T rows) and, with the identity φ_pre, G (M·T rows, see
-    /// [`Self::g_rows`]; K = T + M·T), or else φ_pre's first weight (K = T + its width).
+    /// matrix: χ_pre's weight (T rows) and, with the identity φ_pre, G (M·T rows, row i·T + k
+    /// is G[k, i, :]; K = T + M·T), or else φ_pre's first weight (K = T + its width).
     ///
-    /// Burn's cost here is per operation and per pass over x, not per flop, so ONE matmul of
-    /// x with this matrix gives the gate logits and all projections (or first features).
-    /// Rows rather than columns: each of G's rows is a contiguous run of G, so building the
-    /// matrix copies whole rows (and χ_pre's small `[N, T]` weight transposed), and the first
-    /// layer's gradient (∂L/∂z)ᵀ · x comes out in its layout.
+    /// ONE matmul of x with this matrix gives the gate logits and all projections (or first
+    /// features): a training step is bound by the number of tensor operations and passes
+    /// over x, not by flops. Rows rather than columns: each of G's rows is a contiguous run
+    /// of G, so building the matrix copies whole rows (and χ_pre's small `[N, T]` weight
+    /// transposed), and the first layer's gradient (∂L/∂z)ᵀ · x (see [`crate::first_layer`])
+    /// comes out in its layout. Measurements: model/PERFORMANCE.md, "Fused first-layer
+    /// weights".
     pub fn fused_weights(&self) -> Tensor<2> {
         let second = match self.phi_pre.first() {
             None => self.g_rows(),
@@ -127,7 +129,8 @@ impl Gated {
     /// Written for few tensor operations, and for ones that are cheap on every CPU backend:
     /// the bias enters as the outer product 1 · bᵀ (its gradient a matmul, not a reduction
     /// over rows), and the gating sum is two matmuls with 0/1 matrices rather than a slice,
-    /// a product and a row sum per state dimension.
+    /// a product and a row sum per state dimension (model/PERFORMANCE.md, "The gate head's
+    /// 0/1 matmuls").
     pub fn head(&self, z: Tensor<2>) -> EncoderOutput {
         let [rows, k] = z.dims();
         let [t, m, _] = self.g.lazy_shape().dims::<3>();

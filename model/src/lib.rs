@@ -1,27 +1,40 @@
 //! MT-LRP — multi-task state representation learning with robotic priors (Raffin et al.,
 //! "Unsupervised learning of state representations for multiple tasks"), in Burn 0.22.
 //!
-//! - [`gated`]: the MT-LRP network, gate χ and gating tensor G (Eq. 2);
-//! - [`linear`]: the LRP baseline, one linear map;
-//! - [`encoder`]: one type over both, with its input [`normalization`], records and config;
-//! - [`priors`] (Eq. 1) and [`task_coherence`] (Eqs. 4–6), combined in [`loss`] (Eq. 3);
-//! - [`train`]: Adam over seeded minibatches of borrowed [`batch::Transitions`];
-//! - [`metrics`]: how well χ detects the (hidden) tasks;
-//! - [`bench`]: seconds per training epoch on synthetic data.
+//! The modules, bottom-up: each imports only modules above it in this list.
+//!
+//! - leaves: [`device`] (the Burn backends), [`init`] (seeded Glorot weights), [`limits`] (the
+//!   shapes mtlrp trains), [`normalization`] (the encoder's input normalisation) and
+//!   [`output`] (what an encoder computes, [`EncoderOutput`]);
+//! - data: [`pairs`] (the pair sets the priors average over) and [`batch`] (borrowed
+//!   [`batch::Transitions`] and the minibatches drawn from them);
+//! - loss terms: [`priors`] (the robotic priors, Eq. 1) and [`task_coherence`] (Eqs. 4–6);
+//! - networks: [`gated`] (MT-LRP: gate χ and gating tensor G, Eq. 2) and [`linear`] (the LRP
+//!   baseline, one linear map);
+//! - [`encoder`]: one type over both networks, with its normalisation, records and config;
+//! - [`loss`]: the objective (Eq. 3), always differentiated by autodiff;
+//! - [`first_layer`]: the training step's loss and gradients — the one hand-written gradient,
+//!   of the first layer, beside its pure-autodiff reference;
+//! - [`train`](mod@train): Adam over seeded minibatches; [`metrics`]: how well χ detects the (hidden)
+//!   tasks; [`bench`](mod@bench): seconds per training epoch on synthetic data.
 //!
 //! The crate works on whatever Burn [`Device`](burn::tensor::Device) it is given (see
-//! [`device`]) and does no I/O besides encoder records.
+//! [`device`]) and does no I/O besides encoder records. Why the training step is written as
+//! it is, with the measurements: `model/PERFORMANCE.md`.
 
 pub mod batch;
 pub mod bench;
 pub mod device;
 pub mod encoder;
+pub mod first_layer;
 pub mod gated;
 pub mod init;
+pub mod limits;
 pub mod linear;
 pub mod loss;
 pub mod metrics;
 pub mod normalization;
+pub mod output;
 pub mod pairs;
 pub mod priors;
 pub mod task_coherence;
@@ -29,12 +42,13 @@ pub mod train;
 
 pub use batch::{Batch, Transitions};
 pub use device::{ndarray_autodiff_device, ndarray_device, Backend, BackendError};
-pub use encoder::{Encoder, EncoderConfig, EncoderOutput, Net, RECORD_FILE};
+pub use encoder::{Encoder, EncoderConfig, Net, RECORD_FILE};
 pub use gated::{Gated, GatedConfig};
 pub use linear::{Lrp, LrpConfig};
 pub use loss::{loss_terms, LossConfig, LossTerms, LossValues, TaskCoherence, TERM_NAMES};
 pub use metrics::{gate_metrics, GateMetrics};
 pub use normalization::{NormStats, Normalization};
+pub use output::EncoderOutput;
 pub use train::{
     train, train_new, EpochRecord, Silent, Split, TrainConfig, TrainError, TrainObserver, TrainPlan, Trained,
 };

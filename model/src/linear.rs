@@ -4,11 +4,11 @@ use burn::config::Config;
 use burn::module::{Module, Param};
 use rand::rngs::ChaCha8Rng;
 
-use crate::init::xavier_uniform;
 use burn::optim::GradientsParams;
 use burn::tensor::{Device, Tensor};
 
-use crate::encoder::{add_grad, EncoderOutput};
+use crate::init::xavier_uniform;
+use crate::output::{add_grad, EncoderOutput};
 
 /// Shape of an LRP network.
 #[derive(Config, Debug, PartialEq)]

@@ -18,7 +18,8 @@ use burn::tensor::{Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 use crate::batch::Batch;
-use crate::encoder::{Encoder, EncoderOutput};
+use crate::encoder::Encoder;
+use crate::output::EncoderOutput;
 use crate::priors::robotic_priors;
 use crate::task_coherence::task_coherence;
 

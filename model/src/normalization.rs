@@ -64,7 +64,8 @@ impl NormStats {
     /// Normalise one row into `out` — the same arithmetic as [`Normalization::forward`].
     ///
     /// Multiplies by 1/std rather than dividing: the training loop normalises 2B rows per
-    /// step here, and a product vectorises to a fraction of a division's cost.
+    /// step here, and a product vectorises to a fraction of a division's cost
+    /// (model/PERFORMANCE.md, "The gather thread").
     pub fn apply_row(&self, row: &[f32], out: &mut [f32]) {
         let inv_std = 1.0 / self.std;
         for ((o, &x), &m) in out.iter_mut().zip(row).zip(&self.mean) {

@@ -42,10 +42,9 @@ impl PairMask {
 }
 
 /// The same-action pairs are listed while at most this fraction of the batch's unordered
-/// pairs share an action; beyond it the `[B, B]` masks are cheaper. Measured at B = 100 (the
-/// prior terms forward and backward): the two forms break even near 20 % on ndarray and 30 %
-/// on flex. With ten actions chosen at random about 10 % of pairs share one; data from
-/// greedy policies, which favour a few actions, have 25–30 %.
+/// pairs share an action; beyond it the `[B, B]` masks are cheaper. Chosen by measurement
+/// on the default backend: see model/PERFORMANCE.md, "Listed pairs vs masks" (the break-even
+/// points, and how many pairs share an action in random and in greedy data).
 pub const MAX_LISTED_FRACTION: f64 = 0.2;
 
 /// Pairs are listed only while their difference matrix (P · B entries) stays this small
@@ -77,8 +76,8 @@ pub enum ActionPairs {
 #[derive(Debug, Clone)]
 pub struct ListedPairs {
     /// `[P, B]`, row p = e_i − e_j for pair p = {i, j}: `difference · x` is every x_i − x_j
-    /// in one matmul, and its gradient is one more (gathers by index cost several times that
-    /// on ndarray).
+    /// in one matmul, and its gradient is one more (cheaper than a gather by index:
+    /// model/PERFORMANCE.md, "Why ops are fused").
     pub difference: Tensor<2>,
     /// `[P, 1]`: `1 / count` for every pair, the weights of the mean over all of them
     /// (proportionality, repeatability).
@@ -220,9 +219,9 @@ impl PairMasks {
 /// ‖x_i − x_j‖² for all pairs of rows of `x` `[B, D]`: `[B, B]`.
 ///
 /// One matmul, [x_i, ‖x_i‖², 1] · [−2x_j, 1, ‖x_j‖²] = ‖x_i‖² + ‖x_j‖² − 2 x_i·x_j, rather than
-/// a `[B, B, D]` broadcast: on ndarray a broadcasting op over B²·D elements, and the
-/// reduction in its backward pass, cost several times a small matmul. (The rounding error,
-/// ~1e-7 ‖x‖², does not matter inside exp(−·) and a mean of squares.)
+/// a `[B, B, D]` broadcast: a broadcasting op over B²·D elements and the reduction in its
+/// backward pass cost more than a small matmul (model/PERFORMANCE.md, "Why ops are fused").
+/// (The rounding error, ~1e-7 ‖x‖², does not matter inside exp(−·) and a mean of squares.)
 pub fn pairwise_sq_dist(x: Tensor<2>) -> Tensor<2> {
     let sq = x.clone().square().sum_dim(1); // [B, 1]
     let ones = Tensor::ones_like(&sq);

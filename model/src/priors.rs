@@ -54,8 +54,8 @@ pub fn robotic_priors(s: Tensor<2>, s_next: Tensor<2>, masks: &PairMasks, norm_e
 /// pairs' row differences, squared, and three small matmuls that add up their columns give
 /// ‖s_j − s_i‖², ‖Δs_j − Δs_i‖² and (‖Δs_j‖ − ‖Δs_i‖)². Training is bound by the number and
 /// the kind of tensor operations, so this is written for few of them, and for ones that are
-/// cheap on every CPU backend: no column slices and no reductions along the pair dimension,
-/// which on ndarray cost 10–35 µs each.
+/// cheap on every CPU backend: no column slices and no reductions along the pair dimension
+/// (model/PERFORMANCE.md, "Why ops are fused").
 fn listed_pair_terms(s: Tensor<2>, ds: Tensor<2>, ds_norm: Tensor<2>, pairs: &ListedPairs) -> [Tensor<1>; 3] {
     let [_, m] = s.dims();
     let rows = Tensor::cat(vec![s, ds, ds_norm], 1); // [B, 2M + 1]

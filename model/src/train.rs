@@ -18,7 +18,7 @@ use std::time::Instant;
 
 use burn::config::Config;
 use burn::module::Module;
-use burn::optim::{AdamConfig, GradientsParams};
+use burn::optim::AdamConfig;
 use burn::tensor::{Device, Tensor};
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
@@ -27,7 +27,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::batch::{Batch, Transitions};
 use crate::encoder::{Encoder, EncoderConfig};
-use crate::loss::{loss_terms, loss_terms_of, to_f64, LossConfig, LossTerms, LossValues, N_TERMS};
+use crate::first_layer;
+use crate::loss::{loss_terms, to_f64, LossConfig, LossValues, N_TERMS};
+
+/// Re-exported from [`crate::first_layer`], where the training step's gradient is written,
+/// so that this path keeps working.
+pub use crate::first_layer::loss_and_grads;
 
 /// Mixed into the seed of the shuffles, so that they do not replay the split's draws.
 const SHUFFLE_SEED: u64 = 0x5eed_0fba_7c4e_5a11;
@@ -178,10 +183,11 @@ pub fn train(
         order.shuffle(&mut rng);
         let mut sum = Sum::default();
         // On a rayon worker thread, burn-ndarray's many small `rayon::scope`s (one per matmul)
-        // run inline instead of each handing a job to the pool and waiting for it.
+        // run inline instead of each handing a job to the pool and waiting for it (see
+        // model/PERFORMANCE.md, "The gather thread").
         model = rayon::scope(|_| {
             fold_batches(data, &order, b, &stats, &device, model, |model, batch| {
-                let (terms, grads) = loss_and_grads(&model, &batch, loss);
+                let (terms, grads) = first_layer::loss_and_grads(&model, &batch, loss);
                 sum.add(terms.vector, terms.total);
                 optim.step(train_config.learning_rate, model, grads)
             })
@@ -201,30 +207,6 @@ pub fn train(
         history.push(record);
     }
     Ok(Trained { encoder: model, history })
-}
-
-/// The loss of one minibatch and its gradient with respect to every trainable parameter,
-/// as one training step computes them: the same numbers as
-/// `GradientsParams::from_grads(loss_terms(..).total.backward(), encoder)`, up to float
-/// rounding. `encoder` must be on an autodiff device.
-///
-/// The first layer's gradient is taken by hand. For z = x · Wᵀ (W = the fused weights
-/// `[K, N]`) autodiff would compute ∂L/∂W from xᵀ, and burn-ndarray's matmul copies the
-/// transposed x `[N, 2B]` element by element into a contiguous buffer first — the most
-/// expensive single step of a training step. Here z is computed outside the graph (from
-/// the weights' values: building W adds no nodes to it) and enters it as a leaf, autodiff
-/// stops at ∂L/∂z `[2B, K]`, and ∂L/∂W = (∂L/∂z)ᵀ · x only transposes that small matrix
-/// while x is read in its own layout.
-pub fn loss_and_grads(model: &Encoder, batch: &Batch, loss: &LossConfig) -> (LossTerms, GradientsParams) {
-    let x = batch.inputs.clone().without_autodiff();
-    let w = model.valid().fused_weights(); // [K, N]
-    let z = x.clone().matmul(w.transpose()).autodiff().require_grad();
-    let terms = loss_terms_of(model.head(z.clone()), model, batch, loss);
-    let mut autodiff_grads = terms.total.backward();
-    let dz = z.grad_remove(&mut autodiff_grads).expect("z is a leaf of the loss");
-    let mut grads = GradientsParams::from_grads(autodiff_grads, model);
-    model.add_fused_weight_grads(dz.transpose().matmul(x), &mut grads);
-    (terms, grads)
 }
 
 /// The encoder on an autodiff device with gradients on its trainable parameters. One that
@@ -254,8 +236,9 @@ fn check_data(data: &Transitions, n_inputs: usize) -> Result<(), TrainError> {
 }
 
 /// Folds `step` over the minibatches `order.chunks_exact(b)`, in order. They are gathered
-/// (copied, normalised, masks built: about a tenth of a training step) on a second thread,
-/// one batch ahead of the step that uses them.
+/// (copied, normalised, masks built) on a second thread, one batch ahead of the step that
+/// uses them, so that the step does not wait for them (model/PERFORMANCE.md, "The gather
+/// thread").
 fn fold_batches(
     data: &Transitions,
     order: &[usize],

@@ -6,7 +6,7 @@ use burn::module::{Module, Param};
 use burn::optim::GradientsParams;
 use burn::tensor::{Tensor, TensorData};
 use common::*;
-use mtlrp_model::train::loss_and_grads;
+use mtlrp_model::first_layer::{loss_and_grads, loss_and_grads_autodiff};
 use mtlrp_model::{
     loss_terms, ndarray_autodiff_device, ndarray_device, Batch, EncoderConfig, GatedConfig, LossConfig, LrpConfig, Net,
     NormStats, Transitions,
@@ -189,8 +189,9 @@ fn same_seed_same_weights() {
     assert_eq!(a.num_params(), 10 * 5 + 5 + 5 * 2 * 10 + 10 + 1);
 }
 
-/// The training step takes the first layer's gradient by hand (see `loss_and_grads`): it must
-/// agree with autodiff through the whole network, for both kinds of encoder.
+/// The training step takes the first layer's gradient by hand (`first_layer::loss_and_grads`):
+/// it must agree with autodiff through the whole network (`first_layer::loss_and_grads_autodiff`),
+/// for both kinds of encoder.
 #[test]
 fn the_training_step_gradient_is_the_autodiff_gradient() {
     let _rng = RNG.lock().unwrap();
@@ -210,8 +211,7 @@ fn the_training_step_gradient_is_the_autodiff_gradient() {
         EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(20)),
     ] {
         let encoder = config.init(&stats, 2, &device);
-        let reference = loss_terms(&encoder, &batch, &loss);
-        let want = GradientsParams::from_grads(reference.total.backward(), &encoder);
+        let (reference, want) = loss_and_grads_autodiff(&encoder, &batch, &loss);
         let (terms, got) = loss_and_grads(&encoder, &batch, &loss);
         assert_eq!(to_vec(terms.vector), to_vec(reference.vector), "{config:?}: loss terms");
         assert_eq!(got.len(), want.len(), "{config:?}: parameters with a gradient");

@@ -16,21 +16,22 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use super::method::MethodSpec;
-use crate::checkpoint;
-use crate::config::{Config, Method};
+use crate::config::{Config, EncoderKind, Method};
 use crate::dataset::{Dataset, DatasetBuilder};
-use crate::encoders::learned::LearnedEncoder;
-use crate::encoders::pca::Pca;
-use crate::encoders::{EncoderInput, StateEncoder};
-use crate::env::SlotCarEnv;
 use crate::error::{Error, Result};
-use crate::policy::{EpsilonGreedy, OraclePolicy, Policy, RandomPolicy};
-use crate::report::inspect::gate_report;
-use crate::rl::stage::{evaluate_fixed, learn_and_evaluate, load_agent, write_json, EncoderSpec, SavedAgent};
+use crate::io::{read_json, write_json};
+use crate::representation::checkpoint;
+use crate::representation::inspect::gate_report;
+use crate::representation::learned::LearnedEncoder;
+use crate::representation::training::{meta_for, train_encoder};
+use crate::representation::{EncoderInput, StateEncoder};
+use crate::rl::learn::{evaluate_fixed, fitted_representation, fixed_policy, learn_and_evaluate};
+use crate::rl::saved::{load_agent, EncoderSpec, SavedAgent};
 use crate::rl::{Agent, TaskPolicies};
-use crate::rollout::{derive_seed, run_episode};
-use crate::training::{meta_for, train_encoder};
+use crate::sim::env::SlotCarEnv;
+use crate::sim::policy::{EpsilonGreedy, Policy, RandomPolicy};
+use crate::sim::rollout::run_episode;
+use crate::stats::derive_seed;
 
 /// One row of results: a method's agent after a stage.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -63,7 +64,7 @@ struct JobState {
 /// A method and a repetition.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Job {
-    pub method: MethodSpec,
+    pub method: Method,
     pub repetition: usize,
 }
 
@@ -144,8 +145,7 @@ fn read_state(path: &Path) -> Result<JobState> {
     if !path.exists() {
         return Ok(JobState::default());
     }
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    serde_json::from_str(&text).map_err(|e| Error::ConfigParse { path: path.to_path_buf(), message: e.to_string() })
+    read_json(path)
 }
 
 /// The data of every finished stage and the agent of the last one (none before the first).
@@ -210,15 +210,11 @@ fn stage(
     let seed = derive_seed(job.seed(cfg), round as u64, 2);
     let agent_dir = dir.join(format!("agent-r{round}"));
     let started = Instant::now();
-    let (spec, gates) = match job.method {
-        MethodSpec::Mtlrp(_) | MethodSpec::Lrp(_) => {
-            let (spec, gates) = train_stage(cfg, job.method, data, seed, &agent_dir, device)?;
-            (Some(spec), gates)
-        }
-        MethodSpec::Pca(m) => (Some(EncoderSpec::Pca(Pca::fit(data.observations.view(), m))), None),
-        MethodSpec::Raw => (Some(EncoderSpec::Raw { n_inputs: data.observation_len() }), None),
-        MethodSpec::TruePosition => (Some(EncoderSpec::TruePosition), None),
-        MethodSpec::Random | MethodSpec::Oracle => (None, None),
+    let (spec, gates) = if job.method.trains_encoder() {
+        let (spec, gates) = train_stage(cfg, job.method, data, seed, &agent_dir, device)?;
+        (Some(spec), gates)
+    } else {
+        (fitted_representation(job.method, data), None)
     };
     let train_seconds = started.elapsed().as_secs_f64();
     let started = Instant::now();
@@ -233,11 +229,7 @@ fn stage(
             (report, Some(Current { encoder, policies }))
         }
         None => {
-            let n_actions = cfg.env.velocities.len();
-            let mut policy: Box<dyn Policy> = match job.method {
-                MethodSpec::Oracle => Box::new(OraclePolicy::new(&cfg.env)),
-                _ => Box::new(RandomPolicy { n_actions }),
-            };
+            let mut policy = fixed_policy(job.method, &cfg.env).expect("a method without a representation acts fixed");
             (evaluate_fixed(&name, policy.as_mut(), data, &cfg.env, &cfg.rl, eval_seed), None)
         }
     };
@@ -266,7 +258,7 @@ type GateStats = (f64, f64, usize);
 /// (purity, entropy, gates used) of its gate on the data.
 fn train_stage(
     cfg: &Config,
-    method: MethodSpec,
+    method: Method,
     data: &Dataset,
     seed: u64,
     agent_dir: &Path,
@@ -276,13 +268,13 @@ fn train_stage(
     // The protocol relearns from all data so far: no episodes are held out.
     cfg.train.validation_fraction = 0.0;
     let kind = match method {
-        MethodSpec::Mtlrp(tc) => {
+        Method::Mtlrp(tc) => {
             cfg.loss.task_coherence = tc;
-            Method::Mtlrp
+            EncoderKind::Mtlrp
         }
-        MethodSpec::Lrp(m) => {
+        Method::Lrp(m) => {
             cfg.model.lrp_state_dim = m;
-            Method::Lrp
+            EncoderKind::Lrp
         }
         _ => unreachable!("only MT-LRP and LRP train an encoder"),
     };
@@ -291,7 +283,7 @@ fn train_stage(
     let ckpt = agent_dir.join("encoder");
     checkpoint::save(&ckpt, &trained.encoder, &meta_for(&trained, kind, data, &cfg, seed), &cfg)?;
     // Act with the encoder as reloaded from disk, so a resumed run acts with the same bits.
-    let gates = if kind == Method::Mtlrp {
+    let gates = if kind == EncoderKind::Mtlrp {
         let learned = LearnedEncoder::load(&ckpt, device)?;
         let (_, chi) = learned.states_and_gates(EncoderInput::of_dataset(data))?;
         let tasks = data.ground_truth.as_ref().map(|g| g.tasks.to_vec()).unwrap_or_default();

@@ -2,69 +2,22 @@
 //! config, repeated with independent seeds, run in parallel on all cores, resumable.
 
 pub mod job;
-pub mod method;
+pub mod report;
+pub mod reproduce;
 pub mod results;
 pub mod sweep;
 
-use indicatif::{ProgressBar, ProgressStyle};
 use mtlrp_model::Backend;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::Instant;
 
-use crate::config::Config;
+use crate::config::{Config, Figure};
 use crate::error::{Error, Result};
-use crate::rl::stage::write_json;
+use crate::io::{write_json, write_text};
 use job::{run_job, stage_rounds, Job, StageRow};
-use method::MethodSpec;
 use results::{final_bars, learning_curves, results_csv, summarise, timings_csv, Summary};
-
-/// `[experiment]` of a config.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ExperimentConfig {
-    /// Title of the figure.
-    pub title: String,
-    /// Methods to compare: mtlrp, mtlrp-none, mtlrp-consistency, mtlrp-separation, lrp-M,
-    /// pca-M, raw, true-position, random, oracle.
-    pub methods: Vec<MethodSpec>,
-    /// Independent repetitions (each its own seed).
-    pub repetitions: usize,
-    /// Rounds of one episode per task (40 in the paper: 8 000 samples with two tasks).
-    pub episodes_per_task: usize,
-    /// Rounds between relearning the representation and the policies (and evaluating).
-    pub retrain_every: usize,
-    /// Base seed of the repetitions.
-    pub seed: u64,
-    /// Worker threads (0: all cores). Results do not depend on it.
-    pub threads: usize,
-    /// `"curve"`: learning curves over d (Fig. 3, 5); `"bars"`: final rewards (Fig. 7).
-    pub figure: Figure,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Figure {
-    Curve,
-    Bars,
-}
-
-impl Default for ExperimentConfig {
-    fn default() -> Self {
-        let methods = ["mtlrp", "lrp-4", "pca-20", "raw", "true-position", "random"];
-        ExperimentConfig {
-            title: "reinforcement learning curves".into(),
-            methods: methods.iter().map(|m| m.parse().expect("valid method names")).collect(),
-            repetitions: 10,
-            episodes_per_task: 40,
-            retrain_every: 1,
-            seed: 1,
-            threads: 0,
-            figure: Figure::Curve,
-        }
-    }
-}
 
 /// What an experiment produced.
 #[derive(Debug, Clone)]
@@ -87,11 +40,7 @@ pub fn run_experiment(cfg: &Config, out: &Path, backend: Backend) -> Result<Outc
         .flat_map(|&method| (0..e.repetitions).map(move |repetition| Job { method, repetition }))
         .collect();
     let stages = stage_rounds(cfg).len();
-    let bar = ProgressBar::new((jobs.len() * stages) as u64);
-    let style =
-        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} stages {per_sec} eta {eta}").expect("template");
-    bar.set_style(style.progress_chars("=> "));
-    bar.set_message(e.title.clone());
+    let bar = crate::progress::bar((jobs.len() * stages) as u64, &e.title, "stages");
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(e.threads)
         .build()
@@ -113,8 +62,8 @@ pub fn run_experiment(cfg: &Config, out: &Path, backend: Backend) -> Result<Outc
     }
     let order: Vec<String> = e.methods.iter().map(|m| m.to_string()).collect();
     let summary = summarise(&e.title, &order, &rows);
-    crate::atomic::write_text(&out.join("results.csv"), &results_csv(&rows))?;
-    crate::atomic::write_text(&out.join("timings.csv"), &timings_csv(&rows))?;
+    write_text(&out.join("results.csv"), &results_csv(&rows))?;
+    write_text(&out.join("timings.csv"), &timings_csv(&rows))?;
     write_json(&out.join("summary.json"), &summary)?;
     match e.figure {
         Figure::Curve => learning_curves(&out.join("learning-curves.png"), &summary)?,
@@ -125,21 +74,21 @@ pub fn run_experiment(cfg: &Config, out: &Path, backend: Backend) -> Result<Outc
 
 /// `experiment.json`: what a run's results depend on besides the code.
 #[derive(Debug, Serialize, Deserialize, PartialEq)]
-struct Claim {
+struct FolderClaim {
     /// Backends round differently, so a resumed run must stay on its backend.
     backend: String,
     config: serde_json::Value,
 }
 
-impl Claim {
+impl FolderClaim {
     /// The claim in `text`; a bare config is a folder from before backends were recorded,
     /// when every run was on ndarray.
-    fn parse(text: &str) -> Option<Claim> {
+    fn parse(text: &str) -> Option<FolderClaim> {
         let value: serde_json::Value = serde_json::from_str(text).ok()?;
         if value.get("backend").is_some() && value.get("config").is_some() {
             serde_json::from_value(value).ok()
         } else {
-            Some(Claim { backend: Backend::Ndarray.name().into(), config: value })
+            Some(FolderClaim { backend: Backend::Ndarray.name().into(), config: value })
         }
     }
 }
@@ -151,17 +100,21 @@ fn claim_output_folder(cfg: &Config, backend: Backend, out: &Path) -> Result<()>
     let path = out.join("experiment.json");
     let mut canonical = cfg.clone();
     canonical.experiment.threads = 0;
-    let claim =
-        Claim { backend: backend.name().into(), config: serde_json::to_value(&canonical).expect("configs serialise") };
-    let refuse = |what: String| Error::Argument {
-        arg: "--out".into(),
-        message: format!("{} holds {what}; choose another output folder or delete it", out.display()),
+    let claim = FolderClaim {
+        backend: backend.name().into(),
+        config: serde_json::to_value(&canonical).expect("configs serialise"),
+    };
+    let refuse = |what: String| {
+        Error::input(
+            format!("output folder {}", out.display()),
+            format!("it holds {what}; choose another output folder or delete it"),
+        )
     };
     let Ok(text) = std::fs::read_to_string(&path) else {
         let text = serde_json::to_string_pretty(&claim).expect("claims serialise") + "\n";
-        return crate::atomic::write_text(&path, &text);
+        return write_text(&path, &text);
     };
-    match Claim::parse(&text) {
+    match FolderClaim::parse(&text) {
         Some(existing) if existing == claim => Ok(()),
         Some(existing) if existing.config == claim.config => Err(refuse(format!(
             "a run on backend {} (resume it with --backend {}, or start afresh)",

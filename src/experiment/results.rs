@@ -8,8 +8,8 @@ use std::path::Path;
 
 use super::job::StageRow;
 use crate::error::Result;
-use crate::report::plot::{bar_chart, line_chart, Labels, Series};
-use crate::rollout::mean_and_sem;
+use crate::plot::{bar_chart, line_chart, Labels, Series};
+use crate::stats::mean_and_sem;
 
 /// Mean ± s.e. over repetitions of one method at one d.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]

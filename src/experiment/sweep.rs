@@ -26,7 +26,8 @@ use super::results::Summary;
 use super::run_experiment;
 use crate::config::Config;
 use crate::error::{Error, Result};
-use crate::report::plot::{line_chart, Labels, Series};
+use crate::io::{read_json, write_json, write_text};
+use crate::plot::{line_chart, Labels, Series};
 use mtlrp_model::Backend;
 
 #[derive(Debug, Deserialize)]
@@ -40,7 +41,7 @@ struct SweepFile {
 
 /// One grid point: its index, name, the values of the swept keys, and its config.
 #[derive(Debug, Clone)]
-pub struct Point {
+pub struct SweepPoint {
     pub index: usize,
     pub name: String,
     pub values: Vec<(String, toml::Value)>,
@@ -52,7 +53,7 @@ pub struct Point {
 #[derive(Debug, Clone)]
 pub struct Sweep {
     pub keys: Vec<String>,
-    pub points: Vec<Point>,
+    pub points: Vec<SweepPoint>,
 }
 
 /// `K/N`: run the points whose index ≡ K (mod N).
@@ -104,7 +105,7 @@ impl Sweep {
             let name = point_name(index, &values);
             let source = PathBuf::from(format!("{} (point {name})", path.display()));
             let config = Config::parse(&toml, &source)?;
-            points.push(Point { index, name, values, config, toml });
+            points.push(SweepPoint { index, name, values, config, toml });
         }
         Ok(Sweep { keys, points })
     }
@@ -149,8 +150,7 @@ fn set_dotted(table: &mut toml::Table, key: &str, value: toml::Value) -> std::re
 /// Runs the points of `shard` (all by default) into `out/points/`, on `backend`.
 pub fn run_sweep(sweep: &Sweep, out: &Path, shard: Option<Shard>, backend: Backend) -> Result<Vec<PathBuf>> {
     let shard = shard.unwrap_or(Shard { index: 0, count: 1 });
-    let index = serde_json::to_string_pretty(&sweep.index()).expect("serialises") + "\n";
-    crate::atomic::write_text(&out.join("sweep-points.json"), &index)?;
+    write_json(&out.join("sweep-points.json"), &sweep.index())?;
     let mut done = Vec::new();
     for point in sweep.points.iter().filter(|p| p.index % shard.count == shard.index) {
         let dir = out.join("points").join(&point.name);
@@ -160,7 +160,7 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, shard: Option<Shard>, backend: Backe
             continue;
         }
         eprintln!("{}", point.name);
-        crate::atomic::write_text(&dir.join("config.toml"), &point.toml)?;
+        write_text(&dir.join("config.toml"), &point.toml)?;
         run_experiment(&point.config, &dir, backend)?;
         done.push(dir);
     }
@@ -194,9 +194,7 @@ impl Sweep {
 }
 
 pub fn read_index(out: &Path) -> Result<SweepIndex> {
-    let path = out.join("sweep-points.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-    serde_json::from_str(&text).map_err(|e| sweep_error(&path, e.to_string()))
+    read_json(&out.join("sweep-points.json"))
 }
 
 /// Gathers every finished point of the sweep in `out` into `sweep.csv` and one PNG per swept
@@ -209,8 +207,10 @@ pub fn merge_sweep(out: &Path) -> Result<(Vec<PathBuf>, usize)> {
     let mut finished: Vec<(&PointIndex, Summary)> = Vec::new();
     for point in &sweep.points {
         let path = out.join("points").join(&point.name).join("summary.json");
-        let Ok(text) = std::fs::read_to_string(&path) else { continue };
-        let summary: Summary = serde_json::from_str(&text).map_err(|e| sweep_error(&path, e.to_string()))?;
+        if !path.exists() {
+            continue;
+        }
+        let summary: Summary = read_json(&path)?;
         for (method, curve) in &summary.methods {
             let Some(p) = curve.last() else { continue };
             write!(csv, "{}", point.name).expect("String");
@@ -231,7 +231,7 @@ pub fn merge_sweep(out: &Path) -> Result<(Vec<PathBuf>, usize)> {
         finished.push((point, summary));
     }
     let mut written = vec![out.join("sweep.csv")];
-    crate::atomic::write_text(&written[0], &csv)?;
+    write_text(&written[0], &csv)?;
     for (k, key) in sweep.keys.iter().enumerate() {
         let path = out.join(format!("sweep-{}.png", key.replace('.', "_")));
         key_figure(&path, key, k, &finished)?;

@@ -4,10 +4,10 @@ use serde::Serialize;
 use std::time::Instant;
 
 use super::knn_td::{Experience, KnnQ};
-use crate::collect::collect;
 use crate::config::Config;
-use crate::encoders::pca::Pca;
-use crate::policy::RandomPolicy;
+use crate::representation::pca::Pca;
+use crate::sim::collect::collect;
+use crate::sim::policy::RandomPolicy;
 
 #[derive(Debug, Serialize)]
 pub struct RlBench {
@@ -32,12 +32,12 @@ pub fn bench_rl(cfg: &Config, repeats: usize) -> RlBench {
     let (data, _) = collect(&cfg.env, RandomPolicy { n_actions: cfg.env.velocities.len() }, 1.0, 40, 1, |_| {});
     let positions = data.ground_truth.as_ref().expect("collected data has ground truth").positions.clone();
     let pca = Pca::fit(data.observations.view(), 20).transform(data.observations.view());
-    let rows = data.transition_rows();
-    let actions: Vec<usize> = rows.iter().map(|&r| data.actions[r] as usize).collect();
-    let rewards: Vec<f32> = rows.iter().map(|&r| data.rewards[r + 1]).collect();
+    let transitions = data.transition_arrays();
+    let (rows, rewards) = (&transitions.rows, &transitions.rewards);
+    let actions: Vec<usize> = transitions.actions.iter().map(|&a| a as usize).collect();
     let mut sizes = Vec::new();
     for (representation, states) in [("true position", &positions), ("pca", &pca), ("raw", &data.observations)] {
-        let exp = Experience { states: states.view(), rows: &rows, actions: &actions, rewards: &rewards };
+        let exp = Experience { states: states.view(), rows, actions: &actions, rewards };
         let mut times = Vec::with_capacity(repeats);
         let mut last = None;
         for _ in 0..repeats {

@@ -22,50 +22,9 @@ use ndarray::{Array2, ArrayView2, Axis};
 use serde::{Deserialize, Serialize};
 
 use super::neighbors::{k_nearest, median_nearest_distance, Neighbors};
-use super::prototypes::{grid, sample_rows, PrototypeKind, MAX_GRID_DIM};
-
-/// Every hyperparameter of the RL stage (`[rl]` in a config file).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct RlConfig {
-    /// Neighbours per state.
-    pub k: usize,
-    /// Discount factor.
-    pub gamma: f64,
-    /// `"auto"` (grid up to 3-D states, sample above), `"grid"` or `"sample"`.
-    pub prototypes: PrototypeKind,
-    /// Grid points per state dimension.
-    pub grid_size: usize,
-    /// Prototypes drawn from the stored states when sampling.
-    pub n_prototypes: usize,
-    /// Most batch TD sweeps.
-    pub max_sweeps: usize,
-    /// Stop when no Q-value changes by more than this in a sweep.
-    pub tolerance: f64,
-    /// Prior weight c towards Q = 0 for (prototype, action) pairs with little data.
-    pub prior_weight: f64,
-    /// Greedy test episodes per task in an evaluation.
-    pub test_episodes_per_task: usize,
-    /// Dimensions of the PCA baseline.
-    pub pca_components: usize,
-}
-
-impl Default for RlConfig {
-    fn default() -> Self {
-        RlConfig {
-            k: 10,
-            gamma: 0.8,
-            prototypes: PrototypeKind::Auto,
-            grid_size: 16,
-            n_prototypes: 128,
-            max_sweeps: 500,
-            tolerance: 1e-4,
-            prior_weight: 1.0,
-            test_episodes_per_task: 1,
-            pca_components: 20,
-        }
-    }
-}
+use super::prototypes::{grid, sample_rows, MAX_GRID_DIM};
+use crate::config::{PrototypeKind, RlConfig};
+use crate::stats::argmax;
 
 /// Stored experience in some state space: `states` has one row per dataset row; transition t
 /// goes from row `rows[t]` to `rows[t] + 1` with `actions[t]` and reward `rewards[t]`.
@@ -184,17 +143,6 @@ fn q_at(q: &Array2<f32>, near: &Neighbors, t: usize) -> Vec<f32> {
 
 fn max_q(q: &Array2<f32>, near: &Neighbors, t: usize) -> f32 {
     q_at(q, near, t).into_iter().fold(f32::NEG_INFINITY, f32::max)
-}
-
-/// Index of the largest value; the first (slowest action) among equals.
-pub fn argmax(values: &[f32]) -> usize {
-    let mut best = 0;
-    for (i, &v) in values.iter().enumerate() {
-        if v > values[best] {
-            best = i;
-        }
-    }
-    best
 }
 
 #[cfg(test)]

@@ -3,23 +3,26 @@
 
 pub mod bench;
 pub mod knn_td;
+pub mod learn;
 pub mod neighbors;
+pub mod profile;
 pub mod prototypes;
-pub mod stage;
+pub mod saved;
 
-use ndarray::{Array2, ArrayView2};
+use ndarray::ArrayView2;
 use rand::rngs::ChaCha8Rng;
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
-use crate::config::EnvConfig;
+use crate::config::{EnvConfig, RlConfig};
 use crate::dataset::Dataset;
-use crate::encoders::{Encoded, EncoderInput, StateEncoder};
-use crate::env::SlotCarEnv;
 use crate::error::{Error, Result};
-use crate::policy::{Observation, Policy};
-use crate::rollout::{mean_and_sem, run_rounds, EpisodeStats, Summary};
-use knn_td::{Experience, KnnQ, RlConfig};
+use crate::representation::{Encoded, EncoderInput, StateEncoder};
+use crate::sim::env::SlotCarEnv;
+use crate::sim::policy::{Observation, Policy};
+use crate::sim::rollout::{run_rounds, EpisodeStats, EpisodeSummary};
+use crate::stats::mean_and_sem;
+use knn_td::{Experience, KnnQ};
 
 /// One Q-function per gate unit; `None` for a gate that no training transition activated.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -43,20 +46,21 @@ impl TaskPolicies {
         if let Some(t) = dataset.actions.iter().position(|&a| a as usize >= n_actions) {
             let message =
                 format!("row {t} holds action {}, but the scenario has {n_actions} actions", dataset.actions[t]);
-            return Err(Error::Argument { arg: "--data".into(), message });
+            return Err(Error::input("the dataset's `actions`", message));
         }
-        let rows = dataset.transition_rows();
+        let all = dataset.transition_arrays();
         let mut per_gate = Vec::with_capacity(n_gates);
         let mut counts = Vec::with_capacity(n_gates);
         for gate in 0..n_gates {
-            let mine: Vec<usize> = rows.iter().copied().filter(|&r| encoded.gates[r] == gate).collect();
+            let mine: Vec<usize> = (0..all.rows.len()).filter(|&t| encoded.gates[all.rows[t]] == gate).collect();
             counts.push(mine.len());
             if mine.is_empty() {
                 per_gate.push(None);
                 continue;
             }
-            let actions: Vec<usize> = mine.iter().map(|&r| dataset.actions[r] as usize).collect();
-            let rewards: Vec<f32> = mine.iter().map(|&r| dataset.rewards[r + 1]).collect();
+            let actions: Vec<usize> = mine.iter().map(|&t| all.actions[t] as usize).collect();
+            let rewards: Vec<f32> = mine.iter().map(|&t| all.rewards[t]).collect();
+            let mine: Vec<usize> = mine.iter().map(|&t| all.rows[t]).collect();
             let exp = Experience { states: encoded.states.view(), rows: &mine, actions: &actions, rewards: &rewards };
             per_gate.push(Some(KnnQ::learn(&exp, n_actions, cfg, seed.wrapping_add(gate as u64))));
         }
@@ -101,7 +105,7 @@ impl Policy for Agent<'_> {
 #[derive(Debug, Clone, Serialize)]
 pub struct Evaluation {
     #[serde(flatten)]
-    pub overall: Summary,
+    pub overall: EpisodeSummary,
     /// Mean episode reward of each task.
     pub per_task: Vec<f64>,
     pub per_task_sem: Vec<f64>,
@@ -116,7 +120,7 @@ impl Evaluation {
             })
             .collect();
         Evaluation {
-            overall: Summary::of(episodes),
+            overall: EpisodeSummary::of(episodes),
             per_task: per.iter().map(|p| p.0).collect(),
             per_task_sem: per.iter().map(|p| p.1).collect(),
         }
@@ -128,41 +132,4 @@ pub fn evaluate(env_cfg: &EnvConfig, policy: &mut dyn Policy, episodes_per_task:
     let mut env = SlotCarEnv::new(env_cfg);
     let episodes = run_rounds(&mut env, policy, episodes_per_task, seed, None, |_| {});
     Evaluation::of(&episodes, env.n_tasks())
-}
-
-/// Writes `velocity-along-lap.png`: the greedy velocity at each lap position, one line per task.
-pub fn write_velocity_profile(path: &std::path::Path, agent: &Agent, env_cfg: &EnvConfig) -> Result<()> {
-    let tasks = crate::env::scenario::n_tasks(env_cfg);
-    let mut series = Vec::with_capacity(tasks);
-    for task in 0..tasks {
-        let profile = greedy_along_lap(agent, env_cfg, task, 200)?;
-        let points = profile.rows().into_iter().map(|r| (r[0], r[1])).collect();
-        series.push(crate::report::plot::Series { name: format!("task {task}"), points, band: None });
-    }
-    let labels = crate::report::plot::Labels {
-        title: &format!("greedy velocity along the lap: {}", agent.encoder.name()),
-        x: "lap progress of the controlled car",
-        y: "commanded velocity",
-    };
-    crate::report::plot::line_chart(path, &labels, &series)
-}
-
-/// The greedy velocity index along the lap: `points` lap positions of task `task`'s controlled
-/// car, each encoded from a rendered observation with the other cars where `env` has them.
-pub fn greedy_along_lap(agent: &Agent, env_cfg: &EnvConfig, task: usize, points: usize) -> Result<Array2<f64>> {
-    let mut env = SlotCarEnv::new(env_cfg);
-    let mut rng = rand::SeedableRng::seed_from_u64(0);
-    let mut pixels = vec![0.0; env.observation_len()];
-    let mut out = Array2::zeros((points, 2));
-    env.reset(task, 0);
-    for i in 0..points {
-        let progress = i as f64 / points as f64;
-        env.place_controlled(progress);
-        env.observe(&mut pixels);
-        let truth = env.ground_truth();
-        let action = agent.decide(&Observation { pixels: &pixels, truth: &truth }, &mut rng)?;
-        out[[i, 0]] = progress;
-        out[[i, 1]] = env_cfg.velocities[action];
-    }
-    Ok(out)
 }

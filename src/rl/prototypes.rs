@@ -10,19 +10,6 @@ use ndarray::{Array2, ArrayView2, Axis};
 use rand::rngs::ChaCha8Rng;
 use rand::seq::index::sample;
 use rand::SeedableRng;
-use serde::{Deserialize, Serialize};
-
-/// How to place prototypes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum PrototypeKind {
-    /// A grid for states of at most `max_grid_dim` dimensions, a sample otherwise.
-    Auto,
-    /// `grid_size` points per dimension over the range of the states.
-    Grid,
-    /// `n_prototypes` stored states, chosen at random.
-    Sample,
-}
 
 /// The largest state dimension `Auto` puts on a grid.
 pub const MAX_GRID_DIM: usize = 3;

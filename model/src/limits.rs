@@ -1,0 +1,21 @@
+//! The encoder shapes mtlrp trains.
+//!
+//! The configuration checks ([`crate::EncoderConfig::check_shape`], and the command line's
+//! config validation) and the checkpoint loader share these bounds, so that a hand-edited
+//! config or checkpoint file cannot make the program allocate a huge blank encoder before
+//! its record is read. A leaf of the crate: it imports nothing.
+
+/// Most inputs per observation, N (the slot-car task has 16 × 16 × 3 = 768).
+pub const MAX_INPUTS: usize = 1 << 20;
+
+/// Most gate units, T.
+pub const MAX_GATES: usize = 64;
+
+/// Largest state dimension, M.
+pub const MAX_STATE_DIM: usize = 64;
+
+/// Most layers of φ_pre (0 is the identity).
+pub const MAX_PHI_PRE_LAYERS: usize = 4;
+
+/// Widest layer of φ_pre.
+pub const MAX_PHI_PRE_WIDTH: usize = 4096;

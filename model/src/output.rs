@@ -1,0 +1,29 @@
+//! What an encoder computes, and how the networks hand back hand-written gradients.
+//!
+//! A leaf of the crate: it imports nothing from it, so that [`crate::gated`],
+//! [`crate::linear`], [`crate::encoder`] and [`crate::loss`] all build on it and none of
+//! them on each other's internals.
+
+use burn::module::ParamId;
+use burn::optim::GradientsParams;
+use burn::tensor::Tensor;
+
+/// What an encoder computes for a batch of R observations.
+#[derive(Debug, Clone)]
+pub struct EncoderOutput {
+    /// s = φ(o), `[R, M]`.
+    pub states: Tensor<2>,
+    /// χ(o), `[R, T]` (T = 1 and χ = 1 for LRP).
+    pub gates: Tensor<2>,
+    /// log χ(o) from a log-softmax, `[R, T]` (never the log of a rounded zero).
+    pub log_gates: Tensor<2>,
+}
+
+/// `grads[id] += grad` (or `= grad` when there is none yet).
+pub(crate) fn add_grad<const D: usize>(grads: &mut GradientsParams, id: ParamId, grad: Tensor<D>) {
+    let sum = match grads.remove::<D>(id) {
+        Some(other) => other + grad,
+        None => grad,
+    };
+    grads.register(id, sum);
+}

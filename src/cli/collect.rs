@@ -1,0 +1,52 @@
+//! `mtlrp collect`: random-policy data, rounds of one episode per task.
+
+use std::path::PathBuf;
+
+use super::{say, validate_overrides};
+use mtlrp::config::Config;
+use mtlrp::sim::collect::collect;
+use mtlrp::sim::policy::RandomPolicy;
+use mtlrp::Error;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scenario config (TOML).
+    #[arg(long)]
+    config: PathBuf,
+    /// Episodes per task (default: the config's collect.episodes_per_task).
+    #[arg(long)]
+    episodes_per_task: Option<usize>,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+pub fn run(args: Args) -> Result<(), Error> {
+    let mut cfg = Config::load(&args.config)?;
+    let mut flags = Vec::new();
+    if let Some(n) = args.episodes_per_task {
+        cfg.collect.episodes_per_task = n;
+        flags.push("--episodes-per-task");
+    }
+    validate_overrides(&cfg, &args.config, &flags)?;
+    let episodes = cfg.collect.episodes_per_task;
+    let bar = mtlrp::progress::bar((episodes * cfg.env.n_cars) as u64, "collecting", "episodes");
+    let policy = RandomPolicy { n_actions: cfg.env.velocities.len() };
+    let (dataset, report) = collect(&cfg.env, policy, cfg.collect.epsilon, episodes, args.seed, |_| bar.inc(1));
+    bar.finish_and_clear();
+    let path = args.out.join("dataset.npz");
+    dataset.write_npz(&path)?;
+    let s = &report.summary;
+    say!("wrote {} ({} rows, {} tasks)", path.display(), report.rows, report.tasks);
+    say!(
+        "episodes {}  mean reward {:.2} ± {:.2} (s.e.)  crash rate {:.4} per step  time {:.2} s",
+        s.episodes,
+        s.mean_reward,
+        s.sem_reward,
+        s.crash_rate,
+        report.seconds
+    );
+    Ok(())
+}

@@ -1,0 +1,129 @@
+//! The `mtlrp` command line: one `#[derive(Args)]` struct and one `run` function per command
+//! (a file each), dispatched from [`main`]. Commands parse, call the library and print; they
+//! hold no logic of their own beyond applying command-line overrides to a config.
+
+mod bench;
+mod calibrate;
+mod collect;
+mod encode;
+mod experiment;
+mod export;
+mod inspect;
+mod loss;
+mod render;
+mod reproduce;
+mod rl;
+mod sweep;
+mod train;
+
+use clap::{Parser, Subcommand};
+use std::path::Path;
+use std::process::ExitCode;
+
+use mtlrp::config::Config;
+use mtlrp::Error;
+use mtlrp_model::Backend;
+
+/// `println!` that ends the process quietly when stdout has been closed (output piped into
+/// `head`, say), instead of panicking.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        if writeln!(std::io::stdout(), $($arg)*).is_err() {
+            std::process::exit(0);
+        }
+    }};
+}
+pub(crate) use say;
+
+#[derive(Parser)]
+#[command(
+    name = "mtlrp",
+    version,
+    about = "Multi-task state representation learning with robotic priors (MT-LRP) on slot-car racing"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Collect experience with a uniformly random policy and write DIR/dataset.npz.
+    Collect(collect::Args),
+    /// Report what the random agent, every constant velocity and the oracle earn.
+    Calibrate(calibrate::Args),
+    /// Train an MT-LRP (or LRP) encoder and write a checkpoint folder.
+    Train(train::Args),
+    /// Encode a dataset with a checkpoint: states [n, M], gates χ [n, T], gate (argmax) [n].
+    Encode(encode::Args),
+    /// Write a checkpoint's encoder as safetensors (PyTorch layout) for PyTorch and numpy users.
+    Export(export::Args),
+    /// Every loss term of a checkpoint on a dataset, as JSON.
+    Loss(loss::Args),
+    /// Fig. 4 (states), Fig. 6 (weights) and gates.json for a checkpoint on a dataset.
+    Inspect(inspect::Args),
+    /// Learn kNN-TD policies on a representation of a dataset and evaluate them greedily.
+    Rl(rl::Args),
+    /// Run the learning-curve protocol (§5.1) for every method of a config; resumable.
+    Experiment(experiment::Args),
+    /// Run a grid of config overrides (a sweep file), or merge the finished points of one.
+    Sweep(sweep::Args),
+    /// Every figure of the paper (Fig. 3–7) from the embedded configs, and report.md.
+    Reproduce(reproduce::Args),
+    /// Measure the speed of a stage and print JSON.
+    Bench(bench::Args),
+    /// Write PNGs of observations (magnified), high-resolution frames and an episode strip.
+    Render(render::Args),
+}
+
+/// Parses the command line, runs the command, and turns an error into its message on stderr
+/// and its exit code (2: bad input, 1: a failure while running).
+pub fn main() -> ExitCode {
+    let result = match Cli::parse().command {
+        Command::Collect(args) => collect::run(args),
+        Command::Calibrate(args) => calibrate::run(args),
+        Command::Train(args) => train::run(args),
+        Command::Encode(args) => encode::run(args),
+        Command::Export(args) => export::run(args),
+        Command::Loss(args) => loss::run(args),
+        Command::Inspect(args) => inspect::run(args),
+        Command::Rl(args) => rl::run(args),
+        Command::Experiment(args) => experiment::run(args),
+        Command::Sweep(args) => sweep::run(args),
+        Command::Reproduce(args) => reproduce::run(args),
+        Command::Bench(args) => bench::run(args),
+        Command::Render(args) => render::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code() as u8)
+        }
+    }
+}
+
+/// `--backend`, on every command that runs Burn.
+#[derive(clap::Args, Clone, Copy)]
+pub struct BackendArg {
+    /// Burn backend: ndarray (default), or flex, wgpu, cuda where built with that cargo feature.
+    #[arg(id = "backend", long = "backend", value_name = "NAME", default_value_t = Backend::Ndarray)]
+    pub name: Backend,
+}
+
+impl BackendArg {
+    pub fn open(self) -> Result<burn::tensor::Device, Error> {
+        Ok(self.name.open()?)
+    }
+}
+
+/// Validates `cfg`, loaded from `path` and then changed by the command-line `flags` that were
+/// given, by the same rules as the file: a value the file may not hold is an error from a flag
+/// too. Without flags there is nothing new to check.
+pub fn validate_overrides(cfg: &Config, path: &Path, flags: &[&str]) -> Result<(), Error> {
+    if flags.is_empty() {
+        return Ok(());
+    }
+    cfg.validate(Path::new(&format!("{} with {}", path.display(), flags.join(", "))))
+}

@@ -1,0 +1,26 @@
+//! `mtlrp render`: PNGs of what the agent sees.
+
+use std::path::PathBuf;
+
+use super::say;
+use mtlrp::config::Config;
+use mtlrp::sim::frames::render_frames;
+use mtlrp::Error;
+
+#[derive(clap::Args)]
+pub struct Args {
+    #[arg(long)]
+    config: PathBuf,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    #[arg(long)]
+    out: PathBuf,
+}
+
+pub fn run(args: Args) -> Result<(), Error> {
+    let cfg = Config::load(&args.config)?;
+    for path in render_frames(&cfg.env, args.seed, &args.out)? {
+        say!("wrote {}", path.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,39 @@
+//! `mtlrp sweep`: a grid of config overrides (a sweep file), or the merge of its finished points.
+
+use std::path::PathBuf;
+
+use super::{say, BackendArg};
+use mtlrp::experiment::sweep::{merge_sweep, run_sweep, Shard, Sweep};
+use mtlrp::Error;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Sweep file (TOML: base, [set], [grid]); not needed with --merge.
+    #[arg(long, required_unless_present = "merge")]
+    config: Option<PathBuf>,
+    /// Output folder of the sweep.
+    #[arg(long, required_unless_present = "merge")]
+    out: Option<PathBuf>,
+    /// Run only the points whose index ≡ K mod N (for cluster job arrays).
+    #[arg(long, value_name = "K/N")]
+    shard: Option<Shard>,
+    /// Gather the finished points of the sweep in DIR into sweep.csv and a PNG per key.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "out", "shard", "backend"])]
+    merge: Option<PathBuf>,
+    #[command(flatten)]
+    backend: BackendArg,
+}
+
+pub fn run(args: Args) -> Result<(), Error> {
+    if let Some(dir) = args.merge {
+        let (written, points) = merge_sweep(&dir)?;
+        say!("merged {points} finished points");
+        written.iter().for_each(|p| say!("wrote {}", p.display()));
+        return Ok(());
+    }
+    let (config, out) = (args.config.expect("clap requires --config"), args.out.expect("clap requires --out"));
+    let sweep = Sweep::load(&config)?;
+    let done = run_sweep(&sweep, &out, args.shard, args.backend.name)?;
+    say!("{} of {} points finished in {}", done.len(), sweep.points.len(), out.display());
+    Ok(())
+}

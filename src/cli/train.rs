@@ -1,0 +1,64 @@
+//! `mtlrp train`: an MT-LRP or LRP encoder from a dataset, into a checkpoint folder.
+
+use std::path::PathBuf;
+
+use super::{say, validate_overrides, BackendArg};
+use mtlrp::config::{Config, EncoderKind};
+use mtlrp::dataset::Dataset;
+use mtlrp::progress::EpochBar;
+use mtlrp::representation::training::{meta_for, save_trained, train_encoder};
+use mtlrp::Error;
+
+#[derive(clap::Args)]
+pub struct Args {
+    #[arg(long)]
+    config: PathBuf,
+    /// Dataset (.npz) to learn from.
+    #[arg(long)]
+    data: PathBuf,
+    /// Checkpoint folder to write (encoder.bpk, config.json, meta.json, train_log.csv, loss.png).
+    #[arg(long)]
+    out: PathBuf,
+    /// Encoder to train (default: the config's model.method).
+    #[arg(long, value_enum)]
+    method: Option<EncoderKind>,
+    /// Epochs (default: the config's train.epochs).
+    #[arg(long)]
+    epochs: Option<usize>,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    #[command(flatten)]
+    backend: BackendArg,
+}
+
+pub fn run(args: Args) -> Result<(), Error> {
+    let mut cfg = Config::load(&args.config)?;
+    let mut flags = Vec::new();
+    if let Some(epochs) = args.epochs {
+        cfg.train.epochs = epochs;
+        flags.push("--epochs");
+    }
+    if let Some(kind) = args.method {
+        cfg.model.method = kind;
+    }
+    validate_overrides(&cfg, &args.config, &flags)?;
+    let kind = cfg.model.method;
+    let dataset = Dataset::read_npz(&args.data)?;
+    let mut bar = EpochBar::new();
+    let trained = train_encoder(&cfg, kind, &dataset, args.seed, &args.backend.open()?, &mut bar)?;
+    bar.0.finish_and_clear();
+    let meta = meta_for(&trained, kind, &dataset, &cfg, args.seed);
+    save_trained(&args.out, &trained, &meta, &cfg)?;
+    let last = trained.history.last().expect("at least one epoch");
+    let seconds: f64 = trained.history.iter().map(|r| r.seconds).sum();
+    say!(
+        "wrote {} ({} epochs in {seconds:.2} s; final training loss {:.4})",
+        args.out.display(),
+        last.epoch,
+        last.train.total
+    );
+    if let Some(v) = &last.validation {
+        say!("validation loss {:.4}", v.total);
+    }
+    Ok(())
+}

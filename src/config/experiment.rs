@@ -1,0 +1,63 @@
+//! `[experiment]`: the learning-curve protocol (paper §5.1) — methods, repetitions, rounds.
+
+use serde::{Deserialize, Serialize};
+
+use super::{Checker, Method};
+use crate::error::Error;
+
+/// `[experiment]` of a config.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ExperimentConfig {
+    /// Title of the figure.
+    pub title: String,
+    /// Methods to compare: mtlrp, mtlrp-none, mtlrp-consistency, mtlrp-separation, lrp-M,
+    /// pca-M, raw, true-position, random, oracle.
+    pub methods: Vec<Method>,
+    /// Independent repetitions (each its own seed).
+    pub repetitions: usize,
+    /// Rounds of one episode per task (40 in the paper: 8 000 samples with two tasks).
+    pub episodes_per_task: usize,
+    /// Rounds between relearning the representation and the policies (and evaluating).
+    pub retrain_every: usize,
+    /// Base seed of the repetitions.
+    pub seed: u64,
+    /// Worker threads (0: all cores). Results do not depend on it.
+    pub threads: usize,
+    /// `"curve"`: learning curves over d (Fig. 3, 5); `"bars"`: final rewards (Fig. 7).
+    pub figure: Figure,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Figure {
+    Curve,
+    Bars,
+}
+
+impl Default for ExperimentConfig {
+    fn default() -> Self {
+        let methods = ["mtlrp", "lrp-4", "pca-20", "raw", "true-position", "random"];
+        ExperimentConfig {
+            title: "reinforcement learning curves".into(),
+            methods: methods.iter().map(|m| m.parse().expect("valid method names")).collect(),
+            repetitions: 10,
+            episodes_per_task: 40,
+            retrain_every: 1,
+            seed: 1,
+            threads: 0,
+            figure: Figure::Curve,
+        }
+    }
+}
+
+impl ExperimentConfig {
+    pub(super) fn validate(&self, check: &Checker) -> Result<(), Error> {
+        let e = self;
+        check.require(!e.methods.is_empty(), "experiment.methods", "at least one method", &e.methods)?;
+        check.require(e.repetitions >= 1, "experiment.repetitions", "at least 1", e.repetitions)?;
+        check.require(e.episodes_per_task >= 1, "experiment.episodes_per_task", "at least 1", e.episodes_per_task)?;
+        check.require(e.retrain_every >= 1, "experiment.retrain_every", "at least 1 round", e.retrain_every)?;
+        check.require(e.threads <= 1024, "experiment.threads", "0 (all cores) or a thread count", e.threads)
+    }
+}

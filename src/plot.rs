@@ -1,0 +1,248 @@
+//! PNG charts with plotters: lines with standard-error bands, scatter plots and bar charts.
+//! Charts are drawn into memory and written atomically. The font (DejaVu Sans, in `assets/`)
+//! is compiled in, so figures render the same on a machine without fonts.
+
+use plotters::prelude::*;
+use plotters::style::{register_font, FontStyle};
+use std::path::Path;
+use std::sync::Once;
+
+use crate::error::{Error, Result};
+use crate::io::write_png;
+
+const WIDTH: u32 = 800;
+const HEIGHT: u32 = 520;
+
+/// Colours for series, gates and tasks, in order.
+pub const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+];
+
+fn colour(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
+}
+
+fn init_fonts() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        let bytes: &'static [u8] = include_bytes!("../assets/DejaVuSans.ttf");
+        for style in [FontStyle::Normal, FontStyle::Bold, FontStyle::Italic, FontStyle::Oblique] {
+            register_font("sans-serif", style, bytes).unwrap_or_else(|_| panic!("the bundled font is valid"));
+        }
+    });
+}
+
+/// One line of a line chart, with an optional ± band (e.g. the standard error) per point.
+pub struct Series {
+    pub name: String,
+    pub points: Vec<(f64, f64)>,
+    pub band: Option<Vec<f64>>,
+}
+
+/// Axis labels and title.
+pub struct Labels<'a> {
+    pub title: &'a str,
+    pub x: &'a str,
+    pub y: &'a str,
+}
+
+/// Draws `draw` into an in-memory bitmap of `size` and writes it to `path` as a PNG.
+fn render(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(DrawingArea<BitMapBackend, plotters::coord::Shift>) -> std::result::Result<(), String>,
+) -> Result<()> {
+    init_fonts();
+    let mut buffer = vec![0u8; (size.0 * size.1 * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buffer, size).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| plot_error(path, e))?;
+        draw(root.clone()).map_err(|message| Error::Write { path: path.to_path_buf(), message })?;
+        root.present().map_err(|e| plot_error(path, e))?;
+    }
+    let img = image::RgbImage::from_raw(size.0, size.1, buffer).expect("buffer has the bitmap's size");
+    write_png(path, &img)
+}
+
+/// Writes `img` below and right of a white margin of `left` × `top` pixels, with text labels
+/// at pixel positions of the whole picture (e.g. row and column titles in the margin).
+pub fn annotated_image(
+    path: &Path,
+    img: &image::RgbImage,
+    (left, top): (u32, u32),
+    labels: &[(String, (i32, i32))],
+) -> Result<()> {
+    render(path, (img.width() + left, img.height() + top), |root| {
+        for (x, y, p) in img.enumerate_pixels() {
+            root.draw_pixel(((x + left) as i32, (y + top) as i32), &RGBColor(p[0], p[1], p[2])).map_err(e)?;
+        }
+        let font = ("sans-serif", 14).into_font().color(&BLACK);
+        for (text, at) in labels {
+            root.draw_text(text, &font, *at).map_err(e)?;
+        }
+        Ok(())
+    })
+}
+
+fn plot_error(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Write { path: path.to_path_buf(), message: e.to_string() }
+}
+
+fn e(err: impl std::fmt::Display) -> String {
+    err.to_string()
+}
+
+/// The frame every chart shares: title, margins and room for the axis labels.
+fn chart_builder<'a, 'b, DB: DrawingBackend>(
+    root: &'a DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+) -> ChartBuilder<'a, 'b, DB> {
+    let mut builder = ChartBuilder::on(root);
+    builder.caption(title, ("sans-serif", 22)).margin(12).x_label_area_size(40).y_label_area_size(60);
+    builder
+}
+
+/// Range of values with a 5 % margin (and a unit range around a constant).
+fn padded(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
+    let (lo, hi) =
+        values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
+    if !lo.is_finite() {
+        return 0.0..1.0;
+    }
+    let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.5 };
+    lo - pad..hi + pad
+}
+
+/// Lines (with bands) over a shared x axis.
+pub fn line_chart(path: &Path, labels: &Labels, series: &[Series]) -> Result<()> {
+    let xs = padded(series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
+    let ys = padded(series.iter().flat_map(|s| {
+        s.points.iter().enumerate().flat_map(move |(i, p)| {
+            let b = s.band.as_ref().map_or(0.0, |b| b[i]);
+            [p.1 - b, p.1 + b]
+        })
+    }));
+    render(path, (WIDTH, HEIGHT), |root| {
+        let mut chart = chart_builder(&root, labels.title).build_cartesian_2d(xs, ys).map_err(e)?;
+        chart.configure_mesh().x_desc(labels.x).y_desc(labels.y).draw().map_err(e)?;
+        for (i, s) in series.iter().enumerate() {
+            let c = colour(i);
+            if let Some(band) = &s.band {
+                let upper = s.points.iter().zip(band).map(|(p, b)| (p.0, p.1 + b));
+                let lower = s.points.iter().zip(band).rev().map(|(p, b)| (p.0, p.1 - b));
+                chart
+                    .draw_series(std::iter::once(Polygon::new(upper.chain(lower).collect::<Vec<_>>(), c.mix(0.2))))
+                    .map_err(e)?;
+            }
+            chart
+                .draw_series(LineSeries::new(s.points.clone(), c.stroke_width(2)))
+                .map_err(e)?
+                .label(&s.name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        }
+        if series.len() > 1 || series.iter().any(|s| !s.name.is_empty()) {
+            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(e)?;
+        }
+        Ok(())
+    })
+}
+
+/// A point of a scatter plot: position, colour index, marker index (0: circle, 1: cross,
+/// 2: triangle, 3: square).
+pub struct ScatterPoint {
+    pub x: f64,
+    pub y: f64,
+    pub colour: usize,
+    pub marker: usize,
+}
+
+/// A scatter plot with a legend of colours and of markers.
+pub fn scatter(
+    path: &Path,
+    labels: &Labels,
+    points: &[ScatterPoint],
+    colour_names: &[String],
+    marker_names: &[String],
+) -> Result<()> {
+    let xs = padded(points.iter().map(|p| p.x));
+    let ys = padded(points.iter().map(|p| p.y));
+    render(path, (WIDTH, WIDTH), |root| {
+        let mut chart = chart_builder(&root, labels.title).build_cartesian_2d(xs, ys).map_err(e)?;
+        chart.configure_mesh().x_desc(labels.x).y_desc(labels.y).draw().map_err(e)?;
+        for p in points {
+            let c = colour(p.colour).mix(0.6).filled();
+            let at = (p.x, p.y);
+            match p.marker % 4 {
+                0 => chart.draw_series(std::iter::once(Circle::new(at, 3, c))),
+                1 => chart.draw_series(std::iter::once(Cross::new(at, 3, colour(p.colour).stroke_width(1)))),
+                2 => chart.draw_series(std::iter::once(TriangleMarker::new(at, 4, c))),
+                _ => chart.draw_series(std::iter::once(Rectangle::new([at, at], c))),
+            }
+            .map_err(e)?;
+        }
+        // Legend entries: colours as filled circles, markers in black.
+        for (i, name) in colour_names.iter().enumerate() {
+            let c = colour(i);
+            chart
+                .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+                .map_err(e)?
+                .label(name)
+                .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
+        }
+        for (i, name) in marker_names.iter().enumerate() {
+            chart.draw_series(std::iter::empty::<Circle<(f64, f64), i32>>()).map_err(e)?.label(name).legend(
+                move |(x, y)| -> DynElement<BitMapBackend, (i32, i32)> {
+                    match i % 4 {
+                        0 => Circle::new((x + 10, y), 4, BLACK.filled()).into_dyn(),
+                        1 => Cross::new((x + 10, y), 4, BLACK).into_dyn(),
+                        2 => TriangleMarker::new((x + 10, y), 5, BLACK.filled()).into_dyn(),
+                        _ => Rectangle::new([(x + 6, y - 4), (x + 14, y + 4)], BLACK.filled()).into_dyn(),
+                    }
+                },
+            );
+        }
+        chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(e)?;
+        Ok(())
+    })
+}
+
+/// Bars with ± error whiskers, one per named category.
+pub fn bar_chart(path: &Path, labels: &Labels, bars: &[(String, f64, f64)]) -> Result<()> {
+    let ys = padded(bars.iter().flat_map(|b| [b.1 - b.2, b.1 + b.2, 0.0]));
+    let n = bars.len().max(1) as i32;
+    render(path, (WIDTH, HEIGHT), |root| {
+        let mut chart =
+            chart_builder(&root, labels.title).build_cartesian_2d((0..n - 1).into_segmented(), ys).map_err(e)?;
+        let name = |v: &SegmentValue<i32>| match v {
+            SegmentValue::CenterOf(i) | SegmentValue::Exact(i) => {
+                bars.get(*i as usize).map(|b| b.0.clone()).unwrap_or_default()
+            }
+            SegmentValue::Last => String::new(),
+        };
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_label_formatter(&name)
+            .y_desc(labels.y)
+            .x_desc(labels.x)
+            .draw()
+            .map_err(e)?;
+        for (i, (_, mean, sem)) in bars.iter().enumerate() {
+            let i = i as i32;
+            let corners = [(SegmentValue::Exact(i), 0.0), (SegmentValue::Exact(i + 1), *mean)];
+            let mut bar = Rectangle::new(corners, colour(i as usize).mix(0.8).filled());
+            bar.set_margin(0, 0, 12, 12);
+            chart.draw_series(std::iter::once(bar)).map_err(e)?;
+            let whisker = vec![(SegmentValue::CenterOf(i), mean - sem), (SegmentValue::CenterOf(i), mean + sem)];
+            chart.draw_series(std::iter::once(PathElement::new(whisker, BLACK.stroke_width(2)))).map_err(e)?;
+        }
+        Ok(())
+    })
+}

@@ -1,0 +1,197 @@
+//! Encoder checkpoints: a folder with the Burn record (`encoder.bpk`), the resolved config the
+//! encoder was trained with (`config.json`) and metadata (`meta.json`: method, shapes, input
+//! normalisation, format version, dataset fingerprint). A checkpoint is written into a
+//! temporary folder beside its destination and renamed into place, so a reader (or a run that
+//! was killed) never sees half of one.
+
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+use burn::tensor::Device;
+use mtlrp_model::{Encoder, EncoderConfig, RECORD_FILE};
+
+use crate::config::{Config, EncoderKind};
+use crate::dataset::Dataset;
+use crate::error::{Error, Result};
+use crate::io::write_json;
+
+/// Bumped whenever the layout of a checkpoint changes incompatibly.
+pub const FORMAT_VERSION: u32 = 1;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Meta {
+    pub format_version: u32,
+    pub method: EncoderKind,
+    /// N.
+    pub n_inputs: usize,
+    /// T (1 for LRP).
+    pub n_gates: usize,
+    /// M.
+    pub state_dim: usize,
+    /// MT-LRP's φ_pre layer widths (empty: the identity; absent in checkpoints from before
+    /// φ_pre existed, which all have the identity).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub phi_pre: Vec<usize>,
+    pub normalization: NormalizationMeta,
+    pub dataset: DatasetMeta,
+    pub epochs: usize,
+    pub seed: u64,
+    pub mtlrp_version: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NormalizationMeta {
+    /// How inputs are normalised; the values themselves are in the record.
+    pub kind: String,
+    /// The global standard deviation inputs are divided by.
+    pub global_std: f32,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DatasetMeta {
+    pub rows: usize,
+    pub transitions: usize,
+    /// FNV-1a 64 of the observations, actions, rewards and episode starts.
+    pub fingerprint: String,
+}
+
+impl DatasetMeta {
+    pub fn of(data: &Dataset) -> Self {
+        DatasetMeta { rows: data.len(), transitions: data.transition_rows().len(), fingerprint: fingerprint(data) }
+    }
+}
+
+/// FNV-1a 64 over the arrays a learner sees: cheap, stable across platforms and Rust versions.
+pub fn fingerprint(data: &Dataset) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bytes: &[u8]| {
+        for &b in bytes {
+            h = (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    };
+    data.observations.iter().for_each(|v| eat(&v.to_le_bytes()));
+    data.actions.iter().for_each(|v| eat(&v.to_le_bytes()));
+    data.rewards.iter().for_each(|v| eat(&v.to_le_bytes()));
+    data.episode_starts.iter().for_each(|&v| eat(&[v as u8]));
+    format!("{h:016x}")
+}
+
+/// A loaded checkpoint.
+#[derive(Debug)]
+pub struct Checkpoint {
+    pub encoder: Encoder,
+    pub meta: Meta,
+    pub config: Config,
+}
+
+impl Meta {
+    pub fn encoder_config(&self) -> EncoderConfig {
+        match self.method {
+            EncoderKind::Mtlrp => {
+                EncoderConfig::gated(self.n_inputs, self.n_gates, self.state_dim, self.phi_pre.clone())
+            }
+            EncoderKind::Lrp => EncoderConfig::lrp(self.n_inputs, self.state_dim),
+        }
+    }
+}
+
+fn bad(dir: &Path, message: impl Into<String>) -> Error {
+    Error::Checkpoint { path: dir.to_path_buf(), message: message.into() }
+}
+
+/// Writes `encoder` with its metadata and config to the folder `dir`, atomically.
+pub fn save(dir: &Path, encoder: &Encoder, meta: &Meta, config: &Config) -> Result<()> {
+    let parent = dir.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
+    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "checkpoint".into());
+    let tmp = tempfile::Builder::new()
+        .prefix(&format!(".{name}.tmp-"))
+        .tempdir_in(parent)
+        .map_err(|e| Error::io(parent, e))?;
+    encoder.save(tmp.path()).map_err(|e| bad(dir, format!("cannot write the record: {e}")))?;
+    write_json(&tmp.path().join("meta.json"), meta)?;
+    write_json(&tmp.path().join("config.json"), config)?;
+    let staged = tmp.keep();
+    replace_dir(&staged, dir)
+}
+
+/// Moves `staged` to `dir`, replacing an earlier checkpoint there (kept until the new one is in
+/// place).
+fn replace_dir(staged: &Path, dir: &Path) -> Result<()> {
+    let old = if dir.exists() {
+        let old = staged.with_extension("old");
+        std::fs::rename(dir, &old).map_err(|e| Error::io(dir, e))?;
+        Some(old)
+    } else {
+        None
+    };
+    std::fs::rename(staged, dir).map_err(|e| Error::io(dir, e))?;
+    if let Some(old) = old {
+        std::fs::remove_dir_all(&old).map_err(|e| Error::io(&old, e))?;
+    }
+    Ok(())
+}
+
+/// Writes the encoder of a loaded checkpoint to `path` as safetensors (see
+/// [`Encoder::export_safetensors`]), with the metadata a reader needs to use it.
+pub fn export_safetensors(checkpoint: &Checkpoint, path: &Path) -> Result<()> {
+    let m = &checkpoint.meta;
+    let method = serde_json::to_value(m.method).expect("serialises").as_str().unwrap_or_default().to_string();
+    let forward = match m.method {
+        EncoderKind::Mtlrp => {
+            "x = (o - normalization.mean) / normalization.std; \
+             chi = softmax(x @ net.gate.weight.T + net.gate.bias); \
+             f = x, then for each layer K of net.phi_pre: f = f @ W.T + b, with a ReLU between layers; \
+             s_i = sum_k chi_k <net.g[k, i, :], f>"
+        }
+        EncoderKind::Lrp => "x = (o - normalization.mean) / normalization.std; s = net.w @ x",
+    };
+    let metadata = [
+        ("mtlrp_method", method),
+        ("mtlrp_n_inputs", m.n_inputs.to_string()),
+        ("mtlrp_n_gates", m.n_gates.to_string()),
+        ("mtlrp_state_dim", m.state_dim.to_string()),
+        ("mtlrp_phi_pre", format!("{:?}", m.phi_pre)),
+        ("mtlrp_forward", forward.to_string()),
+    ];
+    checkpoint
+        .encoder
+        .export_safetensors(path, &metadata)
+        .map_err(|message| Error::Write { path: path.to_path_buf(), message })
+}
+
+/// Loads a checkpoint folder onto `device`, checking its format version and shapes.
+pub fn load(dir: &Path, device: &Device) -> Result<Checkpoint> {
+    if !dir.is_dir() {
+        return Err(bad(dir, "not a checkpoint folder (expected encoder.bpk, meta.json and config.json in it)"));
+    }
+    let meta_path = dir.join("meta.json");
+    let text = std::fs::read_to_string(&meta_path).map_err(|e| bad(dir, format!("cannot read meta.json: {e}")))?;
+    let version: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| bad(dir, format!("meta.json is not valid JSON: {e}")))?;
+    match version.get("format_version").and_then(|v| v.as_u64()) {
+        Some(v) if v == FORMAT_VERSION as u64 => {}
+        Some(v) => return Err(bad(dir, format!("format version {v}, but this mtlrp reads version {FORMAT_VERSION}"))),
+        None => return Err(bad(dir, "meta.json has no `format_version`")),
+    }
+    let meta: Meta = serde_json::from_value(version).map_err(|e| bad(dir, format!("meta.json: {e}")))?;
+    // Shapes within what mtlrp trains, so that a hand-edited meta.json cannot make the loader
+    // allocate a huge blank encoder.
+    let shape = meta.encoder_config();
+    shape.check_shape().map_err(|message| bad(dir, format!("meta.json: {message}")))?;
+    let config_text = std::fs::read_to_string(dir.join("config.json"))
+        .map_err(|e| bad(dir, format!("cannot read config.json: {e}")))?;
+    let config: Config = serde_json::from_str(&config_text).map_err(|e| bad(dir, format!("config.json: {e}")))?;
+    let encoder = shape
+        .load(dir, device)
+        .map_err(|e| bad(dir, format!("{RECORD_FILE} does not hold the encoder meta.json describes: {e}")))?;
+    Ok(Checkpoint { encoder, meta, config })
+}
+
+/// The path of a checkpoint's record.
+pub fn record_path(dir: &Path) -> PathBuf {
+    dir.join(RECORD_FILE)
+}

@@ -1,0 +1,204 @@
+//! What a trained encoder learned: Fig. 4 (states, marker per true task, colour per most
+//! active gate), Fig. 6 (φ's weights as images) and `gates.json` (how well χ finds the tasks).
+
+use image::{Rgb, RgbImage};
+use ndarray::Array2;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+use mtlrp_model::{gate_metrics, Encoder, GateMetrics, Net};
+
+use super::learned::{argmax_rows, LearnedEncoder};
+use super::EncoderInput;
+use crate::dataset::Dataset;
+use crate::error::{Error, Result};
+use crate::io::write_json;
+use crate::plot::{annotated_image, scatter, Labels, ScatterPoint};
+
+/// `gates.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct GateReport {
+    pub n_gates: usize,
+    /// Purity of the argmax-gate assignment against the true tasks, mean χ entropy (nats),
+    /// gates used and normalised mutual information.
+    #[serde(flatten)]
+    pub metrics: GateMetricsJson,
+    /// Rows per (gate, task): `counts[gate][task]`.
+    pub counts: Vec<Vec<usize>>,
+    /// R² of the best affine map from the states to the car's true position, per task, averaged
+    /// (1: the states are an affine image of where the car is on the circuit); when known.
+    pub position_r2: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct GateMetricsJson {
+    pub purity: f64,
+    pub mean_entropy_nats: f64,
+    pub gates_used: usize,
+    pub nmi: f64,
+}
+
+impl From<GateMetrics> for GateMetricsJson {
+    fn from(m: GateMetrics) -> Self {
+        GateMetricsJson { purity: m.purity, mean_entropy_nats: m.mean_entropy, gates_used: m.gates_used, nmi: m.nmi }
+    }
+}
+
+/// Gate metrics of χ on rows with known tasks.
+pub fn gate_report(gates: &Array2<f32>, tasks: &[i64]) -> GateReport {
+    let n_gates = gates.ncols();
+    let flat = gates.as_standard_layout();
+    let metrics = gate_metrics(flat.as_slice().expect("standard layout"), n_gates, tasks).into();
+    let n_tasks = tasks.iter().copied().max().map_or(0, |m| m as usize + 1);
+    let mut counts = vec![vec![0; n_tasks]; n_gates];
+    for (g, &t) in argmax_rows(gates).into_iter().zip(tasks) {
+        counts[g][t as usize] += 1;
+    }
+    GateReport { n_gates, metrics, counts, position_r2: None }
+}
+
+/// Mean over tasks and over x, y of the R² of a least-squares affine fit of the true position
+/// from the states.
+pub fn position_r2(states: &Array2<f32>, positions: ndarray::ArrayView2<f32>, tasks: &[i64]) -> f64 {
+    use faer::prelude::SolveLstsq;
+    let n_tasks = tasks.iter().copied().max().map_or(0, |m| m as usize + 1);
+    let mut r2 = Vec::new();
+    for task in 0..n_tasks {
+        let rows: Vec<usize> = (0..tasks.len()).filter(|&r| tasks[r] as usize == task).collect();
+        if rows.len() <= states.ncols() + 1 {
+            continue;
+        }
+        let m = states.ncols();
+        let a =
+            faer::Mat::<f64>::from_fn(rows.len(), m + 1, |i, j| if j < m { states[[rows[i], j]] as f64 } else { 1.0 });
+        let y = faer::Mat::<f64>::from_fn(rows.len(), 2, |i, j| positions[[rows[i], j]] as f64);
+        let beta = a.qr().solve_lstsq(&y);
+        let fit = &a * &beta;
+        for j in 0..2 {
+            let mean = (0..rows.len()).map(|i| y[(i, j)]).sum::<f64>() / rows.len() as f64;
+            let total: f64 = (0..rows.len()).map(|i| (y[(i, j)] - mean).powi(2)).sum();
+            let residual: f64 = (0..rows.len()).map(|i| (y[(i, j)] - fit[(i, j)]).powi(2)).sum();
+            if total > 0.0 {
+                r2.push(1.0 - residual / total);
+            }
+        }
+    }
+    if r2.is_empty() {
+        f64::NAN
+    } else {
+        r2.iter().sum::<f64>() / r2.len() as f64
+    }
+}
+
+/// Writes `fig4-states.png`, `fig6-weights.png` (where φ is linear in the pixels, see
+/// [`phi_weights`]) and `gates.json` into `out`; returns the paths written.
+pub fn inspect(encoder: &LearnedEncoder, data: &Dataset, out: &Path) -> Result<Vec<PathBuf>> {
+    let tasks = data.ground_truth.as_ref().map(|g| g.tasks.to_vec()).ok_or_else(|| {
+        Error::input(
+            "the dataset",
+            "has no ground-truth array `tasks`, which inspecting gates against true tasks needs",
+        )
+    })?;
+    let (states, gates) = encoder.states_and_gates(EncoderInput::of_dataset(data))?;
+    let mut report = gate_report(&gates, &tasks);
+    let positions = data.ground_truth.as_ref().map(|g| g.positions.view());
+    report.position_r2 = positions.map(|p| position_r2(&states, p, &tasks));
+    let gates_path = out.join("gates.json");
+    write_json(&gates_path, &report)?;
+    let fig4 = out.join("fig4-states.png");
+    states_figure(&fig4, &states, &argmax_rows(&gates), &tasks, encoder.encoder().n_gates())?;
+    let mut written = vec![fig4, gates_path];
+    // Fig. 6 draws φ's weights on the pixels, which exist only where φ is linear in o.
+    if let Some(weights) = phi_weights(encoder.encoder()) {
+        let fig6 = out.join("fig6-weights.png");
+        let (img, labels) = weights_image(weights, data.observation_len())?;
+        annotated_image(&fig6, &img, (LABEL_WIDTH, LABEL_HEIGHT), &labels)?;
+        written.insert(1, fig6);
+    }
+    Ok(written)
+}
+
+fn states_figure(path: &Path, states: &Array2<f32>, gates: &[usize], tasks: &[i64], n_gates: usize) -> Result<()> {
+    let second = |r: usize| if states.ncols() > 1 { states[[r, 1]] as f64 } else { 0.0 };
+    let points: Vec<ScatterPoint> = (0..states.nrows())
+        .map(|r| ScatterPoint { x: states[[r, 0]] as f64, y: second(r), colour: gates[r], marker: tasks[r] as usize })
+        .collect();
+    let n_tasks = tasks.iter().copied().max().map_or(0, |m| m as usize + 1);
+    let colours: Vec<String> = (0..n_gates).map(|g| format!("gate {g}")).collect();
+    let markers: Vec<String> = (0..n_tasks).map(|t| format!("task {t}")).collect();
+    let labels = Labels { title: "states (colour: most active gate, marker: true task)", x: "s₁", y: "s₂" };
+    scatter(path, &labels, &points, &colours, &markers)
+}
+
+/// φ's weights on the inputs, [blocks, M, N] (a block per gate for MT-LRP, one for LRP);
+/// `None` for an MT-LRP whose φ_pre is not linear.
+fn phi_weights(encoder: &Encoder) -> Option<(Vec<f32>, [usize; 3])> {
+    let tensor = match &encoder.net {
+        Net::Gated(g) => g.linear_phi_weights()?,
+        Net::Lrp(l) => l.w.val().unsqueeze_dim(0),
+    };
+    let dims = tensor.dims();
+    Some((tensor.into_data().convert::<f32>().try_to_vec::<f32>().expect("f32 weights"), dims))
+}
+
+/// Margins of Fig. 6 for the row titles (left) and the column titles (top), in pixels.
+const LABEL_WIDTH: u32 = 110;
+const LABEL_HEIGHT: u32 = 24;
+
+/// Fig. 6 without its margins, and its row and column titles in the coordinates of the whole
+/// figure.
+type Figure6 = (RgbImage, Vec<(String, (i32, i32))>);
+
+/// Fig. 6: for each block (gate), a row per state dimension and a column per RGB channel, each
+/// cell the weights over the 16 × 16 image (red positive, blue negative, white zero; scaled
+/// per block, the scale in the row title).
+fn weights_image((w, [blocks, m, n]): (Vec<f32>, [usize; 3]), n_inputs: usize) -> Result<Figure6> {
+    let side = ((n_inputs / 3) as f64).sqrt() as usize;
+    if side * side * 3 != n_inputs {
+        let message = format!("weights can be drawn only for square RGB observations, not width {n_inputs}");
+        return Err(Error::input("Fig. 6 of this encoder", message));
+    }
+    let zoom = 8usize;
+    let cell = side * zoom + 4;
+    let gap = 12;
+    let width = 3 * cell + 4;
+    let height = blocks * (m * cell + gap) + 4;
+    let mut img = RgbImage::from_pixel(width as u32, height as u32, Rgb([255, 255, 255]));
+    let (left, top) = (LABEL_WIDTH as i32, LABEL_HEIGHT as i32);
+    let mut labels: Vec<(String, (i32, i32))> = ["red", "green", "blue"]
+        .iter()
+        .enumerate()
+        .map(|(c, name)| (name.to_string(), (left + (c * cell + cell / 2) as i32 - 16, 4)))
+        .collect();
+    for b in 0..blocks {
+        let block = &w[b * m * n..(b + 1) * m * n];
+        let scale = block.iter().fold(0.0f32, |a, v| a.max(v.abs())).max(1e-12);
+        for i in 0..m {
+            let row_y = top + (b * (m * cell + gap) + i * cell + cell / 2) as i32;
+            let name = if blocks > 1 { format!("gate {b}, s{}", i + 1) } else { format!("s{}", i + 1) };
+            labels.push((name, (4, row_y - 16)));
+            labels.push((format!("|w| ≤ {scale:.3}"), (4, row_y + 2)));
+            for c in 0..3 {
+                let (x0, y0) = (c * cell + 2, b * (m * cell + gap) + i * cell + 2);
+                for y in 0..side * zoom {
+                    for x in 0..side * zoom {
+                        let v = block[i * n + ((y / zoom) * side + x / zoom) * 3 + c] / scale;
+                        img.put_pixel((x0 + x) as u32, (y0 + y) as u32, diverging(v));
+                    }
+                }
+            }
+        }
+    }
+    Ok((img, labels))
+}
+
+/// Blue (−1) – white (0) – red (+1).
+fn diverging(v: f32) -> Rgb<u8> {
+    let v = v.clamp(-1.0, 1.0);
+    let fade = |a: f32| (255.0 * (1.0 - a)).round() as u8;
+    if v >= 0.0 {
+        Rgb([255, fade(v), fade(v)])
+    } else {
+        Rgb([fade(-v), fade(-v), 255])
+    }
+}

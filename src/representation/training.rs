@@ -1,0 +1,79 @@
+//! Training an encoder on a dataset: the bridge from [`Dataset`] rows to the model crate's
+//! borrowed [`Transitions`] and training loop, and the checkpoint it leaves.
+
+use std::path::Path;
+
+use burn::tensor::Device;
+use mtlrp_model::{train_new, TrainError, TrainObserver, Trained, Transitions};
+
+use super::checkpoint::{self, DatasetMeta, Meta, NormalizationMeta, FORMAT_VERSION};
+use super::train_log::{log_csv, loss_curve};
+use crate::config::{Config, EncoderKind};
+use crate::dataset::{Dataset, TransitionArrays};
+use crate::error::{Error, Result};
+use crate::io::write_text;
+
+/// `data`'s transitions as the training loop borrows them (no copy of the observations).
+pub fn transitions<'a>(arrays: &'a TransitionArrays, data: &'a Dataset) -> Transitions<'a> {
+    Transitions {
+        observations: data.observations.as_slice().expect("datasets hold standard-layout observations"),
+        n_inputs: data.observation_len(),
+        rows: &arrays.rows,
+        actions: &arrays.actions,
+        rewards: &arrays.rewards,
+        episodes: &arrays.episodes,
+    }
+}
+
+/// Trains the `kind` encoder of `cfg` on `data`; `device` is the backend (autodiff is added).
+pub fn train_encoder(
+    cfg: &Config,
+    kind: EncoderKind,
+    data: &Dataset,
+    seed: u64,
+    device: &Device,
+    observer: &mut dyn TrainObserver,
+) -> Result<Trained> {
+    let arrays = data.transition_arrays();
+    let encoder_cfg = cfg.model.encoder(kind, data.observation_len());
+    let loss = cfg.loss.to_model();
+    let train = cfg.train.to_model(seed);
+    train_new(&encoder_cfg, &transitions(&arrays, data), &loss, &train, device, observer).map_err(|e| match e {
+        TrainError::InvalidData(message) => {
+            Error::Dataset { path: "training data".into(), array: "transitions".into(), message }
+        }
+        other => Error::Training(other.to_string()),
+    })
+}
+
+/// Metadata of an encoder trained on `data` with `cfg`.
+pub fn meta_for(trained: &Trained, kind: EncoderKind, data: &Dataset, cfg: &Config, seed: u64) -> Meta {
+    let e = &trained.encoder;
+    Meta {
+        format_version: FORMAT_VERSION,
+        method: kind,
+        n_inputs: e.n_inputs(),
+        n_gates: e.n_gates(),
+        state_dim: e.state_dim(),
+        phi_pre: match e.config() {
+            mtlrp_model::EncoderConfig::Gated(c) => c.phi_pre,
+            mtlrp_model::EncoderConfig::Lrp(_) => Vec::new(),
+        },
+        normalization: NormalizationMeta {
+            kind: "per-pixel mean subtracted, then divided by one global standard deviation (of the training split)"
+                .into(),
+            global_std: e.normalization.stats().std,
+        },
+        dataset: DatasetMeta::of(data),
+        epochs: cfg.train.epochs,
+        seed,
+        mtlrp_version: env!("CARGO_PKG_VERSION").into(),
+    }
+}
+
+/// Writes the checkpoint, `train_log.csv` and `loss.png` into `dir`.
+pub fn save_trained(dir: &Path, trained: &Trained, meta: &Meta, cfg: &Config) -> Result<()> {
+    checkpoint::save(dir, &trained.encoder, meta, cfg)?;
+    write_text(&dir.join("train_log.csv"), &log_csv(&trained.history))?;
+    loss_curve(&dir.join("loss.png"), &trained.history)
+}

@@ -1,0 +1,174 @@
+//! The layers of both crates, checked: a module may use only modules of the layers below its
+//! own (README, "Layout"). Every `crate::…` and `super::…` path in the code (comments left out)
+//! is resolved to the top-level module it names; one that points to the same or a higher rank
+//! is a back-reference. `cargo test --release --test layers -- --nocapture` lists every one.
+
+use std::path::{Path, PathBuf};
+
+/// The library's top-level modules, bottom-up, each with its layer.
+const MTLRP: &[(&str, &str)] = &[
+    ("error", "leaf"),
+    ("stats", "leaf"),
+    ("io", "leaf"),
+    ("plot", "leaf"),
+    ("progress", "leaf"),
+    ("config", "leaf"),
+    ("dataset", "data"),
+    ("sim", "simulation"),
+    ("representation", "representation"),
+    ("rl", "rl"),
+    ("experiment", "experiment"),
+];
+
+/// The model crate's modules, bottom-up.
+const MODEL: &[(&str, &str)] = &[
+    ("device", "backends"),
+    ("init", "leaf"),
+    ("limits", "leaf"),
+    ("normalization", "leaf"),
+    ("output", "leaf"),
+    ("metrics", "leaf"),
+    ("pairs", "batch"),
+    ("batch", "batch"),
+    ("priors", "loss terms"),
+    ("task_coherence", "loss terms"),
+    ("gated", "networks"),
+    ("linear", "networks"),
+    ("encoder", "encoder"),
+    ("loss", "loss"),
+    ("first_layer", "training"),
+    ("train", "training"),
+    ("bench", "bench"),
+];
+
+fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            rust_files(&path, out);
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            out.push(path);
+        }
+    }
+}
+
+/// The module path of a file below `src`: `src/rl/learn.rs` → [rl, learn], `src/rl/mod.rs` →
+/// [rl], `src/lib.rs` → [].
+fn module_path(src: &Path, file: &Path) -> Vec<String> {
+    let rel = file.strip_prefix(src).unwrap().with_extension("");
+    let mut parts: Vec<String> = rel.iter().map(|p| p.to_string_lossy().into_owned()).collect();
+    if matches!(parts.last().map(String::as_str), Some("mod" | "lib" | "main")) {
+        parts.pop();
+    }
+    parts
+}
+
+/// The code of a line without its comment (`//` outside a string literal).
+fn code_of(line: &str) -> &str {
+    let mut in_string = false;
+    let bytes = line.as_bytes();
+    for i in 0..bytes.len() {
+        match bytes[i] {
+            b'"' if i == 0 || bytes[i - 1] != b'\\' => in_string = !in_string,
+            b'/' if !in_string && bytes.get(i + 1) == Some(&b'/') => return &line[..i],
+            _ => {}
+        }
+    }
+    line
+}
+
+/// The top-level modules a line's paths name, resolving `super::` against `module` (the
+/// module path of the file). `use crate::{a, b::c}` names a and b.
+fn referenced(code: &str, module: &[String]) -> Vec<String> {
+    let mut found = Vec::new();
+    let ident = |s: &str| s.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect::<String>();
+    let mut rest = code;
+    while let Some(at) = rest.find("crate::").or_else(|| rest.find("super::")) {
+        let (first_crate, first_super) = (rest.find("crate::"), rest.find("super::"));
+        let is_crate = first_crate.is_some() && (first_super.is_none() || first_crate < first_super);
+        let boundary = at == 0 || !rest[..at].ends_with(|c: char| c.is_alphanumeric() || c == '_');
+        let mut tail = &rest[at + 7..];
+        if boundary {
+            // super:: at depth 1 (a top-level module's own file) is the crate root.
+            let mut depth = module.len();
+            if !is_crate {
+                depth = depth.saturating_sub(1);
+                while let Some(t) = tail.strip_prefix("super::") {
+                    depth = depth.saturating_sub(1);
+                    tail = t;
+                }
+            }
+            if is_crate || depth == 0 {
+                if let Some(group) = tail.strip_prefix('{') {
+                    let inner = &group[..group.find('}').unwrap_or(group.len())];
+                    found.extend(inner.split(',').map(|p| ident(p.trim())).filter(|p| !p.is_empty()));
+                } else {
+                    found.push(ident(tail));
+                }
+            }
+        }
+        rest = tail;
+    }
+    found
+}
+
+/// Every back-reference of the crate at `src` with the module order `order`.
+fn back_references(src: &Path, order: &[(&str, &str)]) -> Vec<String> {
+    let rank = |m: &str| order.iter().position(|(name, _)| *name == m);
+    let mut files = Vec::new();
+    rust_files(src, &mut files);
+    files.sort();
+    let mut problems = Vec::new();
+    for file in files {
+        let module = module_path(src, &file);
+        let Some(own) = module.first() else { continue }; // lib.rs declares the modules
+        let Some(own_rank) = rank(own) else {
+            problems.push(format!("{}: module `{own}` is in no layer", file.display()));
+            continue;
+        };
+        let text = std::fs::read_to_string(&file).unwrap();
+        for (n, line) in text.lines().enumerate() {
+            for target in referenced(code_of(line), &module) {
+                match rank(&target) {
+                    Some(r) if r < own_rank || target == *own => {}
+                    Some(r) => problems.push(format!(
+                        "{}:{}: `{own}` ({}) uses `{target}` ({}, not below it)",
+                        file.display(),
+                        n + 1,
+                        order[own_rank].1,
+                        order[r].1
+                    )),
+                    // Names that are not modules (crate::Error, crate::Result, re-exports).
+                    None => {}
+                }
+            }
+        }
+    }
+    problems
+}
+
+#[test]
+fn no_module_uses_a_layer_above_its_own() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut problems = back_references(&root.join("src"), MTLRP);
+    // The binary's command line (src/cli, src/main.rs) sits above every layer.
+    problems.retain(|p| !p.contains("/cli/") && !p.contains("main.rs"));
+    problems.extend(back_references(&root.join("model/src"), MODEL));
+    for p in &problems {
+        println!("{p}");
+    }
+    assert!(problems.is_empty(), "{} back-references (listed above)", problems.len());
+}
+
+#[test]
+fn the_checker_finds_back_references() {
+    let module = vec!["rl".to_string(), "learn".to_string()];
+    assert_eq!(referenced("use crate::experiment::job::Job;", &module), ["experiment"]);
+    assert_eq!(referenced("use super::super::plot::Labels;", &module), ["plot"]);
+    assert_eq!(referenced("use super::saved::SavedAgent;", &module), Vec::<String>::new());
+    assert_eq!(referenced("use crate::{config, io::write_json};", &module), ["config", "io"]);
+    assert_eq!(referenced("let x = 1; // crate::experiment", &module), ["experiment"]);
+    assert_eq!(referenced(code_of("let x = 1; // crate::experiment"), &module), Vec::<String>::new());
+    let top = vec!["plot".to_string()];
+    assert_eq!(referenced("use super::io::write_png;", &top), ["io"]);
+}
