@@ -10,6 +10,7 @@
 //! | `positions` | float32 | [n, 2] | ground truth, optional: the controlled car's (x, y) on the image plane |
 //! | `tasks` | int64 | [n] | ground truth, optional: the episode's task |
 //! | `progress` | float32 | [n] | ground truth, optional: the controlled car's lap progress |
+//! | `distractor_positions` | float32 | [n, 2k] | ground truth, optional: the (x, y) of each of the k uncontrolled cars, in car order |
 //!
 //! A transition (o_t, a_t, r_{t+1}, o_{t+1}) exists for every row t whose successor is in the
 //! same episode. Files written by numpy (`np.savez`, `np.savez_compressed`) load; int32 actions
@@ -42,6 +43,19 @@ pub struct GroundTruth {
     /// The controlled car's lap progress in [0, 1).
     pub progress: f64,
     pub task: usize,
+    /// The uncontrolled cars' centres (the first `n_distractors`, in car order).
+    pub distractors: [[f64; 2]; MAX_DISTRACTORS],
+    pub n_distractors: usize,
+}
+
+/// The most uncontrolled cars a scenario has (four cars, one driven).
+pub const MAX_DISTRACTORS: usize = 3;
+
+impl GroundTruth {
+    /// The uncontrolled cars' centres.
+    pub fn distractors(&self) -> &[[f64; 2]] {
+        &self.distractors[..self.n_distractors]
+    }
 }
 
 /// Ground truth kept for evaluation; absent from a user's own data.
@@ -50,6 +64,8 @@ pub struct GroundTruthArrays {
     pub positions: Array2<f32>,
     pub tasks: Array1<i64>,
     pub progress: Option<Array1<f32>>,
+    /// [n, 2k]: the k uncontrolled cars' (x, y), where known (see the module docs).
+    pub distractors: Option<Array2<f32>>,
 }
 
 /// A dataset's transitions as parallel arrays (transition t goes from row `rows[t]` to
@@ -102,14 +118,16 @@ impl Dataset {
     /// An error naming `path` (the file this dataset came from) if an action is not one of
     /// the `n_actions` of the scenario its policies are learned for.
     pub fn require_actions_below(&self, path: &Path, n_actions: usize) -> Result<()> {
-        match self.actions.iter().position(|&a| a < 0 || a as usize >= n_actions) {
+        match self.action_outside(n_actions) {
             None => Ok(()),
-            Some(t) => Err(Error::dataset(
-                path,
-                "actions",
-                format!("row {t} holds action {}, but the scenario has {n_actions} actions", self.actions[t]),
-            )),
+            Some(message) => Err(Error::dataset(path, "actions", message)),
         }
+    }
+
+    /// What is wrong with the first action that is not one of `n_actions`, if any.
+    pub fn action_outside(&self, n_actions: usize) -> Option<String> {
+        let t = self.actions.iter().position(|&a| a < 0 || a as usize >= n_actions)?;
+        Some(format!("row {t} holds action {}, but the scenario has {n_actions} actions", self.actions[t]))
     }
 
     /// Width of an observation row.
@@ -189,6 +207,9 @@ impl Dataset {
             if let Some(progress) = &gt.progress {
                 npz.add_array("progress", progress).map_err(e)?;
             }
+            if let Some(distractors) = gt.distractors.as_ref().filter(|d| d.ncols() > 0) {
+                npz.add_array("distractor_positions", distractors).map_err(e)?;
+            }
         }
         npz.finish().map_err(e)?;
         Ok(())
@@ -210,6 +231,11 @@ impl Dataset {
                 positions: reader.float_2d("positions")?,
                 tasks: reader.int_1d("tasks")?,
                 progress: if reader.has("progress") { Some(reader.float_1d("progress")?) } else { None },
+                distractors: if reader.has("distractor_positions") {
+                    Some(reader.float_2d("distractor_positions")?)
+                } else {
+                    None
+                },
             })
         } else {
             None
@@ -260,6 +286,12 @@ impl Dataset {
             }
             if gt.progress.as_ref().is_some_and(|p| p.len() != n) {
                 return err("progress", format!("does not have {n} rows like `observations`"));
+            }
+            if let Some(d) = &gt.distractors {
+                if d.nrows() != n || d.ncols() % 2 != 0 || d.ncols() > 2 * MAX_DISTRACTORS {
+                    let expected = format!("[{n}, 2k] with k ≤ {MAX_DISTRACTORS} uncontrolled cars");
+                    return err("distractor_positions", format!("has shape {:?}, expected {expected}", d.shape()));
+                }
             }
         }
         Ok(())
@@ -362,14 +394,19 @@ pub struct DatasetBuilder {
     positions: Vec<f32>,
     tasks: Vec<i64>,
     progress: Vec<f32>,
+    /// 2k values per row.
+    distractors: Vec<f32>,
+    n_distractors: usize,
 }
 
 impl DatasetBuilder {
     pub fn push(&mut self, pixels: &[f32], action: usize, reward: f64, episode_start: bool, truth: &GroundTruth) {
         if self.actions.is_empty() {
             self.width = pixels.len();
+            self.n_distractors = truth.n_distractors;
         }
         assert_eq!(pixels.len(), self.width, "observation width changed within a dataset");
+        assert_eq!(truth.n_distractors, self.n_distractors, "car count changed within a dataset");
         self.observations.extend_from_slice(pixels);
         self.actions.push(action as i64);
         self.rewards.push(reward as f32);
@@ -377,6 +414,7 @@ impl DatasetBuilder {
         self.positions.extend(truth.position.iter().map(|&v| v as f32));
         self.tasks.push(truth.task as i64);
         self.progress.push(truth.progress as f32);
+        self.distractors.extend(truth.distractors().iter().flatten().map(|&v| v as f32));
     }
 
     pub fn len(&self) -> usize {
@@ -392,10 +430,15 @@ impl DatasetBuilder {
     pub fn append(&mut self, d: &Dataset) -> bool {
         let Some(gt) = d.ground_truth.as_ref() else { return false };
         let Some(progress) = gt.progress.as_ref() else { return false };
-        if !self.is_empty() && d.observation_len() != self.width {
+        let distractors = gt.distractors.as_ref().map_or(0, |d| d.ncols() / 2);
+        if !self.is_empty() && (d.observation_len() != self.width || distractors != self.n_distractors) {
             return false;
         }
         self.width = d.observation_len();
+        self.n_distractors = distractors;
+        if let Some(d) = &gt.distractors {
+            self.distractors.extend(d.iter());
+        }
         self.observations.extend(d.observations.iter());
         self.actions.extend(d.actions.iter());
         self.rewards.extend(d.rewards.iter());
@@ -418,6 +461,8 @@ impl DatasetBuilder {
             positions: self.positions[from * 2..].to_vec(),
             tasks: self.tasks[from..].to_vec(),
             progress: self.progress[from..].to_vec(),
+            distractors: self.distractors[from * 2 * self.n_distractors..].to_vec(),
+            n_distractors: self.n_distractors,
         }
         .finish()
     }
@@ -439,6 +484,9 @@ impl DatasetBuilder {
                 positions: Array2::from_shape_vec((n, 2), self.positions).expect(shape_err),
                 tasks: Array1::from(self.tasks),
                 progress: Some(Array1::from(self.progress)),
+                distractors: Some(
+                    Array2::from_shape_vec((n, 2 * self.n_distractors), self.distractors).expect(shape_err),
+                ),
             }),
         }
     }

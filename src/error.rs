@@ -14,6 +14,9 @@ pub enum Error {
     #[error("{}: key `{key}`: expected {expected}, found {found}", path.display())]
     ConfigValue { path: PathBuf, key: String, expected: String, found: String },
 
+    #[error("{}: not the JSON expected: {message}", path.display())]
+    Json { path: PathBuf, message: String },
+
     #[error("{}: array `{array}`: {message}", path.display())]
     Dataset { path: PathBuf, array: String, message: String },
 

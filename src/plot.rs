@@ -171,46 +171,80 @@ pub fn scatter(
     colour_names: &[String],
     marker_names: &[String],
 ) -> Result<()> {
-    let xs = padded(points.iter().map(|p| p.x));
-    let ys = padded(points.iter().map(|p| p.y));
-    render(path, (WIDTH, WIDTH), |root| {
-        let mut chart = chart_builder(&root, labels.title).build_cartesian_2d(xs, ys).map_err(e)?;
-        chart.configure_mesh().x_desc(labels.x).y_desc(labels.y).draw().map_err(e)?;
-        for p in points {
-            let c = colour(p.colour).mix(0.6).filled();
-            let at = (p.x, p.y);
-            match p.marker % 4 {
-                0 => chart.draw_series(std::iter::once(Circle::new(at, 3, c))),
-                1 => chart.draw_series(std::iter::once(Cross::new(at, 3, colour(p.colour).stroke_width(1)))),
-                2 => chart.draw_series(std::iter::once(TriangleMarker::new(at, 4, c))),
-                _ => chart.draw_series(std::iter::once(Rectangle::new([at, at], c))),
-            }
-            .map_err(e)?;
+    render(path, (WIDTH, WIDTH), |root| draw_scatter(&root, labels, points, colour_names, marker_names))
+}
+
+/// One panel of [`scatter_grid`]: its title and points.
+pub struct Panel {
+    pub title: String,
+    pub points: Vec<ScatterPoint>,
+}
+
+/// Scatter plots side by side, up to three a row, each with its own axes and the same legend.
+pub fn scatter_grid(
+    path: &Path,
+    (x, y): (&str, &str),
+    panels: &[Panel],
+    colour_names: &[String],
+    marker_names: &[String],
+) -> Result<()> {
+    let cols = panels.len().clamp(1, 3);
+    let rows = panels.len().div_ceil(cols).max(1);
+    let side = 520;
+    render(path, (cols as u32 * side, rows as u32 * side), |root| {
+        for (area, panel) in root.split_evenly((rows, cols)).iter().zip(panels) {
+            let labels = Labels { title: &panel.title, x, y };
+            draw_scatter(area, &labels, &panel.points, colour_names, marker_names)?;
         }
-        // Legend entries: colours as filled circles, markers in black.
-        for (i, name) in colour_names.iter().enumerate() {
-            let c = colour(i);
-            chart
-                .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
-                .map_err(e)?
-                .label(name)
-                .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
-        }
-        for (i, name) in marker_names.iter().enumerate() {
-            chart.draw_series(std::iter::empty::<Circle<(f64, f64), i32>>()).map_err(e)?.label(name).legend(
-                move |(x, y)| -> DynElement<BitMapBackend, (i32, i32)> {
-                    match i % 4 {
-                        0 => Circle::new((x + 10, y), 4, BLACK.filled()).into_dyn(),
-                        1 => Cross::new((x + 10, y), 4, BLACK).into_dyn(),
-                        2 => TriangleMarker::new((x + 10, y), 5, BLACK.filled()).into_dyn(),
-                        _ => Rectangle::new([(x + 6, y - 4), (x + 14, y + 4)], BLACK.filled()).into_dyn(),
-                    }
-                },
-            );
-        }
-        chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(e)?;
         Ok(())
     })
+}
+
+fn draw_scatter(
+    root: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
+    labels: &Labels,
+    points: &[ScatterPoint],
+    colour_names: &[String],
+    marker_names: &[String],
+) -> std::result::Result<(), String> {
+    let xs = padded(points.iter().map(|p| p.x));
+    let ys = padded(points.iter().map(|p| p.y));
+    let mut chart = chart_builder(root, labels.title).build_cartesian_2d(xs, ys).map_err(e)?;
+    chart.configure_mesh().x_desc(labels.x).y_desc(labels.y).draw().map_err(e)?;
+    for p in points {
+        let c = colour(p.colour).mix(0.6).filled();
+        let at = (p.x, p.y);
+        match p.marker % 4 {
+            0 => chart.draw_series(std::iter::once(Circle::new(at, 3, c))),
+            1 => chart.draw_series(std::iter::once(Cross::new(at, 3, colour(p.colour).stroke_width(1)))),
+            2 => chart.draw_series(std::iter::once(TriangleMarker::new(at, 4, c))),
+            _ => chart.draw_series(std::iter::once(Rectangle::new([at, at], c))),
+        }
+        .map_err(e)?;
+    }
+    // Legend entries: colours as filled circles, markers in black.
+    for (i, name) in colour_names.iter().enumerate() {
+        let c = colour(i);
+        chart
+            .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+            .map_err(e)?
+            .label(name)
+            .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
+    }
+    for (i, name) in marker_names.iter().enumerate() {
+        chart.draw_series(std::iter::empty::<Circle<(f64, f64), i32>>()).map_err(e)?.label(name).legend(
+            move |(x, y)| -> DynElement<BitMapBackend, (i32, i32)> {
+                match i % 4 {
+                    0 => Circle::new((x + 10, y), 4, BLACK.filled()).into_dyn(),
+                    1 => Cross::new((x + 10, y), 4, BLACK).into_dyn(),
+                    2 => TriangleMarker::new((x + 10, y), 5, BLACK.filled()).into_dyn(),
+                    _ => Rectangle::new([(x + 6, y - 4), (x + 14, y + 4)], BLACK.filled()).into_dyn(),
+                }
+            },
+        );
+    }
+    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(e)?;
+    Ok(())
 }
 
 /// Bars with ± error whiskers, one per named category.

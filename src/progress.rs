@@ -31,7 +31,8 @@ impl Default for EpochBar {
 
 impl TrainObserver for EpochBar {
     fn on_start(&mut self, plan: &TrainPlan) {
-        self.0.set_length(plan.epochs as u64);
+        // Restarts each start anew: the bar covers them all.
+        self.0.inc_length(plan.epochs as u64);
     }
 
     fn on_epoch(&mut self, record: &EpochRecord) {

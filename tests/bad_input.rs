@@ -250,7 +250,7 @@ fn at_least_30_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
     ];
     for (name, args, key) in overrides {
         let flag = name.split_whitespace().next().unwrap();
-        cases.push(Case { name, args, expect: vec![s("two-cars-static.toml"), s(flag), s(key), s("at least 1")] });
+        cases.push(Case { name, args, expect: vec![s("two-cars-static.toml"), s(flag), s(key), s("found 0")] });
     }
     cases.push(Case {
         name: "--rounds 0",

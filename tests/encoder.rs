@@ -19,13 +19,13 @@ fn random_rounds(cfg: &Config, episodes_per_task: usize) -> Dataset {
 
 fn gates_after_training(cfg: &Config, data: &Dataset) -> GateReport {
     let trained = train_encoder(cfg, EncoderKind::Mtlrp, data, 3, &ndarray_device(), &mut Silent).unwrap();
-    let (_, chi) = trained.encoder.encode(data.observations.as_slice().unwrap(), 1000);
+    let (_, chi) = trained.best.encoder.encode(data.observations.as_slice().unwrap(), 1000);
     let chi = ndarray::Array2::from_shape_vec((data.len(), cfg.model.gates), chi).unwrap();
     gate_report(&chi, data.ground_truth.as_ref().unwrap().tasks.as_slice().unwrap())
 }
 
 #[test]
-fn mtlrp_gate_finds_the_tasks_of_the_two_car_static_load_config() {
+fn mtlrp_gate_finds_the_tasks_of_the_two_car_static_scenario() {
     let cfg = load_config("two-cars-static.toml");
     let data = random_rounds(&cfg, 40);
     assert_eq!(data.len(), 8000);
@@ -57,7 +57,7 @@ fn task_coherence_ablation_shows_the_papers_pattern() {
 #[test]
 fn a_checkpoint_loaded_in_another_process_gives_identical_states() {
     let mut cfg = load_config("two-cars-dynamic.toml");
-    cfg.train.epochs = 2;
+    (cfg.train.epochs, cfg.train.min_steps, cfg.train.restarts) = (2, 0, 1);
     let data = random_rounds(&cfg, 3);
     let dir = tempfile::tempdir().unwrap();
     let data_path = dir.path().join("d.npz");
@@ -65,8 +65,8 @@ fn a_checkpoint_loaded_in_another_process_gives_identical_states() {
     for method in [EncoderKind::Mtlrp, EncoderKind::Lrp] {
         let trained = train_encoder(&cfg, method, &data, 5, &ndarray_device(), &mut Silent).unwrap();
         let ckpt = dir.path().join(format!("{method:?}"));
-        save_trained(&ckpt, &trained, &meta_for(&trained, method, &data, &cfg, 5), &cfg).unwrap();
-        let (states, chi) = trained.encoder.encode(data.observations.as_slice().unwrap(), 64);
+        save_trained(&ckpt, &trained, &meta_for(&trained, method, &data, 5), &cfg).unwrap();
+        let (states, chi) = trained.best.encoder.encode(data.observations.as_slice().unwrap(), 64);
         let out = dir.path().join("states.npz");
         mtlrp()
             .args(["encode", "--encoder"])
@@ -92,13 +92,13 @@ fn a_checkpoint_loaded_in_another_process_gives_identical_states() {
 #[test]
 fn bad_checkpoints_are_refused_with_exit_code_2() {
     let mut cfg = load_config("two-cars-static.toml");
-    cfg.train.epochs = 1;
+    (cfg.train.epochs, cfg.train.min_steps, cfg.train.restarts) = (1, 0, 1);
     let data = random_rounds(&cfg, 2);
     let dir = tempfile::tempdir().unwrap();
     let data_path = dir.path().join("d.npz");
     data.write_npz(&data_path).unwrap();
     let trained = train_encoder(&cfg, EncoderKind::Mtlrp, &data, 1, &ndarray_device(), &mut Silent).unwrap();
-    let meta = meta_for(&trained, EncoderKind::Mtlrp, &data, &cfg, 1);
+    let meta = meta_for(&trained, EncoderKind::Mtlrp, &data, 1);
     let fresh = |name: &str| {
         let p = dir.path().join(name);
         save_trained(&p, &trained, &meta, &cfg).unwrap();
@@ -145,12 +145,9 @@ fn a_checkpoint_trained_on_flex_loads_on_ndarray() {
     let dir = tempfile::tempdir().unwrap();
     let (data_path, ckpt) = (dir.path().join("d.npz"), dir.path().join("ckpt"));
     data.write_npz(&data_path).unwrap();
-    let mtlrp = |args: &[&str]| {
-        mtlrp_ok(args);
-    };
     let (data_arg, ckpt_arg) = (data_path.to_str().unwrap(), ckpt.to_str().unwrap());
     let config = config_path("two-cars-static.toml");
-    mtlrp(&[
+    mtlrp_ok(&[
         "train",
         "--config",
         config.to_str().unwrap(),
@@ -166,7 +163,7 @@ fn a_checkpoint_trained_on_flex_loads_on_ndarray() {
     let states = |backend: &str| -> Vec<f32> {
         let out = dir.path().join(format!("{backend}.npz"));
         let out_arg = out.to_str().unwrap();
-        mtlrp(&["encode", "--encoder", ckpt_arg, "--data", data_arg, "--out", out_arg, "--backend", backend]);
+        mtlrp_ok(&["encode", "--encoder", ckpt_arg, "--data", data_arg, "--out", out_arg, "--backend", backend]);
         let mut npz = ndarray_npy::NpzReader::new(std::fs::File::open(&out).unwrap()).unwrap();
         let states: ndarray::Array2<f32> = npz.by_name("states").unwrap();
         states.into_raw_vec_and_offset().0
@@ -182,14 +179,14 @@ fn a_checkpoint_trained_on_flex_loads_on_ndarray() {
 #[test]
 fn inspect_draws_fig6_only_where_phi_is_linear() {
     let mut cfg = load_config("two-cars-static.toml");
-    cfg.train.epochs = 1;
+    (cfg.train.epochs, cfg.train.min_steps, cfg.train.restarts) = (1, 0, 1);
     let data = random_rounds(&cfg, 2);
     let dir = tempfile::tempdir().unwrap();
     for (widths, drawn) in [(vec![8], true), (vec![8, 4], false)] {
         cfg.model.phi_pre = widths.clone();
         let trained = train_encoder(&cfg, EncoderKind::Mtlrp, &data, 1, &ndarray_device(), &mut Silent).unwrap();
         let ckpt = dir.path().join(format!("ckpt-{}", widths.len()));
-        save_trained(&ckpt, &trained, &meta_for(&trained, EncoderKind::Mtlrp, &data, &cfg, 1), &cfg).unwrap();
+        save_trained(&ckpt, &trained, &meta_for(&trained, EncoderKind::Mtlrp, &data, 1), &cfg).unwrap();
         let encoder = LearnedEncoder::load(&ckpt, &ndarray_device()).unwrap();
         assert_eq!(encoder.checkpoint.meta.phi_pre, widths, "meta.json keeps φ_pre");
         let out = dir.path().join(format!("inspect-{}", widths.len()));

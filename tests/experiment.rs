@@ -81,7 +81,7 @@ fn an_output_folder_of_another_config_is_refused() {
     let claim = out.join("experiment.json");
     std::fs::write(&claim, read(&claim).replace("\"backend\": \"ndarray\"", "\"backend\": \"flex\"")).unwrap();
     let stderr = refusal(&config, &out);
-    assert!(stderr.contains("holds a run on backend flex") && stderr.contains("--backend flex"), "{stderr}");
+    assert!(stderr.contains("holds a run on backend flex") && stderr.contains("resume it on backend flex"), "{stderr}");
 
     // A folder from before backends were recorded (a bare config) resumes as an ndarray run.
     let text = read(&claim);

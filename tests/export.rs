@@ -2,15 +2,11 @@
 //! safetensors file the states that `mtlrp encode` gives.
 
 mod common;
-use common::{mtlrp_ok, random_data};
-
-use mtlrp::config::Config;
-use std::path::Path;
+use common::{fixture, load_config, mtlrp_ok, random_data};
 
 #[test]
 fn numpy_reproduces_the_states_of_an_exported_encoder() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let cfg = Config::load(&root.join("configs/two-cars-static.toml")).unwrap();
+    let cfg = load_config("two-cars-static.toml");
     let data = random_data(&cfg.env, 1.0, 2, 1);
     let dir = tempfile::tempdir().unwrap();
     let path = |name: &str| dir.path().join(name).to_string_lossy().into_owned();
@@ -22,7 +18,7 @@ fn numpy_reproduces_the_states_of_an_exported_encoder() {
         mtlrp_ok(&["train", "--config", &config, "--method", method, "--data", &data, "--out", &ckpt, "--epochs", "2"]);
         mtlrp_ok(&["export", "--encoder", &ckpt]);
         mtlrp_ok(&["encode", "--encoder", &ckpt, "--data", &path("d.npz"), "--out", &path("states.npz")]);
-        let script = root.join("tests/fixtures/safetensors_forward.py");
+        let script = fixture("safetensors_forward.py");
         let weights = format!("{ckpt}/encoder.safetensors");
         let run = std::process::Command::new("python3")
             .arg(&script)

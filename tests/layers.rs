@@ -22,7 +22,7 @@ const MTLRP: &[(&str, &str)] = &[
 
 /// The model crate's modules, bottom-up.
 const MODEL: &[(&str, &str)] = &[
-    ("device", "backends"),
+    ("device", "leaf"),
     ("init", "leaf"),
     ("limits", "leaf"),
     ("normalization", "leaf"),
@@ -38,6 +38,7 @@ const MODEL: &[(&str, &str)] = &[
     ("loss", "loss"),
     ("first_layer", "training"),
     ("train", "training"),
+    ("restarts", "training"),
     ("bench", "bench"),
 ];
 
@@ -63,33 +64,59 @@ fn module_path(src: &Path, file: &Path) -> Vec<String> {
     parts
 }
 
-/// The code of a line without its comment (`//` outside a string literal).
-fn code_of(line: &str) -> &str {
+/// The code of a line without its comment (`//` outside a string literal; a `'"'` character
+/// literal does not open a string).
+fn code_of(line: &str) -> String {
+    let line = line.replace("'\"'", "' '");
     let mut in_string = false;
     let bytes = line.as_bytes();
     for i in 0..bytes.len() {
         match bytes[i] {
             b'"' if i == 0 || bytes[i - 1] != b'\\' => in_string = !in_string,
-            b'/' if !in_string && bytes.get(i + 1) == Some(&b'/') => return &line[..i],
+            b'/' if !in_string && bytes.get(i + 1) == Some(&b'/') => return line[..i].to_string(),
             _ => {}
         }
     }
     line
 }
 
-/// The top-level modules a line's paths name, resolving `super::` against `module` (the
-/// module path of the file). `use crate::{a, b::c}` names a and b.
-fn referenced(code: &str, module: &[String]) -> Vec<String> {
+fn ident(s: &str) -> String {
+    s.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect()
+}
+
+/// The first names of the paths of a `{…}` group (`{a::b, c::{d, e}, f}` → a, c, f), up to its
+/// closing brace.
+fn group_heads(group: &str) -> Vec<String> {
+    let (mut heads, mut depth, mut expect) = (Vec::new(), 0, true);
+    for (i, c) in group.char_indices() {
+        match c {
+            '{' => depth += 1,
+            '}' if depth == 0 => break,
+            '}' => depth -= 1,
+            ',' if depth == 0 => expect = true,
+            c if expect && depth == 0 && (c.is_alphanumeric() || c == '_') => {
+                heads.push(ident(&group[i..]));
+                expect = false;
+            }
+            _ => {}
+        }
+    }
+    heads
+}
+
+/// The top-level modules that the paths in `code` name, each with its byte offset, resolving
+/// `super::` against `module` (the module path of the file). `use crate::{a, b::c}` names a
+/// and b.
+fn referenced(code: &str, module: &[String]) -> Vec<(usize, String)> {
     let mut found = Vec::new();
-    let ident = |s: &str| s.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect::<String>();
-    let mut rest = code;
-    while let Some(at) = rest.find("crate::").or_else(|| rest.find("super::")) {
-        let (first_crate, first_super) = (rest.find("crate::"), rest.find("super::"));
-        let is_crate = first_crate.is_some() && (first_super.is_none() || first_crate < first_super);
-        let boundary = at == 0 || !rest[..at].ends_with(|c: char| c.is_alphanumeric() || c == '_');
-        let mut tail = &rest[at + 7..];
+    let mut at = 0;
+    while let Some(next) = [code[at..].find("crate::"), code[at..].find("super::")].into_iter().flatten().min() {
+        let start = at + next;
+        let is_crate = code[start..].starts_with("crate::");
+        let boundary = start == 0 || !code[..start].ends_with(|c: char| c.is_alphanumeric() || c == '_');
+        let mut tail = &code[start + 7..];
         if boundary {
-            // super:: at depth 1 (a top-level module's own file) is the crate root.
+            // super:: in a top-level module's own file is the crate root.
             let mut depth = module.len();
             if !is_crate {
                 depth = depth.saturating_sub(1);
@@ -99,16 +126,15 @@ fn referenced(code: &str, module: &[String]) -> Vec<String> {
                 }
             }
             if is_crate || depth == 0 {
-                if let Some(group) = tail.strip_prefix('{') {
-                    let inner = &group[..group.find('}').unwrap_or(group.len())];
-                    found.extend(inner.split(',').map(|p| ident(p.trim())).filter(|p| !p.is_empty()));
-                } else {
-                    found.push(ident(tail));
+                match tail.strip_prefix('{') {
+                    Some(group) => found.extend(group_heads(group).into_iter().map(|h| (start, h))),
+                    None => found.push((start, ident(tail))),
                 }
             }
         }
-        rest = tail;
+        at = code.len() - tail.len();
     }
+    found.retain(|(_, name)| !name.is_empty());
     found
 }
 
@@ -127,20 +153,20 @@ fn back_references(src: &Path, order: &[(&str, &str)]) -> Vec<String> {
             continue;
         };
         let text = std::fs::read_to_string(&file).unwrap();
-        for (n, line) in text.lines().enumerate() {
-            for target in referenced(code_of(line), &module) {
-                match rank(&target) {
-                    Some(r) if r < own_rank || target == *own => {}
-                    Some(r) => problems.push(format!(
-                        "{}:{}: `{own}` ({}) uses `{target}` ({}, not below it)",
-                        file.display(),
-                        n + 1,
-                        order[own_rank].1,
-                        order[r].1
-                    )),
-                    // Names that are not modules (crate::Error, crate::Result, re-exports).
-                    None => {}
-                }
+        // Whole files, so that a `use` over several lines is read as one.
+        let code: String = text.lines().map(|l| code_of(l) + "\n").collect();
+        for (offset, target) in referenced(&code, &module) {
+            let line = code[..offset].matches('\n').count() + 1;
+            match rank(&target) {
+                Some(r) if r < own_rank || target == *own => {}
+                Some(r) => problems.push(format!(
+                    "{}:{line}: `{own}` ({}) uses `{target}` ({}, not below it)",
+                    file.display(),
+                    order[own_rank].1,
+                    order[r].1
+                )),
+                // Names that are not modules (crate::Error, crate::Result, re-exports).
+                None => {}
             }
         }
     }
@@ -163,12 +189,20 @@ fn no_module_uses_a_layer_above_its_own() {
 #[test]
 fn the_checker_finds_back_references() {
     let module = vec!["rl".to_string(), "learn".to_string()];
-    assert_eq!(referenced("use crate::experiment::job::Job;", &module), ["experiment"]);
-    assert_eq!(referenced("use super::super::plot::Labels;", &module), ["plot"]);
-    assert_eq!(referenced("use super::saved::SavedAgent;", &module), Vec::<String>::new());
-    assert_eq!(referenced("use crate::{config, io::write_json};", &module), ["config", "io"]);
-    assert_eq!(referenced("let x = 1; // crate::experiment", &module), ["experiment"]);
-    assert_eq!(referenced(code_of("let x = 1; // crate::experiment"), &module), Vec::<String>::new());
+    let names = |code: &str, module: &[String]| -> Vec<String> {
+        referenced(code, module).into_iter().map(|(_, name)| name).collect()
+    };
+    assert_eq!(names("use crate::experiment::job::Job;", &module), ["experiment"]);
+    assert_eq!(names("use super::super::plot::Labels;", &module), ["plot"]);
+    assert_eq!(names("use super::saved::SavedAgent;", &module), Vec::<String>::new());
+    assert_eq!(names("use crate::{config, io::write_json};", &module), ["config", "io"]);
+    assert_eq!(
+        names("use crate::{\n    config::{Method, Figure},\n    experiment,\n};", &module),
+        ["config", "experiment"]
+    );
+    assert_eq!(names("let a = super::x(); let b = crate::sim::f();", &module), ["sim"]);
+    assert_eq!(names(&code_of("let x = 1; // crate::experiment"), &module), Vec::<String>::new());
+    assert_eq!(names(&code_of("let q = '\"'; crate::sim::f(); // crate::experiment"), &module), ["sim"]);
     let top = vec!["plot".to_string()];
-    assert_eq!(referenced("use super::io::write_png;", &top), ["io"]);
+    assert_eq!(names("use super::io::write_png;", &top), ["io"]);
 }

@@ -15,8 +15,7 @@ use crate::gated::{Gated, GatedConfig};
 use crate::limits::{MAX_GATES, MAX_INPUTS, MAX_PHI_PRE_LAYERS, MAX_PHI_PRE_WIDTH, MAX_STATE_DIM};
 use crate::linear::{Lrp, LrpConfig};
 use crate::normalization::{NormStats, Normalization};
-/// Re-exported from [`crate::output`], where it lives, so that this path keeps working.
-pub use crate::output::EncoderOutput;
+use crate::output::EncoderOutput;
 
 /// File name of the encoder's burnpack record inside a checkpoint folder.
 pub const RECORD_FILE: &str = "encoder.bpk";

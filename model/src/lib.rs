@@ -15,7 +15,8 @@
 //! - [`loss`]: the objective (Eq. 3), always differentiated by autodiff;
 //! - [`first_layer`]: the training step's loss and gradients — the one hand-written gradient,
 //!   of the first layer, beside its pure-autodiff reference;
-//! - [`train`](mod@train): Adam over seeded minibatches; [`metrics`]: how well χ detects the (hidden)
+//! - [`train`](mod@train): Adam over seeded minibatches, for at least a number of epochs and of
+//!   steps; [`restarts`]: K initialisations on the same batches, the lowest final loss kept; [`metrics`]: how well χ detects the (hidden)
 //!   tasks; [`bench`](mod@bench): seconds per training epoch on synthetic data.
 //!
 //! The crate works on whatever Burn [`Device`](burn::tensor::Device) it is given (see
@@ -37,6 +38,7 @@ pub mod normalization;
 pub mod output;
 pub mod pairs;
 pub mod priors;
+pub mod restarts;
 pub mod task_coherence;
 pub mod train;
 
@@ -49,6 +51,7 @@ pub use loss::{loss_terms, LossConfig, LossTerms, LossValues, TaskCoherence, TER
 pub use metrics::{gate_metrics, GateMetrics};
 pub use normalization::{NormStats, Normalization};
 pub use output::EncoderOutput;
+pub use restarts::{restart_seed, train_restart, train_restarts, Restarts};
 pub use train::{
     train, train_new, EpochRecord, Silent, Split, TrainConfig, TrainError, TrainObserver, TrainPlan, Trained,
 };

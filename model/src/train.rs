@@ -30,12 +30,10 @@ use crate::encoder::{Encoder, EncoderConfig};
 use crate::first_layer;
 use crate::loss::{loss_terms, to_f64, LossConfig, LossValues, N_TERMS};
 
-/// Re-exported from [`crate::first_layer`], where the training step's gradient is written,
-/// so that this path keeps working.
-pub use crate::first_layer::loss_and_grads;
-
 /// Mixed into the seed of the shuffles, so that they do not replay the split's draws.
 const SHUFFLE_SEED: u64 = 0x5eed_0fba_7c4e_5a11;
+/// Mixed into the seed of the final loss's batches.
+const FINAL_LOSS_SEED: u64 = 0xf1a1_1055_0b5e_55ed;
 
 /// Optimiser and minibatch settings.
 #[derive(Config, Debug, PartialEq)]
@@ -46,9 +44,13 @@ pub struct TrainConfig {
     /// B, transitions per minibatch (paper: 100).
     #[config(default = 100)]
     pub batch_size: usize,
-    /// Passes over the training transitions.
+    /// Passes over the training transitions, at least.
     #[config(default = 10)]
     pub epochs: usize,
+    /// Adam steps, at least: training runs `max(epochs, ⌈min_steps / steps per epoch⌉)` epochs,
+    /// so that small datasets get as many steps as large ones (0: `epochs` alone).
+    #[config(default = 0)]
+    pub min_steps: usize,
     /// Seeds the validation split, the shuffles and (in [`train_new`]) the initial weights.
     #[config(default = 0)]
     pub seed: u64,
@@ -109,6 +111,9 @@ pub struct Trained {
     pub encoder: Encoder,
     /// One record per epoch.
     pub history: Vec<EpochRecord>,
+    /// The loss of the final encoder over the whole training split, in fixed minibatches (see
+    /// [`final_loss`]): what restarts are compared by.
+    pub final_loss: LossValues,
 }
 
 /// Why training stopped without a result.
@@ -163,21 +168,18 @@ pub fn train(
     let device = model.normalization.mean.val().device();
     let split = Split::new(data, train_config);
     let b = train_config.batch_size.max(1).min(split.train.len());
-    let plan = TrainPlan {
-        epochs: train_config.epochs,
-        steps_per_epoch: split.train.len() / b,
-        n_train: split.train.len(),
-        n_validation: split.validation.len(),
-    };
+    let steps_per_epoch = split.train.len() / b;
+    let epochs = train_config.epochs.max(train_config.min_steps.div_ceil(steps_per_epoch));
+    let plan = TrainPlan { epochs, steps_per_epoch, n_train: split.train.len(), n_validation: split.validation.len() };
     observer.on_start(&plan);
 
     let mut optim = AdamConfig::new().with_epsilon(train_config.adam_epsilon).init();
     let stats = model.normalization.stats();
     let mut rng = StdRng::seed_from_u64(train_config.seed ^ SHUFFLE_SEED);
     let mut order = split.train.clone();
-    let mut history = Vec::with_capacity(train_config.epochs);
+    let mut history = Vec::with_capacity(epochs);
 
-    for epoch in 1..=train_config.epochs {
+    for epoch in 1..=epochs {
         let start = Instant::now();
         let last_good = model.clone();
         order.shuffle(&mut rng);
@@ -206,7 +208,25 @@ pub fn train(
         observer.on_epoch(&record);
         history.push(record);
     }
-    Ok(Trained { encoder: model, history })
+    let final_loss = final_loss(&model, data, &split.train, b, loss, train_config.seed);
+    Ok(Trained { encoder: model, history, final_loss })
+}
+
+/// The mean loss terms of `model` over the transitions `indices`, in minibatches of `b` cut
+/// from one fixed shuffle (seeded by `seed`, so every restart of a training is judged on the
+/// same batches). Shuffled, because batches in data order would each hold about one episode,
+/// where task separation has no pairs to act on.
+pub fn final_loss(
+    model: &Encoder,
+    data: &Transitions,
+    indices: &[usize],
+    b: usize,
+    loss: &LossConfig,
+    seed: u64,
+) -> LossValues {
+    let mut order = indices.to_vec();
+    order.shuffle(&mut StdRng::seed_from_u64(seed ^ FINAL_LOSS_SEED));
+    validate(model, data, &order, b, &model.normalization.stats(), loss).unwrap_or_default()
 }
 
 /// The encoder on an autodiff device with gradients on its trainable parameters. One that
@@ -221,7 +241,7 @@ fn with_gradients(encoder: Encoder) -> Encoder {
     }
 }
 
-fn check_data(data: &Transitions, n_inputs: usize) -> Result<(), TrainError> {
+pub(crate) fn check_data(data: &Transitions, n_inputs: usize) -> Result<(), TrainError> {
     data.validate().map_err(TrainError::InvalidData)?;
     if data.n_inputs != n_inputs {
         return Err(TrainError::InvalidData(format!(

@@ -4,8 +4,9 @@ use std::sync::Mutex;
 
 use mtlrp_model::bench::SyntheticData;
 use mtlrp_model::{
-    ndarray_autodiff_device, ndarray_device, train, train_new, EncoderConfig, EpochRecord, GatedConfig, LossConfig,
-    LrpConfig, NormStats, Split, TrainConfig, TrainError, TrainObserver, TrainPlan, Transitions,
+    ndarray_autodiff_device, ndarray_device, train, train_new, train_restart, train_restarts, EncoderConfig,
+    EpochRecord, GatedConfig, LossConfig, LrpConfig, NormStats, Split, TrainConfig, TrainError, TrainObserver,
+    TrainPlan, Transitions,
 };
 
 /// Burn's ndarray generator is global: tests that seed it and draw take turns.
@@ -148,4 +149,72 @@ fn an_encoder_loaded_for_inference_can_train_further() {
     let trained = train(encoder, &data.transitions(), &LossConfig::new(), &cfg, &mut mtlrp_model::Silent).unwrap();
     assert_eq!(trained.history[0].steps, 4);
     assert_ne!(trained.encoder.encode(&data.observations[..16 * 3], 3).0, before, "weights moved");
+}
+
+/// The encoder's weights as bits, for exact comparisons.
+fn weight_bits(encoder: &mtlrp_model::Encoder) -> Vec<u32> {
+    encoder
+        .fused_weights()
+        .into_data()
+        .convert::<f32>()
+        .try_to_vec::<f32>()
+        .unwrap()
+        .iter()
+        .map(|v| v.to_bits())
+        .collect()
+}
+
+#[test]
+fn one_restart_is_a_plain_training() {
+    let _rng = RNG.lock().unwrap();
+    let data = SyntheticData::new(6, 50, 48, 1);
+    let (loss, train) = (LossConfig::new(), train_config());
+    let plain =
+        train_new(&config(), &data.transitions(), &loss, &train, &ndarray_device(), &mut Log::default()).unwrap();
+    let restarts =
+        train_restarts(&config(), &data.transitions(), &loss, &train, 1, &ndarray_device(), &mut Log::default())
+            .unwrap();
+    assert_eq!(restarts.chosen, 0);
+    assert_eq!(restarts.final_losses, vec![plain.final_loss.total]);
+    assert_eq!(weight_bits(&restarts.best.encoder), weight_bits(&plain.encoder));
+    let totals = |h: &[EpochRecord]| h.iter().map(|r| r.train.total).collect::<Vec<_>>();
+    assert_eq!(totals(&restarts.best.history), totals(&plain.history));
+}
+
+#[test]
+fn restarts_differ_in_their_start_and_the_lowest_final_loss_is_kept() {
+    let _rng = RNG.lock().unwrap();
+    let data = SyntheticData::new(6, 50, 48, 1);
+    let (loss, train) = (LossConfig::new(), train_config().with_epochs(2));
+    let mut log = Log::default();
+    let r = train_restarts(&config(), &data.transitions(), &loss, &train, 3, &ndarray_device(), &mut log).unwrap();
+    assert_eq!((r.final_losses.len(), r.histories.len()), (3, 3));
+    let best = (0..3).min_by(|&a, &b| r.final_losses[a].total_cmp(&r.final_losses[b])).unwrap();
+    assert_eq!(r.chosen, best);
+    assert_eq!(r.best.final_loss.total, r.final_losses[best]);
+    assert!(r.final_losses[0] != r.final_losses[1] && r.final_losses[1] != r.final_losses[2], "{:?}", r.final_losses);
+    // Restart 1 trained on its own ends where it ended among the three.
+    let one = train_restart(&config(), &data.transitions(), &loss, &train, 1, &ndarray_device(), &mut Log::default())
+        .unwrap();
+    assert_eq!(one.final_loss.total, r.final_losses[1]);
+    assert_eq!(log.epochs.len(), 3 * 2, "the observer sees every restart's epochs");
+}
+
+#[test]
+fn a_step_budget_gives_small_data_more_epochs() {
+    let _rng = RNG.lock().unwrap();
+    let data = SyntheticData::new(6, 50, 48, 1);
+    // 200 training transitions, batches of 50: 4 steps an epoch; 21 steps need 6 epochs.
+    let train = train_config().with_epochs(2).with_min_steps(21);
+    let mut log = Log::default();
+    let trained =
+        train_new(&config(), &data.transitions(), &LossConfig::new(), &train, &ndarray_device(), &mut log).unwrap();
+    assert_eq!(trained.history.len(), 6);
+    assert_eq!(log.plan.unwrap().epochs, 6);
+    assert_eq!(trained.history.iter().map(|r| r.steps).sum::<usize>(), 24);
+    // With more epochs asked for than the steps need, the epochs win.
+    let train = train_config().with_epochs(7).with_min_steps(21);
+    let trained =
+        train_new(&config(), &data.transitions(), &LossConfig::new(), &train, &ndarray_device(), &mut log).unwrap();
+    assert_eq!(trained.history.len(), 7);
 }

@@ -46,9 +46,9 @@ pub fn run(args: Args) -> Result<(), Error> {
     }
     validate_overrides(&cfg, &args.config, &flags)?;
     let dataset = Dataset::read_npz(&args.data)?;
-    dataset.require_actions_below(&args.data, cfg.env.velocities.len())?;
     let report = match (&args.encoder, &args.baseline) {
         (Some(path), _) => {
+            dataset.require_actions_below(&args.data, cfg.env.velocities.len())?;
             let encoder = LearnedEncoder::load(path, &args.backend.open()?)?;
             run_learned(&encoder, &dataset, &cfg.env, &cfg.rl, args.seed, &args.out)?
         }
@@ -56,6 +56,9 @@ pub fn run(args: Args) -> Result<(), Error> {
             let method = baseline(name, &cfg)?;
             if method == Method::TruePosition {
                 dataset.require_ground_truth(&args.data, "--baseline true-position")?;
+            }
+            if method.learns() {
+                dataset.require_actions_below(&args.data, cfg.env.velocities.len())?;
             }
             run_baseline(method, &dataset, &cfg.env, &cfg.rl, args.seed, &args.out)?
         }
@@ -68,7 +71,11 @@ pub fn run(args: Args) -> Result<(), Error> {
 /// The method `--baseline NAME` names.
 fn baseline(name: &str, cfg: &Config) -> Result<Method, Error> {
     let refuse = |message: String| Error::Argument { arg: "--baseline".into(), message };
-    let method = if name == "pca" { Method::Pca(cfg.rl.pca_components) } else { name.parse().map_err(refuse)? };
+    let expected = "pca, pca-M, raw, true-position, random or oracle (an encoder's checkpoint goes to --encoder)";
+    let method = match name {
+        "pca" => Method::Pca(cfg.rl.pca_components),
+        _ => name.parse().map_err(|_| refuse(format!("unknown baseline {name:?}; expected {expected}")))?,
+    };
     if method.trains_encoder() {
         return Err(refuse(format!("{method} is trained with the robotic priors: pass its checkpoint with --encoder")));
     }

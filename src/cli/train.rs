@@ -47,16 +47,21 @@ pub fn run(args: Args) -> Result<(), Error> {
     let mut bar = EpochBar::new();
     let trained = train_encoder(&cfg, kind, &dataset, args.seed, &args.backend.open()?, &mut bar)?;
     bar.0.finish_and_clear();
-    let meta = meta_for(&trained, kind, &dataset, &cfg, args.seed);
+    let meta = meta_for(&trained, kind, &dataset, args.seed);
     save_trained(&args.out, &trained, &meta, &cfg)?;
-    let last = trained.history.last().expect("at least one epoch");
-    let seconds: f64 = trained.history.iter().map(|r| r.seconds).sum();
+    let last = trained.best.history.last().expect("at least one epoch");
+    let seconds: f64 = trained.best.history.iter().map(|r| r.seconds).sum();
     say!(
-        "wrote {} ({} epochs in {seconds:.2} s; final training loss {:.4})",
+        "wrote {} ({} epochs, {} steps in {seconds:.2} s; final training loss {:.4})",
         args.out.display(),
         last.epoch,
-        last.train.total
+        meta.steps,
+        meta.final_loss
     );
+    if meta.restart_final_losses.len() > 1 {
+        let losses: Vec<String> = meta.restart_final_losses.iter().map(|l| format!("{l:.4}")).collect();
+        say!("restarts' final losses {}; kept restart {}", losses.join(", "), meta.restart);
+    }
     if let Some(v) = &last.validation {
         say!("validation loss {:.4}", v.total);
     }

@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
 
+use mtlrp_model::limits::MAX_STATE_DIM;
 use mtlrp_model::TaskCoherence;
 
 /// A representation-learning strategy (or a reference policy).
@@ -59,7 +60,8 @@ impl FromStr for Method {
     type Err = String;
 
     fn from_str(s: &str) -> Result<Self, String> {
-        let dims = |rest: &str| rest.parse::<usize>().ok().filter(|m| (1..=768).contains(m));
+        // LRP's state is an encoder's (within the model's limits); PCA's at most the 16×16×3 pixels.
+        let dims = |rest: &str, most: usize| rest.parse::<usize>().ok().filter(|m| (1..=most).contains(m));
         let spec = match s {
             "mtlrp" | "mtlrp-both" => Method::Mtlrp(TaskCoherence::Both),
             "mtlrp-none" => Method::Mtlrp(TaskCoherence::None),
@@ -70,8 +72,8 @@ impl FromStr for Method {
             "random" => Method::Random,
             "oracle" => Method::Oracle,
             _ => match s.split_once('-') {
-                Some(("lrp", m)) if dims(m).is_some() => Method::Lrp(dims(m).unwrap()),
-                Some(("pca", m)) if dims(m).is_some() => Method::Pca(dims(m).unwrap()),
+                Some(("lrp", m)) if dims(m, MAX_STATE_DIM).is_some() => Method::Lrp(dims(m, MAX_STATE_DIM).unwrap()),
+                Some(("pca", m)) if dims(m, 768).is_some() => Method::Pca(dims(m, 768).unwrap()),
                 _ => return Err(format!("unknown method {s:?}; expected one of {METHOD_NAMES}")),
             },
         };

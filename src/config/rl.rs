@@ -13,7 +13,8 @@ pub struct RlConfig {
     pub k: usize,
     /// Discount factor.
     pub gamma: f64,
-    /// `"auto"` (grid up to 3-D states, sample above), `"grid"` or `"sample"`.
+    /// `"sample"` (the default: `n_prototypes` stored states, for every representation),
+    /// `"grid"` (`grid_size` points per dimension) or `"auto"` (a grid up to 3-D states).
     pub prototypes: PrototypeKind,
     /// Grid points per state dimension.
     pub grid_size: usize,
@@ -25,8 +26,11 @@ pub struct RlConfig {
     pub tolerance: f64,
     /// Prior weight c towards Q = 0 for (prototype, action) pairs with little data.
     pub prior_weight: f64,
-    /// Greedy test episodes per task in an evaluation.
+    /// Greedy test episodes per task in an evaluation (the paper: 1).
     pub test_episodes_per_task: usize,
+    /// Greedy test episodes per task of a further, low-noise evaluation at an experiment's
+    /// last stage, reported in its own column (0: none).
+    pub final_test_episodes_per_task: usize,
     /// Dimensions of the PCA baseline.
     pub pca_components: usize,
 }
@@ -36,13 +40,17 @@ impl Default for RlConfig {
         RlConfig {
             k: 10,
             gamma: 0.8,
-            prototypes: PrototypeKind::Auto,
+            // One scheme for every representation (the RL must not favour a state dimension):
+            // 128 sampled states gave the true-position policy 93 % of the oracle, the 16 × 16
+            // grid 92 % (README, "The RL stage").
+            prototypes: PrototypeKind::Sample,
             grid_size: 16,
             n_prototypes: 128,
             max_sweeps: 500,
             tolerance: 1e-4,
             prior_weight: 1.0,
             test_episodes_per_task: 1,
+            final_test_episodes_per_task: 20,
             pca_components: 20,
         }
     }
@@ -82,7 +90,9 @@ impl RlConfig {
         let c = rl.prior_weight;
         check.require(c >= 0.0 && c.is_finite(), "rl.prior_weight", "a weight ≥ 0", c)?;
         let n = rl.test_episodes_per_task;
-        check.require(n >= 1, "rl.test_episodes_per_task", "at least 1", n)?;
+        check.require((1..=10_000).contains(&n), "rl.test_episodes_per_task", "from 1 to 10 000", n)?;
+        let n = rl.final_test_episodes_per_task;
+        check.require(n <= 10_000, "rl.final_test_episodes_per_task", "from 0 (none) to 10 000", n)?;
         check.require(rl.pca_components >= 1, "rl.pca_components", "at least 1", rl.pca_components)
     }
 }

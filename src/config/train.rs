@@ -10,8 +10,12 @@ use mtlrp_model::TrainConfig;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrainSection {
-    /// Passes over the training transitions.
+    /// Passes over the training transitions, at least.
     pub epochs: usize,
+    /// Adam steps, at least: small datasets get more epochs (0: `epochs` alone).
+    pub min_steps: usize,
+    /// Initialisations trained on the same minibatches; the lowest final training loss is kept.
+    pub restarts: usize,
     /// Adam's learning rate.
     pub lr: f64,
     /// Transitions per minibatch (B; the pair terms are over B × B pairs).
@@ -25,8 +29,13 @@ pub struct TrainSection {
 impl Default for TrainSection {
     fn default() -> Self {
         let d = TrainConfig::new();
+        // The budget and the restarts were chosen by the failure-rate table (README, "Training
+        // budget and restarts"): 1 600 steps leave no static-cue encoder with a failed task, and
+        // two restarts remove the dynamic-cue encoders whose state follows the wrong car.
         TrainSection {
-            epochs: d.epochs,
+            epochs: 20,
+            min_steps: 1600,
+            restarts: 2,
             lr: d.learning_rate,
             batch_size: d.batch_size,
             validation_fraction: d.validation_fraction,
@@ -39,6 +48,7 @@ impl TrainSection {
     pub fn to_model(&self, seed: u64) -> TrainConfig {
         TrainConfig::new()
             .with_epochs(self.epochs)
+            .with_min_steps(self.min_steps)
             .with_learning_rate(self.lr)
             .with_batch_size(self.batch_size)
             .with_validation_fraction(self.validation_fraction)
@@ -47,7 +57,10 @@ impl TrainSection {
     }
 
     pub(super) fn validate(&self, check: &Checker) -> Result<(), Error> {
-        check.require(self.epochs >= 1, "train.epochs", "at least 1", self.epochs)?;
+        check.require((1..=100_000).contains(&self.epochs), "train.epochs", "from 1 to 100 000", self.epochs)?;
+        let expected = "from 0 to 10 000 000 Adam steps";
+        check.require(self.min_steps <= 10_000_000, "train.min_steps", expected, self.min_steps)?;
+        check.require((1..=64).contains(&self.restarts), "train.restarts", "from 1 to 64", self.restarts)?;
         check.require(self.lr.is_finite() && self.lr > 0.0, "train.lr", "a positive learning rate", self.lr)?;
         let expected = "at least 2 (the priors compare pairs)";
         check.require(self.batch_size >= 2, "train.batch_size", expected, self.batch_size)?;

@@ -23,11 +23,12 @@ use crate::io::{read_json, write_json};
 use crate::representation::checkpoint;
 use crate::representation::inspect::gate_report;
 use crate::representation::learned::LearnedEncoder;
+use crate::representation::position_fit::{min_position_r2, task_fits, TaskFit};
 use crate::representation::training::{meta_for, train_encoder};
 use crate::representation::{EncoderInput, StateEncoder};
 use crate::rl::learn::{evaluate_fixed, fitted_representation, fixed_policy, learn_and_evaluate};
 use crate::rl::saved::{load_agent, EncoderSpec, SavedAgent};
-use crate::rl::{Agent, TaskPolicies};
+use crate::rl::{evaluate, Agent, TaskPolicies};
 use crate::sim::env::SlotCarEnv;
 use crate::sim::policy::{EpsilonGreedy, Policy, RandomPolicy};
 use crate::sim::rollout::run_episode;
@@ -49,6 +50,22 @@ pub struct StageRow {
     pub purity: Option<f64>,
     pub entropy: Option<f64>,
     pub gates_used: Option<usize>,
+    /// MT-LRP and LRP only: per task, the R² of the controlled car's position from the states
+    /// and the largest R² of an uncontrolled car's (see `representation::position_fit`), and
+    /// the smallest position R² over the tasks.
+    #[serde(default)]
+    pub position_r2: Vec<f64>,
+    #[serde(default)]
+    pub distractor_r2: Vec<f64>,
+    #[serde(default)]
+    pub min_position_r2: Option<f64>,
+    /// At the last stage only: the mean greedy reward per task, then overall, over
+    /// `rl.final_test_episodes_per_task` further test episodes per task (a low-noise figure
+    /// beside the paper's one episode per task).
+    #[serde(default)]
+    pub final_reward_per_task: Vec<f64>,
+    #[serde(default)]
+    pub final_reward: Option<f64>,
     pub train_seconds: f64,
     pub rl_seconds: f64,
 }
@@ -210,30 +227,38 @@ fn stage(
     let seed = derive_seed(job.seed(cfg), round as u64, 2);
     let agent_dir = dir.join(format!("agent-r{round}"));
     let started = Instant::now();
-    let (spec, gates) = if job.method.trains_encoder() {
-        let (spec, gates) = train_stage(cfg, job.method, data, seed, &agent_dir, device)?;
-        (Some(spec), gates)
+    let (spec, diagnostics) = if job.method.trains_encoder() {
+        let (spec, diagnostics) = train_stage(cfg, job.method, data, seed, &agent_dir, device)?;
+        (Some(spec), diagnostics)
     } else {
-        (fitted_representation(job.method, data), None)
+        (fitted_representation(job.method, data), Diagnostics::default())
     };
     let train_seconds = started.elapsed().as_secs_f64();
     let started = Instant::now();
     let name = job.method.to_string();
     let eval_seed = derive_seed(seed, 0, 3);
-    let (report, current) = match spec {
+    let final_episodes =
+        if round == cfg.experiment.episodes_per_task { cfg.rl.final_test_episodes_per_task } else { 0 };
+    let final_evaluation = |policy: &mut dyn Policy| {
+        (final_episodes > 0).then(|| evaluate(&cfg.env, policy, final_episodes, derive_seed(seed, 0, 4)))
+    };
+    let (report, final_eval, current) = match spec {
         Some(spec) => {
             let encoder = spec.build(&agent_dir, device)?;
             let (policies, report) = learn_and_evaluate(&name, encoder.as_ref(), data, &cfg.env, &cfg.rl, eval_seed)?;
+            let final_eval = final_evaluation(&mut Agent { encoder: encoder.as_ref(), policies: &policies });
             let saved = SavedAgent { method: name.clone(), encoder: spec, policies: policies.clone() };
             write_json(&agent_dir.join("agent.json"), &saved)?;
-            (report, Some(Current { encoder, policies }))
+            (report, final_eval, Some(Current { encoder, policies }))
         }
         None => {
             let mut policy = fixed_policy(job.method, &cfg.env).expect("a method without a representation acts fixed");
-            (evaluate_fixed(&name, policy.as_mut(), data, &cfg.env, &cfg.rl, eval_seed), None)
+            let report = evaluate_fixed(&name, policy.as_mut(), data, &cfg.env, &cfg.rl, eval_seed);
+            (report, final_evaluation(policy.as_mut()), None)
         }
     };
     let e = &report.evaluation;
+    let fits = &diagnostics.fits;
     let row = StageRow {
         method: name,
         repetition: job.repetition,
@@ -242,9 +267,14 @@ fn stage(
         reward_per_task: e.per_task.clone(),
         reward: e.overall.mean_reward,
         crash_rate: e.overall.crash_rate,
-        purity: gates.map(|g| g.0),
-        entropy: gates.map(|g| g.1),
-        gates_used: gates.map(|g| g.2),
+        purity: diagnostics.gates.map(|g| g.0),
+        entropy: diagnostics.gates.map(|g| g.1),
+        gates_used: diagnostics.gates.map(|g| g.2),
+        position_r2: fits.iter().map(|f| f.position_r2).collect(),
+        distractor_r2: fits.iter().map(|f| f.worst_distractor()).collect(),
+        min_position_r2: (!fits.is_empty()).then(|| min_position_r2(fits)),
+        final_reward_per_task: final_eval.as_ref().map_or_else(Vec::new, |f| f.per_task.clone()),
+        final_reward: final_eval.map(|f| f.overall.mean_reward),
         train_seconds,
         rl_seconds: started.elapsed().as_secs_f64(),
     };
@@ -254,8 +284,15 @@ fn stage(
 /// (purity, mean χ entropy in nats, gates used) of an MT-LRP gate on the data.
 type GateStats = (f64, f64, usize);
 
-/// Trains MT-LRP or LRP on all data so far into `agent_dir/encoder`; for MT-LRP also returns
-/// (purity, entropy, gates used) of its gate on the data.
+/// What is measured of a trained encoder on the data it learned from: its gate (MT-LRP) and
+/// how well its states give each task's car.
+#[derive(Debug, Default)]
+struct Diagnostics {
+    gates: Option<GateStats>,
+    fits: Vec<TaskFit>,
+}
+
+/// Trains MT-LRP or LRP on all data so far into `agent_dir/encoder`, and measures it.
 fn train_stage(
     cfg: &Config,
     method: Method,
@@ -263,7 +300,7 @@ fn train_stage(
     seed: u64,
     agent_dir: &Path,
     device: &Device,
-) -> Result<(EncoderSpec, Option<GateStats>)> {
+) -> Result<(EncoderSpec, Diagnostics)> {
     let mut cfg = cfg.clone();
     // The protocol relearns from all data so far: no episodes are held out.
     cfg.train.validation_fraction = 0.0;
@@ -281,18 +318,19 @@ fn train_stage(
     cfg.model.method = kind;
     let trained = train_encoder(&cfg, kind, data, seed, device, &mut mtlrp_model::Silent)?;
     let ckpt = agent_dir.join("encoder");
-    checkpoint::save(&ckpt, &trained.encoder, &meta_for(&trained, kind, data, &cfg, seed), &cfg)?;
-    // Act with the encoder as reloaded from disk, so a resumed run acts with the same bits.
-    let gates = if kind == EncoderKind::Mtlrp {
-        let learned = LearnedEncoder::load(&ckpt, device)?;
-        let (_, chi) = learned.states_and_gates(EncoderInput::of_dataset(data))?;
-        let tasks = data.ground_truth.as_ref().map(|g| g.tasks.to_vec()).unwrap_or_default();
-        let m = gate_report(&chi, &tasks).metrics;
-        Some((m.purity, m.mean_entropy_nats, m.gates_used))
-    } else {
-        None
-    };
-    Ok((EncoderSpec::Checkpoint { path: PathBuf::from("encoder") }, gates))
+    checkpoint::save(&ckpt, &trained.best.encoder, &meta_for(&trained, kind, data, seed), &cfg)?;
+    // Judge (and act with) the encoder as reloaded from disk, so a resumed run has the same bits.
+    let learned = LearnedEncoder::load(&ckpt, device)?;
+    let (states, chi) = learned.states_and_gates(EncoderInput::of_dataset(data))?;
+    let truth = data.ground_truth.as_ref().expect("an experiment's data keep their ground truth");
+    let gates = (kind == EncoderKind::Mtlrp).then(|| {
+        let m = gate_report(&chi, &truth.tasks.to_vec()).metrics;
+        (m.purity, m.mean_entropy_nats, m.gates_used)
+    });
+    Ok((
+        EncoderSpec::Checkpoint { path: PathBuf::from("encoder") },
+        Diagnostics { gates, fits: task_fits(&states, truth) },
+    ))
 }
 
 /// Deletes the agents of stages before `round` (they are no longer needed to resume).

@@ -117,7 +117,7 @@ fn claim_output_folder(cfg: &Config, backend: Backend, out: &Path) -> Result<()>
     match FolderClaim::parse(&text) {
         Some(existing) if existing == claim => Ok(()),
         Some(existing) if existing.config == claim.config => Err(refuse(format!(
-            "a run on backend {} (resume it with --backend {}, or start afresh)",
+            "a run on backend {} (resume it on backend {}, or start afresh)",
             existing.backend, existing.backend
         ))),
         Some(_) => Err(refuse(format!("a run of another config ({} differs)", path.display()))),

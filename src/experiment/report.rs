@@ -32,14 +32,23 @@ pub fn render_report(
     writeln!(md, "# mtlrp: reproduction of Raffin et al., multi-task state representation learning\n").unwrap();
     writeln!(md, "Scale: {scale}. Wall time: {seconds:.0} s. Output folder: `{}`.\n", out.display()).unwrap();
     writeln!(md, "## Claims\n").unwrap();
-    md.push_str(&claims_table(outcomes, figures));
+    md.push_str(&claims_table(outcomes));
     writeln!(md, "\n## Results at small and full data\n").unwrap();
     for (name, cfg, o) in outcomes {
         let (small, full) = checkpoints(&o.summary);
         writeln!(md, "### {} (`{name}`)\n", o.summary.title).unwrap();
-        writeln!(md, "| method | d ≈ {small} | d = {full} |\n| --- | --- | --- |").unwrap();
+        let low_noise = cfg.rl.final_test_episodes_per_task;
+        writeln!(
+            md,
+            "| method | d ≈ {small} | d = {full} | d = {full}, {low_noise} test episodes per task |\n| --- | --- | --- | --- |"
+        )
+        .unwrap();
         for (m, _) in &o.summary.methods {
-            writeln!(md, "| {m} | {} | {} |", fmt(o.summary.at(m, small)), fmt(o.summary.at(m, full))).unwrap();
+            let last = o.summary.at(m, full);
+            let final_reward = last
+                .and_then(|p| Some(format!("{:.2} ± {:.2}", p.final_reward?, p.final_reward_sem?)))
+                .unwrap_or_else(|| "—".into());
+            writeln!(md, "| {m} | {} | {} | {final_reward} |", fmt(o.summary.at(m, small)), fmt(last)).unwrap();
         }
         let figure = match cfg.experiment.figure {
             Figure::Bars => "final-rewards.png",
@@ -47,7 +56,9 @@ pub fn render_report(
         };
         writeln!(md, "\n![{name}]({name}/{figure})\n").unwrap();
     }
-    writeln!(md, "## Fig. 4 and Fig. 6 (repetition 0, static cue, all data)\n").unwrap();
+    writeln!(md, "## Deviations from the paper\n").unwrap();
+    md.push_str(&deviations_table(&outcomes[0].1));
+    writeln!(md, "\n## Fig. 4 and Fig. 6 (repetition 0, static cue, all data)\n").unwrap();
     for (method, path) in figures.iter().filter(|(_, p)| p.extension().is_some_and(|e| e == "png")) {
         let rel = path.strip_prefix(out).unwrap_or(path);
         writeln!(md, "{method}: ![{}]({})\n", rel.display(), rel.display()).unwrap();
@@ -63,7 +74,7 @@ struct Claim {
     holds: bool,
 }
 
-fn claims_table(outcomes: &[(&str, Config, Outcome)], figures: &[(String, PathBuf)]) -> String {
+fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
     let find = |name: &str| outcomes.iter().find(|(n, _, _)| *n == name).map(|(_, _, o)| &o.summary);
     let mut claims = Vec::new();
     if let Some(s) = find("fig3-static") {
@@ -151,21 +162,8 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)], figures: &[(String, PathBu
                 holds,
             });
         }
-        let gates_json = figures.iter().find(|(m, p)| m == "mtlrp" && p.ends_with("gates.json")).map(|(_, p)| p);
-        let r2 = gates_json
-            .and_then(|p| std::fs::read_to_string(p).ok())
-            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-            .and_then(|v| v.get("position_r2").and_then(|r| r.as_f64()));
-        claims.push(Claim {
-            claim: "Fig. 4: the states trace the circuit",
-            measured: format!(
-                "R² of the true position from the states (affine, per task): {} (repetition 0; see inspect-mtlrp/fig4-states.png)",
-                r2.map_or("—".into(), |r| format!("{r:.3}"))
-            ),
-            rule: "R² ≥ 0.5",
-            holds: r2.is_some_and(|r| r >= 0.5),
-        });
     }
+    claims.push(tracking_claim(outcomes));
     if let Some(s) = find("fig7-task-coherence") {
         let last = |m: &str| s.curve(m).and_then(|c| c.last());
         let (none, con, sep, both) =
@@ -200,6 +198,94 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)], figures: &[(String, PathBu
     for c in claims {
         writeln!(md, "| {} | {} | {} | {} |", c.claim, c.measured, c.rule, if c.holds { "yes" } else { "**no**" })
             .unwrap();
+    }
+    md
+}
+
+/// Fig. 4's "the states trace the circuit", judged per encoder and per task: every final
+/// MT-LRP encoder of the two- and three-car figures must give every task's car with R² ≥ 0.8.
+fn tracking_claim(outcomes: &[(&str, Config, Outcome)]) -> Claim {
+    let (mut tracking, mut encoders, mut worst, mut parts) = (0, 0, f64::INFINITY, Vec::new());
+    for name in ["fig3-static", "fig3-dynamic", "fig5-three-cars"] {
+        let Some((_, _, o)) = outcomes.iter().find(|(n, _, _)| *n == name) else { continue };
+        let Some(p) = o.summary.curve("mtlrp").and_then(|c| c.last()) else { continue };
+        let (k, w) = (p.encoders_tracking_every_task.unwrap_or(0), p.worst_position_r2.unwrap_or(f64::NAN));
+        tracking += k;
+        encoders += p.repetitions;
+        worst = if w.is_nan() || worst.is_nan() { f64::NAN } else { worst.min(w) };
+        parts.push(format!("{name} {k} of {}, worst {w:.3}", p.repetitions));
+    }
+    Claim {
+        claim: "Fig. 4: the states trace the circuit, for every task",
+        measured: format!(
+            "{tracking} of {encoders} final MT-LRP encoders have every task's position R² ≥ 0.8 ({}; worst {worst:.3})",
+            parts.join("; ")
+        ),
+        rule: "every encoder, every task: R² ≥ 0.8",
+        holds: encoders > 0 && tracking == encoders,
+    }
+}
+
+/// What mtlrp does that the paper does not fix, or does differently, and why (`cfg`: a figure
+/// config, for the values it sets).
+fn deviations_table(cfg: &Config) -> String {
+    let t = &cfg.train;
+    let rl = &cfg.rl;
+    let limited: Vec<String> =
+        cfg.env.track.corners.iter().filter_map(|c| c.speed_limit).map(|l| format!("{l}")).collect();
+    let rows = [
+        (
+            "the track",
+            format!("one tight hairpin with a speed limit ({}), three sweeping corners without one", limited.join(", ")),
+            "the paper gives no track; this one is calibrated so that a random driver earns about −85 per episode (the paper's −84.9) while knowing the position pays (oracle ≥ 1.5 × the best constant velocity)",
+        ),
+        (
+            "a crash",
+            "−10 and the car stays where it was at the start of the step".into(),
+            "the paper says a crash is a negative reward; staying put makes a crash cost the distance too",
+        ),
+        (
+            "γ",
+            format!("{}", rl.gamma),
+            "not given in the paper; with 100-step episodes and no terminal state, 0.8 looks about five steps ahead, the reach of the hairpin",
+        ),
+        (
+            "kNN-TD schedule",
+            format!("batch TD(0) sweeps to the fixed point (tolerance {}), k = {}", rl.tolerance, rl.k),
+            "the fixed point that online kNN-TD with decaying α approaches, without a learning rate to tune and independent of data order",
+        ),
+        (
+            "prototypes",
+            format!("{:?}: {} per policy for every method", rl.prototypes, rl.n_prototypes).to_lowercase(),
+            "the paper does not say; one scheme for every representation, so that RL does not favour a state dimension",
+        ),
+        (
+            "training budget",
+            format!("at least {} epochs and {} Adam steps", t.epochs, t.min_steps),
+            "the paper gives no epoch count; a step budget gives small data as many steps as large (chosen by the failure-rate table, README)",
+        ),
+        (
+            "restarts",
+            format!("{} initialisations, the lowest final training loss kept (no labels)", t.restarts),
+            "an encoder whose task state tracks the wrong car has a higher training loss; restarts find the better optimum",
+        ),
+        (
+            "input normalisation",
+            "per-pixel mean subtracted, one global standard deviation".into(),
+            "as the original LRP code; raw [0, 1] inputs let the gate collapse onto one unit",
+        ),
+        (
+            "evaluation",
+            format!(
+                "the paper's {} greedy test episode per task per stage, and at the last stage {} more per task in a column of their own",
+                rl.test_episodes_per_task, rl.final_test_episodes_per_task
+            ),
+            "one greedy episode is noisy (a repeated crash costs about −90); the low-noise figure tells a bad policy from an unlucky episode",
+        ),
+    ];
+    let mut md = String::from("| what | mtlrp | why |\n| --- | --- | --- |\n");
+    for (what, ours, why) in rows {
+        writeln!(md, "| {what} | {ours} | {why} |").unwrap();
     }
     md
 }

@@ -30,7 +30,8 @@ pub const FIGURES: [(&str, &str); 4] = [
 pub enum Scale {
     /// The paper's protocol (10 repetitions, 40 episodes per task, relearning every round).
     Full,
-    /// A smoke test of every figure: 2 repetitions, 10 episodes per task, relearning every 5.
+    /// A smoke test of every figure: 2 repetitions, 10 episodes per task, relearning every 5,
+    /// training for at least 400 Adam steps instead of the default budget.
     Quick,
 }
 
@@ -53,6 +54,8 @@ pub fn figure_config(name: &str, text: &str, scale: Scale) -> Result<Config> {
         e.repetitions = 2;
         e.episodes_per_task = 10;
         e.retrain_every = if single_stage { 10 } else { 5 };
+        // A smoke test of the training too: restarts, but a small step budget.
+        cfg.train.min_steps = 400;
     }
     Ok(cfg)
 }
@@ -66,6 +69,7 @@ pub fn reproduce(scale: Scale, out: &Path, threads: Option<usize>, backend: Back
         let mut cfg = figure_config(name, text, scale)?;
         if let Some(t) = threads {
             cfg.experiment.threads = t;
+            cfg.validate(Path::new(&format!("<embedded configs/{name}.toml> with {t} threads")))?;
         }
         eprintln!("{name}: {}", cfg.experiment.title);
         let outcome = run_experiment(&cfg, &out.join(name), backend)?;

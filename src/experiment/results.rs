@@ -24,6 +24,17 @@ pub struct Point {
     pub purity: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gates_used: Option<f64>,
+    /// The worst case of the encoders: the smallest per-task position R² of any repetition.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub worst_position_r2: Option<f64>,
+    /// Repetitions whose encoder has every task's position R² ≥ 0.8.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub encoders_tracking_every_task: Option<usize>,
+    /// The low-noise evaluation of the last stage (mean ± s.e. over repetitions).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_reward: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_reward_sem: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -66,6 +77,9 @@ fn point(samples: usize, rows: &[&StageRow]) -> Point {
         let v: Vec<f64> = rows.iter().filter_map(|r| f(r)).collect();
         (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
     };
+    let min_r2: Vec<f64> = rows.iter().filter_map(|r| r.min_position_r2).collect();
+    let finals: Vec<f64> = rows.iter().filter_map(|r| r.final_reward).collect();
+    let (final_reward, final_reward_sem) = mean_and_sem(&finals);
     Point {
         samples,
         repetitions: rows.len(),
@@ -74,25 +88,55 @@ fn point(samples: usize, rows: &[&StageRow]) -> Point {
         entropy: mean_of(&|r| r.entropy),
         purity: mean_of(&|r| r.purity),
         gates_used: mean_of(&|r| r.gates_used.map(|g| g as f64)),
+        // NaN (a task too small to fit) counts as not tracking, and as the worst case.
+        worst_position_r2: (!min_r2.is_empty()).then(|| min_r2.iter().copied().fold(f64::INFINITY, nan_min)),
+        encoders_tracking_every_task: (!min_r2.is_empty()).then(|| min_r2.iter().filter(|&&r| r >= 0.8).count()),
+        final_reward: (!finals.is_empty()).then_some(final_reward),
+        final_reward_sem: (!finals.is_empty()).then_some(final_reward_sem),
     }
 }
 
-/// `results.csv`: method, repetition, round, d, reward per task, overall, crash rate, and the
-/// gate statistics of MT-LRP. Deterministic for a config and seed (timings are elsewhere).
+/// The smaller of two values, NaN if either is.
+fn nan_min(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.min(b)
+    }
+}
+
+/// `results.csv`: method, repetition, round, d, reward per task, overall, crash rate, the gate
+/// statistics of MT-LRP, the per-task position and distractor R² of MT-LRP and LRP with their
+/// minimum, and the last stage's low-noise rewards. Deterministic for a config and seed
+/// (timings are elsewhere). Empty cells: not measured for that method or stage.
 pub fn results_csv(rows: &[StageRow]) -> String {
     let tasks = rows.iter().map(|r| r.reward_per_task.len()).max().unwrap_or(0);
     let mut out = String::from("method,repetition,round,samples");
     (0..tasks).for_each(|t| write!(out, ",reward_task{t}").expect("String"));
-    out.push_str(",reward,crash_rate,purity,entropy,gates_used\n");
+    out.push_str(",reward,crash_rate,purity,entropy,gates_used");
+    for prefix in ["position_r2_task", "distractor_r2_task"] {
+        (0..tasks).for_each(|t| write!(out, ",{prefix}{t}").expect("String"));
+    }
+    out.push_str(",min_position_r2");
+    (0..tasks).for_each(|t| write!(out, ",final_reward_task{t}").expect("String"));
+    out.push_str(",final_reward\n");
     let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.6}"));
+    let cells = |out: &mut String, values: &[f64], digits: usize| {
+        for t in 0..tasks {
+            write!(out, ",{}", values.get(t).map_or(String::new(), |v| format!("{v:.digits$}"))).expect("String");
+        }
+    };
     for r in rows {
         write!(out, "{},{},{},{}", r.method, r.repetition, r.round, r.samples).expect("String");
-        for t in 0..tasks {
-            write!(out, ",{}", r.reward_per_task.get(t).map_or(String::new(), |v| format!("{v:.4}"))).expect("String");
-        }
+        cells(&mut out, &r.reward_per_task, 4);
         let gates = r.gates_used.map_or(String::new(), |g| g.to_string());
-        writeln!(out, ",{:.4},{:.6},{},{},{gates}", r.reward, r.crash_rate, opt(r.purity), opt(r.entropy))
+        write!(out, ",{:.4},{:.6},{},{},{gates}", r.reward, r.crash_rate, opt(r.purity), opt(r.entropy))
             .expect("String");
+        cells(&mut out, &r.position_r2, 4);
+        cells(&mut out, &r.distractor_r2, 4);
+        write!(out, ",{}", opt(r.min_position_r2)).expect("String");
+        cells(&mut out, &r.final_reward_per_task, 4);
+        writeln!(out, ",{}", r.final_reward.map_or(String::new(), |v| format!("{v:.4}"))).expect("String");
     }
     out
 }

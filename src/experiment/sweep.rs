@@ -207,10 +207,10 @@ pub fn merge_sweep(out: &Path) -> Result<(Vec<PathBuf>, usize)> {
     let mut finished: Vec<(&PointIndex, Summary)> = Vec::new();
     for point in &sweep.points {
         let path = out.join("points").join(&point.name).join("summary.json");
-        if !path.exists() {
-            continue;
-        }
-        let summary: Summary = read_json(&path)?;
+        // A point that has not finished (or cannot be read) is left out of the merge.
+        let Ok(text) = std::fs::read_to_string(&path) else { continue };
+        let summary: Summary =
+            serde_json::from_str(&text).map_err(|e| Error::Json { path: path.clone(), message: e.to_string() })?;
         for (method, curve) in &summary.methods {
             let Some(p) = curve.last() else { continue };
             write!(csv, "{}", point.name).expect("String");

@@ -43,8 +43,8 @@ pub fn bench_train(data: Option<&Path>, epochs: usize, backend: Backend) -> Resu
             cfg.train.epochs = epochs;
             cfg.train.validation_fraction = 0.0;
             let trained = train_encoder(&cfg, EncoderKind::Mtlrp, &dataset, 0, &device, &mut mtlrp_model::Silent)?;
-            let seconds = trained.history.iter().map(|r| r.seconds).collect();
-            (path.display().to_string(), dataset.transition_rows().len(), seconds, trained.history[0].steps)
+            let seconds = trained.best.history.iter().map(|r| r.seconds).collect();
+            (path.display().to_string(), dataset.transition_rows().len(), seconds, trained.best.history[0].steps)
         }
     };
     let mut timed: Vec<f64> = seconds.iter().skip(1).copied().collect();

@@ -35,7 +35,18 @@ pub struct Meta {
     pub phi_pre: Vec<usize>,
     pub normalization: NormalizationMeta,
     pub dataset: DatasetMeta,
+    /// Epochs and Adam steps of the kept training.
     pub epochs: usize,
+    #[serde(default)]
+    pub steps: usize,
+    /// The kept encoder's loss over its training data in fixed minibatches.
+    #[serde(default)]
+    pub final_loss: f64,
+    /// Which restart was kept, and every restart's final loss (see `train.restarts`).
+    #[serde(default)]
+    pub restart: usize,
+    #[serde(default)]
+    pub restart_final_losses: Vec<f64>,
     pub seed: u64,
     pub mtlrp_version: String,
 }
@@ -182,6 +193,10 @@ pub fn load(dir: &Path, device: &Device) -> Result<Checkpoint> {
     // allocate a huge blank encoder.
     let shape = meta.encoder_config();
     shape.check_shape().map_err(|message| bad(dir, format!("meta.json: {message}")))?;
+    if meta.method == EncoderKind::Lrp && (meta.n_gates != 1 || !meta.phi_pre.is_empty()) {
+        let message = format!("an LRP encoder has 1 gate and no phi_pre, not {} and {:?}", meta.n_gates, meta.phi_pre);
+        return Err(bad(dir, format!("meta.json: {message}")));
+    }
     let config_text = std::fs::read_to_string(dir.join("config.json"))
         .map_err(|e| bad(dir, format!("cannot read config.json: {e}")))?;
     let config: Config = serde_json::from_str(&config_text).map_err(|e| bad(dir, format!("config.json: {e}")))?;

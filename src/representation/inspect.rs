@@ -9,11 +9,12 @@ use std::path::{Path, PathBuf};
 use mtlrp_model::{gate_metrics, Encoder, GateMetrics, Net};
 
 use super::learned::{argmax_rows, LearnedEncoder};
+use super::position_fit::{mean_position_r2, min_position_r2, task_fits, TaskFit};
 use super::EncoderInput;
 use crate::dataset::Dataset;
 use crate::error::{Error, Result};
 use crate::io::write_json;
-use crate::plot::{annotated_image, scatter, Labels, ScatterPoint};
+use crate::plot::{annotated_image, scatter_grid, Panel, ScatterPoint};
 
 /// `gates.json`.
 #[derive(Debug, Clone, Serialize)]
@@ -25,9 +26,12 @@ pub struct GateReport {
     pub metrics: GateMetricsJson,
     /// Rows per (gate, task): `counts[gate][task]`.
     pub counts: Vec<Vec<usize>>,
-    /// R² of the best affine map from the states to the car's true position, per task, averaged
-    /// (1: the states are an affine image of where the car is on the circuit); when known.
+    /// The R² of the controlled car's position (and of each uncontrolled car's) from the
+    /// states, per task (see [`super::position_fit`]); empty without ground-truth positions.
+    pub per_task: Vec<TaskFit>,
+    /// The mean and the smallest of the per-task position R²; where known.
     pub position_r2: Option<f64>,
+    pub min_position_r2: Option<f64>,
 }
 
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -54,40 +58,7 @@ pub fn gate_report(gates: &Array2<f32>, tasks: &[i64]) -> GateReport {
     for (g, &t) in argmax_rows(gates).into_iter().zip(tasks) {
         counts[g][t as usize] += 1;
     }
-    GateReport { n_gates, metrics, counts, position_r2: None }
-}
-
-/// Mean over tasks and over x, y of the R² of a least-squares affine fit of the true position
-/// from the states.
-pub fn position_r2(states: &Array2<f32>, positions: ndarray::ArrayView2<f32>, tasks: &[i64]) -> f64 {
-    use faer::prelude::SolveLstsq;
-    let n_tasks = tasks.iter().copied().max().map_or(0, |m| m as usize + 1);
-    let mut r2 = Vec::new();
-    for task in 0..n_tasks {
-        let rows: Vec<usize> = (0..tasks.len()).filter(|&r| tasks[r] as usize == task).collect();
-        if rows.len() <= states.ncols() + 1 {
-            continue;
-        }
-        let m = states.ncols();
-        let a =
-            faer::Mat::<f64>::from_fn(rows.len(), m + 1, |i, j| if j < m { states[[rows[i], j]] as f64 } else { 1.0 });
-        let y = faer::Mat::<f64>::from_fn(rows.len(), 2, |i, j| positions[[rows[i], j]] as f64);
-        let beta = a.qr().solve_lstsq(&y);
-        let fit = &a * &beta;
-        for j in 0..2 {
-            let mean = (0..rows.len()).map(|i| y[(i, j)]).sum::<f64>() / rows.len() as f64;
-            let total: f64 = (0..rows.len()).map(|i| (y[(i, j)] - mean).powi(2)).sum();
-            let residual: f64 = (0..rows.len()).map(|i| (y[(i, j)] - fit[(i, j)]).powi(2)).sum();
-            if total > 0.0 {
-                r2.push(1.0 - residual / total);
-            }
-        }
-    }
-    if r2.is_empty() {
-        f64::NAN
-    } else {
-        r2.iter().sum::<f64>() / r2.len() as f64
-    }
+    GateReport { n_gates, metrics, counts, per_task: Vec::new(), position_r2: None, min_position_r2: None }
 }
 
 /// Writes `fig4-states.png`, `fig6-weights.png` (where φ is linear in the pixels, see
@@ -101,8 +72,11 @@ pub fn inspect(encoder: &LearnedEncoder, data: &Dataset, out: &Path) -> Result<V
     })?;
     let (states, gates) = encoder.states_and_gates(EncoderInput::of_dataset(data))?;
     let mut report = gate_report(&gates, &tasks);
-    let positions = data.ground_truth.as_ref().map(|g| g.positions.view());
-    report.position_r2 = positions.map(|p| position_r2(&states, p, &tasks));
+    if let Some(truth) = &data.ground_truth {
+        report.per_task = task_fits(&states, truth);
+        report.position_r2 = Some(mean_position_r2(&report.per_task));
+        report.min_position_r2 = Some(min_position_r2(&report.per_task));
+    }
     let gates_path = out.join("gates.json");
     write_json(&gates_path, &report)?;
     let fig4 = out.join("fig4-states.png");
@@ -118,16 +92,24 @@ pub fn inspect(encoder: &LearnedEncoder, data: &Dataset, out: &Path) -> Result<V
     Ok(written)
 }
 
+/// Fig. 4: the states of every row (colour: most active gate, marker: true task), then one
+/// panel per gate in use with only its rows, so that each task's own state can be seen.
 fn states_figure(path: &Path, states: &Array2<f32>, gates: &[usize], tasks: &[i64], n_gates: usize) -> Result<()> {
     let second = |r: usize| if states.ncols() > 1 { states[[r, 1]] as f64 } else { 0.0 };
-    let points: Vec<ScatterPoint> = (0..states.nrows())
-        .map(|r| ScatterPoint { x: states[[r, 0]] as f64, y: second(r), colour: gates[r], marker: tasks[r] as usize })
-        .collect();
+    let point =
+        |r: usize| ScatterPoint { x: states[[r, 0]] as f64, y: second(r), colour: gates[r], marker: tasks[r] as usize };
+    let mut panels = vec![Panel { title: "all rows".into(), points: (0..states.nrows()).map(point).collect() }];
+    for gate in 0..n_gates {
+        let rows: Vec<usize> = (0..states.nrows()).filter(|&r| gates[r] == gate).collect();
+        if !rows.is_empty() {
+            let title = format!("gate {gate} ({} rows)", rows.len());
+            panels.push(Panel { title, points: rows.into_iter().map(point).collect() });
+        }
+    }
     let n_tasks = tasks.iter().copied().max().map_or(0, |m| m as usize + 1);
     let colours: Vec<String> = (0..n_gates).map(|g| format!("gate {g}")).collect();
     let markers: Vec<String> = (0..n_tasks).map(|t| format!("task {t}")).collect();
-    let labels = Labels { title: "states (colour: most active gate, marker: true task)", x: "s₁", y: "s₂" };
-    scatter(path, &labels, &points, &colours, &markers)
+    scatter_grid(path, ("s₁", "s₂"), &panels, &colours, &markers)
 }
 
 /// φ's weights on the inputs, [blocks, M, N] (a block per gate for MT-LRP, one for LRP);

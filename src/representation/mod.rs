@@ -11,6 +11,7 @@ pub mod inspect;
 pub mod learned;
 pub mod loss_report;
 pub mod pca;
+pub mod position_fit;
 pub mod states;
 pub mod train_log;
 pub mod training;

@@ -8,40 +8,52 @@ use mtlrp_model::{EpochRecord, TERM_NAMES};
 use crate::error::Result;
 use crate::plot::{line_chart, Labels, Series};
 
-/// One row per epoch: every training term, then every validation term.
-pub fn log_csv(history: &[EpochRecord]) -> String {
+/// One row per restart and epoch: every training term, then every validation term.
+pub fn log_csv(histories: &[Vec<EpochRecord>]) -> String {
     let mut names: Vec<String> = TERM_NAMES.iter().map(|n| n.to_string()).collect();
     names.push("total".into());
-    let mut out = String::from("epoch,steps,seconds");
+    let mut out = String::from("restart,epoch,steps,seconds");
     for prefix in ["train", "validation"] {
         for n in &names {
             write!(out, ",{prefix}_{n}").expect("writing to a String");
         }
     }
     out.push('\n');
-    for r in history {
-        write!(out, "{},{},{:.6}", r.epoch, r.steps, r.seconds).expect("writing to a String");
-        let validation = r.validation.as_ref().map(|v| v.as_array());
-        for values in [Some(r.train.as_array()), validation] {
-            for i in 0..names.len() {
-                match values {
-                    Some(v) => write!(out, ",{:.8}", v[i]),
-                    None => write!(out, ","),
+    for (restart, history) in histories.iter().enumerate() {
+        for r in history {
+            write!(out, "{restart},{},{},{:.6}", r.epoch, r.steps, r.seconds).expect("writing to a String");
+            let validation = r.validation.as_ref().map(|v| v.as_array());
+            for values in [Some(r.train.as_array()), validation] {
+                for i in 0..names.len() {
+                    match values {
+                        Some(v) => write!(out, ",{:.8}", v[i]),
+                        None => write!(out, ","),
+                    }
+                    .expect("writing to a String");
                 }
-                .expect("writing to a String");
             }
+            out.push('\n');
         }
-        out.push('\n');
     }
     out
 }
 
-pub fn loss_curve(path: &Path, history: &[EpochRecord]) -> Result<()> {
-    let mut series = vec![Series {
-        name: "training loss".into(),
-        points: history.iter().map(|r| (r.epoch as f64, r.train.total)).collect(),
-        band: None,
-    }];
+/// The training loss of every restart over the epochs (the kept one's validation loss too).
+pub fn loss_curve(path: &Path, histories: &[Vec<EpochRecord>], kept: usize) -> Result<()> {
+    let mut series: Vec<Series> = histories
+        .iter()
+        .enumerate()
+        .map(|(r, history)| Series {
+            name: match (histories.len(), r == kept) {
+                (1, _) => "training loss".into(),
+                (_, true) => format!("training loss, restart {r} (kept)"),
+                (_, false) => format!("training loss, restart {r}"),
+            },
+            points: history.iter().map(|e| (e.epoch as f64, e.train.total)).collect(),
+            band: None,
+        })
+        .collect();
+    let history = &histories[kept];
     if history.iter().all(|r| r.validation.is_some()) && !history.is_empty() {
         series.push(Series {
             name: "validation loss".into(),

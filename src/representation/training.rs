@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use burn::tensor::Device;
-use mtlrp_model::{train_new, TrainError, TrainObserver, Trained, Transitions};
+use mtlrp_model::{train_restarts, Restarts, TrainError, TrainObserver, Transitions};
 
 use super::checkpoint::{self, DatasetMeta, Meta, NormalizationMeta, FORMAT_VERSION};
 use super::train_log::{log_csv, loss_curve};
@@ -25,7 +25,8 @@ pub fn transitions<'a>(arrays: &'a TransitionArrays, data: &'a Dataset) -> Trans
     }
 }
 
-/// Trains the `kind` encoder of `cfg` on `data`; `device` is the backend (autodiff is added).
+/// Trains the `kind` encoder of `cfg` on `data` with `cfg.train.restarts` restarts, keeping the
+/// one with the lowest final loss; `device` is the backend (autodiff is added).
 pub fn train_encoder(
     cfg: &Config,
     kind: EncoderKind,
@@ -33,22 +34,22 @@ pub fn train_encoder(
     seed: u64,
     device: &Device,
     observer: &mut dyn TrainObserver,
-) -> Result<Trained> {
+) -> Result<Restarts> {
     let arrays = data.transition_arrays();
     let encoder_cfg = cfg.model.encoder(kind, data.observation_len());
-    let loss = cfg.loss.to_model();
-    let train = cfg.train.to_model(seed);
-    train_new(&encoder_cfg, &transitions(&arrays, data), &loss, &train, device, observer).map_err(|e| match e {
-        TrainError::InvalidData(message) => {
-            Error::Dataset { path: "training data".into(), array: "transitions".into(), message }
+    let (loss, train) = (cfg.loss.to_model(), cfg.train.to_model(seed));
+    let restarts = cfg.train.restarts;
+    train_restarts(&encoder_cfg, &transitions(&arrays, data), &loss, &train, restarts, device, observer).map_err(|e| {
+        match e {
+            TrainError::InvalidData(message) => Error::input("the training data", message),
+            other => Error::Training(other.to_string()),
         }
-        other => Error::Training(other.to_string()),
     })
 }
 
-/// Metadata of an encoder trained on `data` with `cfg`.
-pub fn meta_for(trained: &Trained, kind: EncoderKind, data: &Dataset, cfg: &Config, seed: u64) -> Meta {
-    let e = &trained.encoder;
+/// Metadata of an encoder trained on `data` from `seed`.
+pub fn meta_for(trained: &Restarts, kind: EncoderKind, data: &Dataset, seed: u64) -> Meta {
+    let e = &trained.best.encoder;
     Meta {
         format_version: FORMAT_VERSION,
         method: kind,
@@ -65,15 +66,19 @@ pub fn meta_for(trained: &Trained, kind: EncoderKind, data: &Dataset, cfg: &Conf
             global_std: e.normalization.stats().std,
         },
         dataset: DatasetMeta::of(data),
-        epochs: cfg.train.epochs,
+        epochs: trained.best.history.len(),
+        steps: trained.best.history.iter().map(|r| r.steps).sum(),
+        final_loss: trained.best.final_loss.total,
+        restart: trained.chosen,
+        restart_final_losses: trained.final_losses.clone(),
         seed,
         mtlrp_version: env!("CARGO_PKG_VERSION").into(),
     }
 }
 
-/// Writes the checkpoint, `train_log.csv` and `loss.png` into `dir`.
-pub fn save_trained(dir: &Path, trained: &Trained, meta: &Meta, cfg: &Config) -> Result<()> {
-    checkpoint::save(dir, &trained.encoder, meta, cfg)?;
-    write_text(&dir.join("train_log.csv"), &log_csv(&trained.history))?;
-    loss_curve(&dir.join("loss.png"), &trained.history)
+/// Writes the checkpoint, `train_log.csv` (every restart) and `loss.png` into `dir`.
+pub fn save_trained(dir: &Path, trained: &Restarts, meta: &Meta, cfg: &Config) -> Result<()> {
+    checkpoint::save(dir, &trained.best.encoder, meta, cfg)?;
+    write_text(&dir.join("train_log.csv"), &log_csv(&trained.histories))?;
+    loss_curve(&dir.join("loss.png"), &trained.histories, trained.chosen)
 }

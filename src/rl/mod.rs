@@ -43,9 +43,7 @@ impl TaskPolicies {
         cfg: &RlConfig,
         seed: u64,
     ) -> Result<Self> {
-        if let Some(t) = dataset.actions.iter().position(|&a| a as usize >= n_actions) {
-            let message =
-                format!("row {t} holds action {}, but the scenario has {n_actions} actions", dataset.actions[t]);
+        if let Some(message) = dataset.action_outside(n_actions) {
             return Err(Error::input("the dataset's `actions`", message));
         }
         let all = dataset.transition_arrays();

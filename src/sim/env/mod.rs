@@ -18,6 +18,7 @@ use rand_distr::StandardNormal;
 
 use crate::config::EnvConfig;
 pub use crate::dataset::GroundTruth;
+use crate::dataset::MAX_DISTRACTORS;
 use render::{CarSprite, Renderer};
 use scenario::TaskLayout;
 use track::Track;
@@ -126,7 +127,18 @@ impl SlotCarEnv {
 
     pub fn ground_truth(&self) -> GroundTruth {
         let car = self.layout.controlled;
-        GroundTruth { position: self.car_position(car), progress: self.progress[car], task: self.task }
+        let mut distractors = [[0.0; 2]; MAX_DISTRACTORS];
+        let others = (0..self.cfg.n_cars).filter(|&c| c != car);
+        for (slot, other) in distractors.iter_mut().zip(others) {
+            *slot = self.car_position(other);
+        }
+        GroundTruth {
+            position: self.car_position(car),
+            progress: self.progress[car],
+            task: self.task,
+            distractors,
+            n_distractors: self.cfg.n_cars - 1,
+        }
     }
 
     /// Puts the controlled car at `progress` (for figures that sweep the lap).

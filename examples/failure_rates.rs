@@ -1,0 +1,106 @@
+//! The failure-rate table of the README ("Training budget and restarts"): how often an MT-LRP
+//! encoder trained on the protocol's own final datasets leaves a task whose state does not
+//! track its car (smallest per-task position R² below 0.8), for every step budget × number of
+//! restarts, and what a training costs.
+//!
+//!     cargo run --release --example failure_rates -- DIR [DIR ...]
+//!
+//! Each DIR is an experiment folder (`mtlrp experiment --out DIR`) with MT-LRP jobs; the data
+//! of each repetition's last stage are used. Restart r of a (dataset, budget) is trained once
+//! and shared by every restart count: K restarts keep the lowest final loss among restarts
+//! 0..K, exactly as `train.restarts = K` does.
+
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use mtlrp::config::{Config, EncoderKind};
+use mtlrp::dataset::Dataset;
+use mtlrp::experiment::job::collected_data;
+use mtlrp::representation::position_fit::{min_position_r2, task_fits};
+use mtlrp::representation::training::transitions;
+use mtlrp_model::{ndarray_device, train_restart, Silent};
+
+const BUDGETS: [usize; 4] = [800, 1600, 2400, 3200];
+const RESTARTS: [usize; 3] = [1, 2, 4];
+
+/// One trained restart: its final loss, the smallest per-task R², and its seconds.
+#[derive(Clone, Copy)]
+struct Run {
+    loss: f64,
+    min_r2: f64,
+    seconds: f64,
+}
+
+fn main() {
+    let dirs: Vec<PathBuf> = std::env::args().skip(1).map(PathBuf::from).collect();
+    assert!(!dirs.is_empty(), "usage: failure_rates EXPERIMENT_DIR [...]");
+    let datasets: Vec<(String, Dataset)> = dirs.iter().flat_map(|d| repetitions(d)).collect();
+    let cfg = Config::default();
+    let max_restarts = *RESTARTS.last().unwrap();
+    let work: Vec<(usize, usize, usize)> = (0..datasets.len())
+        .flat_map(|d| BUDGETS.iter().flat_map(move |&b| (0..max_restarts).map(move |r| (d, b, r))))
+        .collect();
+    let runs: Vec<Run> = work.par_iter().map(|&(d, budget, r)| train_one(&cfg, &datasets[d].1, d, budget, r)).collect();
+    let run = |d: usize, b: usize, r: usize| runs[(d * BUDGETS.len() + b) * max_restarts + r];
+
+    println!("{} datasets: {}\n", datasets.len(), datasets.iter().map(|d| d.0.as_str()).collect::<Vec<_>>().join(", "));
+    println!("| Adam steps | restarts | encoders with a failed task | worst min R² | median s per training |");
+    println!("| --- | --- | --- | --- | --- |");
+    for (b, budget) in BUDGETS.iter().enumerate() {
+        for &k in &RESTARTS {
+            let kept: Vec<Run> = (0..datasets.len())
+                .map(|d| (0..k).map(|r| run(d, b, r)).min_by(|x, y| x.loss.total_cmp(&y.loss)).unwrap())
+                .collect();
+            // NaN (a task too small to fit) counts as failed.
+            let failed = kept.iter().filter(|r| r.min_r2.is_nan() || r.min_r2 < 0.8).count();
+            let worst = kept.iter().map(|r| r.min_r2).fold(f64::INFINITY, f64::min);
+            let mut seconds: Vec<f64> =
+                (0..datasets.len()).map(|d| (0..k).map(|r| run(d, b, r).seconds).sum()).collect();
+            seconds.sort_by(f64::total_cmp);
+            let median = seconds[seconds.len() / 2];
+            println!("| {budget} | {k} | {failed} of {} | {worst:.3} | {median:.2} |", datasets.len());
+        }
+    }
+    println!("\nper dataset and budget, restarts 0..{max_restarts}: final loss / min R²");
+    for (d, (name, _)) in datasets.iter().enumerate() {
+        for (b, budget) in BUDGETS.iter().enumerate() {
+            let cells: Vec<String> =
+                (0..max_restarts).map(|r| format!("{:.4}/{:.3}", run(d, b, r).loss, run(d, b, r).min_r2)).collect();
+            println!("{name} {budget}: {}", cells.join("  "));
+        }
+    }
+}
+
+/// The last stage's data of every MT-LRP repetition of the experiment in `dir`.
+fn repetitions(dir: &Path) -> Vec<(String, Dataset)> {
+    let jobs = dir.join("jobs/mtlrp");
+    let mut reps: Vec<PathBuf> = std::fs::read_dir(&jobs)
+        .unwrap_or_else(|e| panic!("{}: {e}", jobs.display()))
+        .map(|e| e.unwrap().path())
+        .collect();
+    reps.sort();
+    let figure = dir.file_name().unwrap().to_string_lossy().into_owned();
+    reps.iter()
+        .map(|rep| (format!("{figure}/{}", rep.file_name().unwrap().to_string_lossy()), collected_data(rep).unwrap()))
+        .collect()
+}
+
+fn train_one(cfg: &Config, data: &Dataset, d: usize, budget: usize, r: usize) -> Run {
+    let arrays = data.transition_arrays();
+    let encoder = cfg.model.encoder(EncoderKind::Mtlrp, data.observation_len());
+    let mut train = cfg.train.to_model(1000 + d as u64);
+    train.epochs = 1;
+    train.min_steps = budget;
+    train.validation_fraction = 0.0;
+    let started = Instant::now();
+    let loss = cfg.loss.to_model();
+    let trained =
+        train_restart(&encoder, &transitions(&arrays, data), &loss, &train, r, &ndarray_device(), &mut Silent).unwrap();
+    let seconds = started.elapsed().as_secs_f64();
+    let flat = data.observations.as_standard_layout();
+    let (states, _) = trained.encoder.encode(flat.as_slice().unwrap(), 1024);
+    let states = ndarray::Array2::from_shape_vec((data.len(), encoder.state_dim()), states).unwrap();
+    let min_r2 = min_position_r2(&task_fits(&states, data.ground_truth.as_ref().unwrap()));
+    Run { loss: trained.final_loss.total, min_r2, seconds }
+}

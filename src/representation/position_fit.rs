@@ -1,0 +1,121 @@
+//! How well a representation's states give where the cars are, judged per task: the R² of the
+//! best affine map from the states to the controlled car's true position, and the same for
+//! each uncontrolled car (a distractor score). A mean over tasks can hide a task whose state
+//! tracks the wrong car, so every figure and claim built on these also reports the minimum.
+
+use faer::prelude::SolveLstsq;
+use ndarray::{Array2, ArrayView2};
+use serde::Serialize;
+
+use crate::dataset::GroundTruthArrays;
+
+/// The fits of one task's rows.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TaskFit {
+    pub task: usize,
+    pub rows: usize,
+    /// R² of the controlled car's (x, y) from the states (mean over x and y; 1: the states are
+    /// an affine image of where the car is). NaN with too few rows to fit.
+    pub position_r2: f64,
+    /// The same for each uncontrolled car, in car order (empty where the data do not say
+    /// where they are).
+    pub distractor_r2: Vec<f64>,
+}
+
+impl TaskFit {
+    /// The largest distractor R² (NaN without distractors).
+    pub fn worst_distractor(&self) -> f64 {
+        self.distractor_r2.iter().copied().fold(f64::NAN, f64::max)
+    }
+}
+
+/// One [`TaskFit`] per task of the ground truth, in task order.
+pub fn task_fits(states: &Array2<f32>, truth: &GroundTruthArrays) -> Vec<TaskFit> {
+    let tasks = &truth.tasks;
+    let n_tasks = tasks.iter().copied().max().map_or(0, |m| m.max(-1) + 1) as usize;
+    (0..n_tasks)
+        .map(|task| {
+            let rows: Vec<usize> = (0..tasks.len()).filter(|&r| tasks[r] == task as i64).collect();
+            let distractor_r2 = match &truth.distractors {
+                Some(d) => (0..d.ncols() / 2)
+                    .map(|car| affine_r2(states, &rows, d.slice(ndarray::s![.., 2 * car..2 * car + 2])))
+                    .collect(),
+                None => Vec::new(),
+            };
+            TaskFit {
+                task,
+                rows: rows.len(),
+                position_r2: affine_r2(states, &rows, truth.positions.view()),
+                distractor_r2,
+            }
+        })
+        .collect()
+}
+
+/// The smallest position R² over tasks (NaN if any task could not be fitted, or none exist).
+pub fn min_position_r2(fits: &[TaskFit]) -> f64 {
+    if fits.is_empty() || fits.iter().any(|f| f.position_r2.is_nan()) {
+        return f64::NAN;
+    }
+    fits.iter().map(|f| f.position_r2).fold(f64::INFINITY, f64::min)
+}
+
+/// The mean position R² over tasks.
+pub fn mean_position_r2(fits: &[TaskFit]) -> f64 {
+    fits.iter().map(|f| f.position_r2).sum::<f64>() / fits.len() as f64
+}
+
+/// Mean over the columns of `targets` of the R² of a least-squares affine fit from the states
+/// of `rows`; NaN with no more rows than parameters.
+fn affine_r2(states: &Array2<f32>, rows: &[usize], targets: ArrayView2<f32>) -> f64 {
+    let m = states.ncols();
+    if rows.len() <= m + 1 {
+        return f64::NAN;
+    }
+    let a = faer::Mat::<f64>::from_fn(rows.len(), m + 1, |i, j| if j < m { states[[rows[i], j]] as f64 } else { 1.0 });
+    let y = faer::Mat::<f64>::from_fn(rows.len(), targets.ncols(), |i, j| targets[[rows[i], j]] as f64);
+    let fit = &a * a.qr().solve_lstsq(&y);
+    let mut r2 = Vec::with_capacity(targets.ncols());
+    for j in 0..targets.ncols() {
+        let mean = (0..rows.len()).map(|i| y[(i, j)]).sum::<f64>() / rows.len() as f64;
+        let total: f64 = (0..rows.len()).map(|i| (y[(i, j)] - mean).powi(2)).sum();
+        let residual: f64 = (0..rows.len()).map(|i| (y[(i, j)] - fit[(i, j)]).powi(2)).sum();
+        if total > 0.0 {
+            r2.push(1.0 - residual / total);
+        }
+    }
+    if r2.is_empty() {
+        f64::NAN
+    } else {
+        r2.iter().sum::<f64>() / r2.len() as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::{Array1, Array2};
+
+    /// Two tasks of 50 rows: task 0's states are an affine image of its car's position, task
+    /// 1's follow the other car.
+    #[test]
+    fn each_task_is_judged_on_its_own_and_a_state_on_the_wrong_car_shows_as_a_distractor() {
+        let n = 100;
+        let car = |r: usize, k: f64| [(r as f64 * 0.37 + k).sin() as f32, (r as f64 * 0.11 + k).cos() as f32];
+        let positions = Array2::from_shape_fn((n, 2), |(r, j)| car(r, 0.0)[j]);
+        let distractors = Array2::from_shape_fn((n, 2), |(r, j)| car(r, 1.3)[j]);
+        let tasks = Array1::from_shape_fn(n, |r| (r >= 50) as i64);
+        let states = Array2::from_shape_fn((n, 2), |(r, j)| {
+            let source = if r < 50 { positions[[r, j]] } else { distractors[[r, j]] };
+            2.0 * source - 0.5
+        });
+        let truth = GroundTruthArrays { positions, tasks, progress: None, distractors: Some(distractors) };
+        let fits = task_fits(&states, &truth);
+        assert_eq!(fits.len(), 2);
+        assert!((fits[0].position_r2 - 1.0).abs() < 1e-9, "{fits:?}");
+        assert!((fits[1].distractor_r2[0] - 1.0).abs() < 1e-9, "{fits:?}");
+        assert!(fits[1].position_r2 < 0.5, "{fits:?}");
+        assert_eq!(min_position_r2(&fits), fits[1].position_r2);
+        assert!(mean_position_r2(&fits) > min_position_r2(&fits));
+    }
+}
