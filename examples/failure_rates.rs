@@ -45,21 +45,35 @@ fn main() {
     let run = |d: usize, b: usize, r: usize| runs[(d * BUDGETS.len() + b) * max_restarts + r];
 
     println!("{} datasets: {}\n", datasets.len(), datasets.iter().map(|d| d.0.as_str()).collect::<Vec<_>>().join(", "));
-    println!("| Adam steps | restarts | encoders with a failed task | worst min R² | median s per training |");
-    println!("| --- | --- | --- | --- | --- |");
+    let figures: Vec<String> = {
+        let mut f: Vec<String> = datasets.iter().map(|(name, _)| figure_of(name).to_string()).collect();
+        f.dedup();
+        f
+    };
+    let mut header = String::from("| Adam steps | restarts |");
+    for f in &figures {
+        header += &format!(" {f}: min R² < 0.8 | {f}: < 0.5 (wrong car) | {f}: worst |");
+    }
+    println!("{header} median s per training |");
+    println!("|{}", " --- |".repeat(3 + 3 * figures.len()));
     for (b, budget) in BUDGETS.iter().enumerate() {
         for &k in &RESTARTS {
             let kept: Vec<Run> = (0..datasets.len())
                 .map(|d| (0..k).map(|r| run(d, b, r)).min_by(|x, y| x.loss.total_cmp(&y.loss)).unwrap())
                 .collect();
-            // NaN (a task too small to fit) counts as failed.
-            let failed = kept.iter().filter(|r| r.min_r2.is_nan() || r.min_r2 < 0.8).count();
-            let worst = kept.iter().map(|r| r.min_r2).fold(f64::INFINITY, f64::min);
+            let mut row = format!("| {budget} | {k} |");
+            for f in &figures {
+                let mine: Vec<&Run> =
+                    kept.iter().zip(&datasets).filter(|(_, (name, _))| figure_of(name) == f).map(|(r, _)| r).collect();
+                // NaN (a task too small to fit) counts as failed.
+                let below = |t: f64| mine.iter().filter(|r| r.min_r2.is_nan() || r.min_r2 < t).count();
+                let worst = mine.iter().map(|r| r.min_r2).fold(f64::INFINITY, f64::min);
+                row += &format!(" {} of {} | {} | {worst:.3} |", below(0.8), mine.len(), below(0.5));
+            }
             let mut seconds: Vec<f64> =
                 (0..datasets.len()).map(|d| (0..k).map(|r| run(d, b, r).seconds).sum()).collect();
             seconds.sort_by(f64::total_cmp);
-            let median = seconds[seconds.len() / 2];
-            println!("| {budget} | {k} | {failed} of {} | {worst:.3} | {median:.2} |", datasets.len());
+            println!("{row} {:.2} |", seconds[seconds.len() / 2]);
         }
     }
     println!("\nper dataset and budget, restarts 0..{max_restarts}: final loss / min R²");
@@ -70,6 +84,11 @@ fn main() {
             println!("{name} {budget}: {}", cells.join("  "));
         }
     }
+}
+
+/// `fig3-static` of `fig3-static/rep00`.
+fn figure_of(name: &str) -> &str {
+    name.split('/').next().unwrap_or(name)
 }
 
 /// The last stage's data of every MT-LRP repetition of the experiment in `dir`.

@@ -48,6 +48,9 @@ pub struct GroundTruth {
     pub n_distractors: usize,
 }
 
+/// Ground-truth task ids are below this.
+pub const MAX_TASK_ID: i64 = 1024;
+
 /// The most uncontrolled cars a scenario has (four cars, one driven).
 pub const MAX_DISTRACTORS: usize = 3;
 
@@ -284,6 +287,12 @@ impl Dataset {
             if gt.tasks.len() != n {
                 return err("tasks", format!("has {} rows but `observations` has {n}", gt.tasks.len()));
             }
+            // Task ids index tables (per task, per gate × task): a bound keeps them small.
+            if let Some(t) = gt.tasks.iter().position(|&k| !(0..MAX_TASK_ID).contains(&k)) {
+                let message =
+                    format!("row {t} holds task {}, expected a task id from 0 to {}", gt.tasks[t], MAX_TASK_ID - 1);
+                return err("tasks", message);
+            }
             if gt.progress.as_ref().is_some_and(|p| p.len() != n) {
                 return err("progress", format!("does not have {n} rows like `observations`"));
             }
@@ -343,12 +352,14 @@ impl<R: Read + Seek> ArrayReader<'_, R> {
 
     fn float_2d(&mut self, name: &str) -> Result<Array2<f32>> {
         self.require(name)?;
-        if let Ok(a) = self.npz.by_name::<_, Ix2>(name) {
-            return Ok(a);
+        // A Fortran-ordered array (numpy's `order="F"`) is copied into row-major order, the
+        // layout the learners borrow.
+        if let Ok(a) = self.npz.by_name::<ndarray::OwnedRepr<f32>, Ix2>(name) {
+            return Ok(a.as_standard_layout().into_owned());
         }
         let a: Array2<f64> =
             self.npz.by_name(name).map_err(|e| self.wrong_type(name, "a 2-D float32 or float64 array", e))?;
-        Ok(a.mapv(|v| v as f32))
+        Ok(a.as_standard_layout().mapv(|v| v as f32))
     }
 
     fn float_1d(&mut self, name: &str) -> Result<Array1<f32>> {

@@ -1,7 +1,7 @@
 //! Datasets: the `.npz` layout, numpy interoperability, transitions and determinism.
 
 mod common;
-use common::{fixture, random_data, write_dataset};
+use common::{fixture, mtlrp, random_data, write_dataset};
 
 use std::process::Command;
 
@@ -139,4 +139,53 @@ fn bad_datasets_are_refused_naming_file_and_array() {
     std::fs::write(&garbage, b"not a zip file").unwrap();
     let msg = Dataset::read_npz(&garbage).unwrap_err().to_string();
     assert!(msg.contains("garbage.npz") && msg.contains(".npz"), "{msg}");
+}
+
+#[test]
+fn a_fortran_ordered_numpy_file_loads_in_row_major_order_and_trains() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("fortran.npz");
+    let script = r#"
+import sys, numpy as np
+rng = np.random.default_rng(0)
+obs = np.asfortranarray(rng.random((60, 12), dtype=np.float32))
+starts = np.zeros(60, dtype=bool); starts[::20] = True
+np.savez(sys.argv[1], observations=obs, actions=rng.integers(0, 3, 60), rewards=np.zeros(60, np.float32),
+         episode_starts=starts)
+print(float(obs[7, 5]))
+"#;
+    let out = Command::new("python3").arg("-c").arg(script).arg(&path).output().expect("python3 runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    if stderr.contains("No module named 'numpy'") && std::env::var_os("CI").is_none() {
+        eprintln!("SKIPPED: numpy is not installed (pip install numpy); CI installs it");
+        return;
+    }
+    assert!(out.status.success(), "numpy failed: {stderr}");
+    let d = Dataset::read_npz(&path).unwrap();
+    assert!(d.observations.is_standard_layout());
+    let expected: f32 = String::from_utf8_lossy(&out.stdout).trim().parse().unwrap();
+    assert_eq!(d.observations[[7, 5]], expected);
+    let config = dir.path().join("c.toml");
+    std::fs::write(&config, "[train]\nepochs = 1\nmin_steps = 0\nrestarts = 1\nbatch_size = 10\n").unwrap();
+    let ckpt = dir.path().join("ck");
+    mtlrp()
+        .args(["train", "--config"])
+        .arg(&config)
+        .arg("--data")
+        .arg(&path)
+        .arg("--out")
+        .arg(&ckpt)
+        .assert()
+        .success();
+}
+
+#[test]
+fn task_ids_out_of_range_are_refused() {
+    let mut d = small_dataset(1);
+    d.ground_truth.as_mut().unwrap().tasks[3] = 5000;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("tasks.npz");
+    d.write_npz(&path).unwrap();
+    let msg = Dataset::read_npz(&path).unwrap_err().to_string();
+    assert!(msg.contains("tasks.npz") && msg.contains("`tasks`") && msg.contains("row 3 holds task 5000"), "{msg}");
 }

@@ -195,5 +195,17 @@ fn inspect_draws_fig6_only_where_phi_is_linear() {
         assert_eq!(written.contains(&fig6), drawn, "{widths:?}: {written:?}");
         assert_eq!(fig6.exists(), drawn, "{widths:?}");
         assert!(out.join("fig4-states.png").exists() && out.join("gates.json").exists());
+        // Judged per task: two tasks, each with the one uncontrolled car's score, and the minimum.
+        let gates: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("gates.json")).unwrap()).unwrap();
+        let per_task = gates["per_task"].as_array().unwrap();
+        assert_eq!(per_task.len(), 2, "{gates}");
+        assert!(
+            per_task.iter().all(|t| t["distractor_r2"].as_array().unwrap().len() == 1 && t["rows"] == 200),
+            "{gates}"
+        );
+        let r2: Vec<f64> = per_task.iter().map(|t| t["position_r2"].as_f64().unwrap()).collect();
+        assert_eq!(gates["min_position_r2"].as_f64().unwrap(), r2[0].min(r2[1]));
+        assert!((gates["position_r2"].as_f64().unwrap() - (r2[0] + r2[1]) / 2.0).abs() < 1e-12);
     }
 }

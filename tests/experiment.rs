@@ -14,6 +14,9 @@ methods = ["mtlrp", "pca-20", "true-position", "random"]
 repetitions = 2
 episodes_per_task = 6
 retrain_every = 2
+
+[train]
+min_steps = 200
 "#;
 
 fn experiment(config: &Path, out: &Path, threads: usize) -> std::process::Command {
@@ -118,6 +121,26 @@ fn reproduce_quick_writes_every_figure_and_sane_results() {
     };
     assert!(final_reward("true-position") > final_reward("random") + 50.0);
     assert!(final_reward("true-position") > 5.0, "the upper baseline beats every constant velocity but the best");
+    assert!(
+        report.contains("## Deviations from the paper") && report.contains("final MT-LRP encoders have every task")
+    );
+
+    // Per-task judgement of the learned encoders at every stage, the low-noise reward at the last.
+    let csv = read(&out.join("fig3-static/results.csv"));
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("{name}: {header:?}"));
+    let (min_r2, r2_0, final_reward, round) =
+        (column("min_position_r2"), column("position_r2_task0"), column("final_reward"), column("round"));
+    for line in csv.lines().skip(1) {
+        let cells: Vec<&str> = line.split(',').collect();
+        let learned = cells[0] == "mtlrp" || cells[0].starts_with("lrp-");
+        assert_eq!(!cells[min_r2].is_empty(), learned, "{line}");
+        if learned {
+            let (min, task0): (f64, f64) = (cells[min_r2].parse().unwrap(), cells[r2_0].parse().unwrap());
+            assert!(min <= task0 + 1e-4, "{line}"); // the per-task cells have 4 decimals
+        }
+        assert_eq!(!cells[final_reward].is_empty(), cells[round] == "10", "{line}");
+    }
 }
 
 #[test]

@@ -8,7 +8,8 @@ use mtlrp::Error;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// 2 repetitions of 10 episodes per task instead of the paper's 10 of 40 (minutes).
+    /// 2 repetitions of 10 episodes per task instead of the paper's 10 of 40, and a small
+    /// training budget: a smoke test of every figure (under a minute).
     #[arg(long)]
     quick: bool,
     /// Output folder (default: artifacts/reproduce, or artifacts/reproduce-quick).

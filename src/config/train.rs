@@ -30,11 +30,11 @@ impl Default for TrainSection {
     fn default() -> Self {
         let d = TrainConfig::new();
         // The budget and the restarts were chosen by the failure-rate table (README, "Training
-        // budget and restarts"): 1 600 steps leave no static-cue encoder with a failed task, and
-        // two restarts remove the dynamic-cue encoders whose state follows the wrong car.
+        // budget and restarts"): at 2 400 steps with two restarts no static-cue encoder has a
+        // failed task and no dynamic-cue encoder's state follows the wrong car.
         TrainSection {
-            epochs: 20,
-            min_steps: 1600,
+            epochs: 30,
+            min_steps: 2400,
             restarts: 2,
             lr: d.learning_rate,
             batch_size: d.batch_size,
