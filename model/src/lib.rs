@@ -51,7 +51,5 @@ pub use loss::{loss_terms, LossConfig, LossTerms, LossValues, TaskCoherence, TER
 pub use metrics::{gate_metrics, GateMetrics};
 pub use normalization::{NormStats, Normalization};
 pub use output::EncoderOutput;
-pub use restarts::{restart_seed, train_restart, train_restarts, Restarts};
-pub use train::{
-    train, train_new, EpochRecord, Silent, Split, TrainConfig, TrainError, TrainObserver, TrainPlan, Trained,
-};
+pub use restarts::{restart_seed, train_new, train_restart, train_restarts, Restarts};
+pub use train::{train, EpochRecord, Silent, Split, TrainConfig, TrainError, TrainObserver, TrainPlan, Trained};

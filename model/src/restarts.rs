@@ -38,6 +38,19 @@ pub fn restart_seed(seed: u64, r: usize) -> u64 {
     z ^ (z >> 31)
 }
 
+/// Fit the input normalisation on the training split, initialise `config` with Glorot
+/// weights from `train.seed`, and train it: restart 0 of [`train_restart`].
+pub fn train_new(
+    config: &EncoderConfig,
+    data: &Transitions,
+    loss: &LossConfig,
+    train_config: &TrainConfig,
+    device: &Device,
+    observer: &mut dyn TrainObserver,
+) -> Result<Trained, TrainError> {
+    train_restart(config, data, loss, train_config, 0, device, observer)
+}
+
 /// Restart `r` of a training: the normalisation fitted on the training split, weights
 /// initialised from [`restart_seed`]`(train.seed, r)`, then the split and minibatches of
 /// `train.seed` (the same for every restart).

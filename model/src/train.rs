@@ -26,7 +26,7 @@ use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 
 use crate::batch::{Batch, Transitions};
-use crate::encoder::{Encoder, EncoderConfig};
+use crate::encoder::Encoder;
 use crate::first_layer;
 use crate::loss::{loss_terms, to_f64, LossConfig, LossValues, N_TERMS};
 
@@ -51,7 +51,7 @@ pub struct TrainConfig {
     /// so that small datasets get as many steps as large ones (0: `epochs` alone).
     #[config(default = 0)]
     pub min_steps: usize,
-    /// Seeds the validation split, the shuffles and (in [`train_new`]) the initial weights.
+    /// Seeds the validation split, the shuffles and (in [`crate::restarts::train_new`]) the initial weights.
     #[config(default = 0)]
     pub seed: u64,
     /// Fraction of episodes held out for validation (0 = none).
@@ -134,24 +134,6 @@ pub enum TrainError {
         /// Records of the epochs that completed.
         history: Vec<EpochRecord>,
     },
-}
-
-/// Fit the input normalisation on the training split, initialise `config` with Glorot
-/// weights from `train.seed`, and train it.
-pub fn train_new(
-    config: &EncoderConfig,
-    data: &Transitions,
-    loss: &LossConfig,
-    train_config: &TrainConfig,
-    device: &Device,
-    observer: &mut dyn TrainObserver,
-) -> Result<Trained, TrainError> {
-    check_data(data, config.n_inputs())?;
-    let split = Split::new(data, train_config);
-    let stats = data.fit_normalization(&split.train);
-    let device = device.clone().autodiff();
-    let encoder = config.init(&stats, train_config.seed, &device);
-    train(encoder, data, loss, train_config, observer)
 }
 
 /// Train `encoder` on `data`, on the encoder's own device (with autodiff added); its

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use super::{say, validate_overrides};
+use super::{say, Overrides};
 use mtlrp::config::Config;
 use mtlrp::sim::collect::collect;
 use mtlrp::sim::policy::RandomPolicy;
@@ -25,12 +25,9 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<(), Error> {
     let mut cfg = Config::load(&args.config)?;
-    let mut flags = Vec::new();
-    if let Some(n) = args.episodes_per_task {
-        cfg.collect.episodes_per_task = n;
-        flags.push("--episodes-per-task");
-    }
-    validate_overrides(&cfg, &args.config, &flags)?;
+    let mut overrides = Overrides::default();
+    overrides.set("--episodes-per-task", &mut cfg.collect.episodes_per_task, args.episodes_per_task);
+    overrides.validate(&cfg, &args.config)?;
     let episodes = cfg.collect.episodes_per_task;
     let bar = mtlrp::progress::bar((episodes * cfg.env.n_cars) as u64, "collecting", "episodes");
     let policy = RandomPolicy { n_actions: cfg.env.velocities.len() };

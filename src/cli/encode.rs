@@ -2,29 +2,22 @@
 
 use std::path::PathBuf;
 
-use super::{say, BackendArg};
-use mtlrp::dataset::Dataset;
-use mtlrp::representation::learned::LearnedEncoder;
+use super::{say, EncoderOnData};
 use mtlrp::representation::states::write_states;
 use mtlrp::representation::EncoderInput;
 use mtlrp::Error;
 
 #[derive(clap::Args)]
 pub struct Args {
-    #[arg(long)]
-    encoder: PathBuf,
-    #[arg(long)]
-    data: PathBuf,
+    #[command(flatten)]
+    input: EncoderOnData,
     /// Output .npz.
     #[arg(long)]
     out: PathBuf,
-    #[command(flatten)]
-    backend: BackendArg,
 }
 
 pub fn run(args: Args) -> Result<(), Error> {
-    let encoder = LearnedEncoder::load(&args.encoder, &args.backend.open()?)?;
-    let dataset = Dataset::read_npz(&args.data)?;
+    let (encoder, dataset) = args.input.load()?;
     let (states, gates) = encoder.states_and_gates(EncoderInput::of_dataset(&dataset))?;
     write_states(&args.out, &states, &gates)?;
     say!("wrote {} (states {:?}, gates {:?})", args.out.display(), states.dim(), gates.dim());

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use super::{say, validate_overrides, BackendArg};
+use super::{say, BackendArg, Overrides};
 use mtlrp::config::Config;
 use mtlrp::experiment::run_experiment;
 use mtlrp::Error;
@@ -26,16 +26,10 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<(), Error> {
     let mut cfg = Config::load(&args.config)?;
-    let mut flags = Vec::new();
-    if let Some(r) = args.repetitions {
-        cfg.experiment.repetitions = r;
-        flags.push("--repetitions");
-    }
-    if let Some(t) = args.threads {
-        cfg.experiment.threads = t;
-        flags.push("--threads");
-    }
-    validate_overrides(&cfg, &args.config, &flags)?;
+    let mut overrides = Overrides::default();
+    overrides.set("--repetitions", &mut cfg.experiment.repetitions, args.repetitions);
+    overrides.set("--threads", &mut cfg.experiment.threads, args.threads);
+    overrides.validate(&cfg, &args.config)?;
     let outcome = run_experiment(&cfg, &args.out, args.backend.name)?;
     for (method, curve) in &outcome.summary.methods {
         if let Some(p) = curve.last() {

@@ -17,10 +17,12 @@ mod sweep;
 mod train;
 
 use clap::{Parser, Subcommand};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use mtlrp::config::Config;
+use mtlrp::dataset::Dataset;
+use mtlrp::representation::learned::LearnedEncoder;
 use mtlrp::Error;
 use mtlrp_model::Backend;
 
@@ -118,12 +120,44 @@ impl BackendArg {
     }
 }
 
-/// Validates `cfg`, loaded from `path` and then changed by the command-line `flags` that were
-/// given, by the same rules as the file: a value the file may not hold is an error from a flag
-/// too. Without flags there is nothing new to check.
-pub fn validate_overrides(cfg: &Config, path: &Path, flags: &[&str]) -> Result<(), Error> {
-    if flags.is_empty() {
-        return Ok(());
+/// `--encoder CKPT --data D [--backend B]`: a checkpoint applied to a dataset.
+#[derive(clap::Args)]
+pub struct EncoderOnData {
+    #[arg(long)]
+    pub encoder: PathBuf,
+    #[arg(long)]
+    pub data: PathBuf,
+    #[command(flatten)]
+    pub backend: BackendArg,
+}
+
+impl EncoderOnData {
+    /// The checkpoint, loaded on the backend, and the dataset.
+    pub fn load(&self) -> Result<(LearnedEncoder, Dataset), Error> {
+        Ok((LearnedEncoder::load(&self.encoder, &self.backend.open()?)?, Dataset::read_npz(&self.data)?))
     }
-    cfg.validate(Path::new(&format!("{} with {}", path.display(), flags.join(", "))))
+}
+
+/// Command-line values that replace config keys, validated by the same rules as the file: a
+/// value the file may not hold is an error from a flag too.
+#[derive(Default)]
+pub struct Overrides(Vec<&'static str>);
+
+impl Overrides {
+    /// `*key = value` where the flag was given.
+    pub fn set<T>(&mut self, flag: &'static str, key: &mut T, value: Option<T>) {
+        if let Some(value) = value {
+            *key = value;
+            self.0.push(flag);
+        }
+    }
+
+    /// Validates `cfg`, loaded from `path` and then overridden (nothing new to check without
+    /// overrides).
+    pub fn validate(&self, cfg: &Config, path: &Path) -> Result<(), Error> {
+        if self.0.is_empty() {
+            return Ok(());
+        }
+        cfg.validate(Path::new(&format!("{} with {}", path.display(), self.0.join(", "))))
+    }
 }

@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{say, validate_overrides};
+use super::{say, Overrides};
 use mtlrp::config::{Config, Method};
 use mtlrp::dataset::Dataset;
 use mtlrp::representation::learned::LearnedEncoder;
@@ -39,12 +39,9 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<(), Error> {
     let mut cfg = Config::load(&args.config)?;
-    let mut flags = Vec::new();
-    if let Some(n) = args.test_episodes {
-        cfg.rl.test_episodes_per_task = n;
-        flags.push("--test-episodes");
-    }
-    validate_overrides(&cfg, &args.config, &flags)?;
+    let mut overrides = Overrides::default();
+    overrides.set("--test-episodes", &mut cfg.rl.test_episodes_per_task, args.test_episodes);
+    overrides.validate(&cfg, &args.config)?;
     let dataset = Dataset::read_npz(&args.data)?;
     let report = match (&args.encoder, &args.baseline) {
         (Some(path), _) => {

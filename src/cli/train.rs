@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use super::{say, validate_overrides, BackendArg};
+use super::{say, BackendArg, Overrides};
 use mtlrp::config::{Config, EncoderKind};
 use mtlrp::dataset::Dataset;
 use mtlrp::progress::EpochBar;
@@ -33,15 +33,10 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<(), Error> {
     let mut cfg = Config::load(&args.config)?;
-    let mut flags = Vec::new();
-    if let Some(epochs) = args.epochs {
-        cfg.train.epochs = epochs;
-        flags.push("--epochs");
-    }
-    if let Some(kind) = args.method {
-        cfg.model.method = kind;
-    }
-    validate_overrides(&cfg, &args.config, &flags)?;
+    let mut overrides = Overrides::default();
+    overrides.set("--epochs", &mut cfg.train.epochs, args.epochs);
+    overrides.set("--method", &mut cfg.model.method, args.method);
+    overrides.validate(&cfg, &args.config)?;
     let kind = cfg.model.method;
     let dataset = Dataset::read_npz(&args.data)?;
     let mut bar = EpochBar::new();
