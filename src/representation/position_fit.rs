@@ -20,6 +20,11 @@ pub struct TaskFit {
     /// The same for each uncontrolled car, in car order (empty where the data do not say
     /// where they are).
     pub distractor_r2: Vec<f64>,
+    /// R² of the controlled car's position predicted from the states' nearest neighbours
+    /// (the mean position of the k = 10 nearest other rows of the task, on up to 2 000 evenly
+    /// spaced rows): whether the states hold the position at all, affinely or not. The RL
+    /// stage reads states through nearest neighbours too.
+    pub position_knn_r2: f64,
 }
 
 impl TaskFit {
@@ -47,6 +52,7 @@ pub fn task_fits(states: &Array2<f32>, truth: &GroundTruthArrays) -> Vec<TaskFit
                 rows: rows.len(),
                 position_r2: affine_r2(states, &rows, truth.positions.view()),
                 distractor_r2,
+                position_knn_r2: knn_r2(states, &rows, truth.positions.view()),
             }
         })
         .collect()
@@ -91,6 +97,48 @@ fn affine_r2(states: &Array2<f32>, rows: &[usize], targets: ArrayView2<f32>) -> 
     }
 }
 
+/// Neighbours that predict a row in [`knn_r2`], and the most rows it judges.
+const KNN_K: usize = 10;
+const KNN_ROWS: usize = 2000;
+
+/// Mean over the columns of `targets` of the R² of predicting each of (up to [`KNN_ROWS`]
+/// evenly spaced) `rows` by the mean target of its [`KNN_K`] nearest other rows in state space;
+/// NaN with too few rows.
+fn knn_r2(states: &Array2<f32>, rows: &[usize], targets: ArrayView2<f32>) -> f64 {
+    if rows.len() <= KNN_K {
+        return f64::NAN;
+    }
+    let judged: Vec<usize> =
+        (0..rows.len().min(KNN_ROWS)).map(|i| rows[i * rows.len() / rows.len().min(KNN_ROWS)]).collect();
+    let cols = targets.ncols();
+    let mut predictions = Vec::with_capacity(judged.len());
+    for &r in &judged {
+        let mut near: Vec<(f32, usize)> = rows
+            .iter()
+            .filter(|&&o| o != r)
+            .map(|&o| (states.row(o).iter().zip(states.row(r)).map(|(a, b)| (a - b) * (a - b)).sum(), o))
+            .collect();
+        near.select_nth_unstable_by(KNN_K - 1, |a, b| a.0.total_cmp(&b.0));
+        let mean = |j: usize| near[..KNN_K].iter().map(|&(_, o)| targets[[o, j]] as f64).sum::<f64>() / KNN_K as f64;
+        predictions.push((0..cols).map(mean).collect::<Vec<f64>>());
+    }
+    let mut r2 = Vec::with_capacity(cols);
+    for j in 0..cols {
+        let truth: Vec<f64> = judged.iter().map(|&r| targets[[r, j]] as f64).collect();
+        let mean = truth.iter().sum::<f64>() / truth.len() as f64;
+        let total: f64 = truth.iter().map(|y| (y - mean).powi(2)).sum();
+        let residual: f64 = truth.iter().zip(&predictions).map(|(y, p)| (y - p[j]).powi(2)).sum();
+        if total > 0.0 {
+            r2.push(1.0 - residual / total);
+        }
+    }
+    if r2.is_empty() {
+        f64::NAN
+    } else {
+        r2.iter().sum::<f64>() / r2.len() as f64
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -116,6 +164,28 @@ mod tests {
         assert!((fits[1].distractor_r2[0] - 1.0).abs() < 1e-9, "{fits:?}");
         assert!(fits[1].position_r2 < 0.5, "{fits:?}");
         assert_eq!(min_position_r2(&fits), fits[1].position_r2);
+        assert!(fits[0].position_knn_r2 > 0.9, "{fits:?}");
         assert!(mean_position_r2(&fits) > min_position_r2(&fits));
+    }
+}
+
+#[cfg(test)]
+mod knn_tests {
+    use super::*;
+    use ndarray::{Array1, Array2};
+
+    /// States on a circle, positions a nonlinear (squared) function of the angle: an affine map
+    /// from the states cannot give them, neighbours can.
+    #[test]
+    fn neighbours_find_a_position_that_no_affine_map_gives() {
+        let n = 400;
+        let angle = |r: usize| r as f64 * std::f64::consts::TAU / n as f64;
+        let states =
+            Array2::from_shape_fn((n, 2), |(r, j)| if j == 0 { angle(r).cos() as f32 } else { angle(r).sin() as f32 });
+        let positions = Array2::from_shape_fn((n, 2), |(r, j)| ((angle(r) + j as f64).sin().powi(2)) as f32);
+        let truth = GroundTruthArrays { positions, tasks: Array1::zeros(n), progress: None, distractors: None };
+        let fit = &task_fits(&states, &truth)[0];
+        assert!(fit.position_r2 < 0.1, "{fit:?}");
+        assert!(fit.position_knn_r2 > 0.99, "{fit:?}");
     }
 }
