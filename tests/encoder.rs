@@ -209,3 +209,29 @@ fn inspect_draws_fig6_only_where_phi_is_linear() {
         assert!((gates["position_r2"].as_f64().unwrap() - (r2[0] + r2[1]) / 2.0).abs() < 1e-12);
     }
 }
+
+/// `mtlrp loss` on the data an encoder was trained on (nothing held out) gives the final loss
+/// that training kept the restart by, as `meta.json` records it.
+#[test]
+fn loss_on_the_training_data_is_the_recorded_final_loss() {
+    let cfg = load_config("two-cars-static.toml");
+    let data = random_rounds(&cfg, 3);
+    let dir = tempfile::tempdir().unwrap();
+    let (data_path, ckpt, config) = (dir.path().join("d.npz"), dir.path().join("ckpt"), dir.path().join("c.toml"));
+    data.write_npz(&data_path).unwrap();
+    std::fs::write(&config, "[train]\nepochs = 2\nmin_steps = 0\nrestarts = 2\nvalidation_fraction = 0.0\n").unwrap();
+    let (c, d, k) = (config.to_str().unwrap(), data_path.to_str().unwrap(), ckpt.to_str().unwrap());
+    mtlrp_ok(&["train", "--config", c, "--data", d, "--out", k, "--seed", "7"]);
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ckpt.join("meta.json")).unwrap()).unwrap();
+    let recorded = meta["final_loss"].as_f64().unwrap();
+    let losses = meta["restart_final_losses"].as_array().unwrap();
+    assert_eq!(losses.len(), 2);
+    assert_eq!(losses[meta["restart"].as_u64().unwrap() as usize].as_f64().unwrap(), recorded);
+    let out = mtlrp().args(["loss", "--encoder", k, "--data", d]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let total = report["total"].as_f64().unwrap();
+    assert!((total - recorded).abs() <= 1e-5 * recorded.abs(), "loss {total} against meta.json's {recorded}");
+    assert_eq!(report["seed"], 7);
+}

@@ -1,4 +1,5 @@
-//! `mtlrp loss`: every loss term of a checkpoint on a dataset, as JSON.
+//! `mtlrp loss`: every loss term of a checkpoint on a dataset, as JSON, in the shuffled
+//! minibatches of the training's final loss.
 
 use super::{say, EncoderOnData};
 use mtlrp::representation::loss_report::evaluate_loss;
@@ -12,7 +13,8 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<(), Error> {
     let (encoder, dataset) = args.input.load()?;
-    let report = evaluate_loss(encoder.encoder(), &dataset, &args.input.data, &encoder.checkpoint.config)?;
+    let seed = encoder.checkpoint.meta.seed;
+    let report = evaluate_loss(encoder.encoder(), &dataset, &args.input.data, &encoder.checkpoint.config, seed)?;
     say!("{}", serde_json::to_string_pretty(&report).expect("serialises"));
     Ok(())
 }
