@@ -81,11 +81,17 @@ fn affine_r2(states: &Array2<f32>, rows: &[usize], targets: ArrayView2<f32>) -> 
     let a = faer::Mat::<f64>::from_fn(rows.len(), m + 1, |i, j| if j < m { states[[rows[i], j]] as f64 } else { 1.0 });
     let y = faer::Mat::<f64>::from_fn(rows.len(), targets.ncols(), |i, j| targets[[rows[i], j]] as f64);
     let fit = &a * a.qr().solve_lstsq(&y);
-    let mut r2 = Vec::with_capacity(targets.ncols());
-    for j in 0..targets.ncols() {
-        let mean = (0..rows.len()).map(|i| y[(i, j)]).sum::<f64>() / rows.len() as f64;
-        let total: f64 = (0..rows.len()).map(|i| (y[(i, j)] - mean).powi(2)).sum();
-        let residual: f64 = (0..rows.len()).map(|i| (y[(i, j)] - fit[(i, j)]).powi(2)).sum();
+    mean_r2(rows.len(), targets.ncols(), |i, j| y[(i, j)], |i, j| fit[(i, j)])
+}
+
+/// Mean over the `cols` columns of the R² of `predicted` against `truth` over `n` rows,
+/// leaving out a column without variance; NaN if none has any.
+fn mean_r2(n: usize, cols: usize, truth: impl Fn(usize, usize) -> f64, predicted: impl Fn(usize, usize) -> f64) -> f64 {
+    let mut r2 = Vec::with_capacity(cols);
+    for j in 0..cols {
+        let mean = (0..n).map(|i| truth(i, j)).sum::<f64>() / n as f64;
+        let total: f64 = (0..n).map(|i| (truth(i, j) - mean).powi(2)).sum();
+        let residual: f64 = (0..n).map(|i| (truth(i, j) - predicted(i, j)).powi(2)).sum();
         if total > 0.0 {
             r2.push(1.0 - residual / total);
         }
@@ -122,21 +128,7 @@ fn knn_r2(states: &Array2<f32>, rows: &[usize], targets: ArrayView2<f32>) -> f64
         let mean = |j: usize| near[..KNN_K].iter().map(|&(_, o)| targets[[o, j]] as f64).sum::<f64>() / KNN_K as f64;
         predictions.push((0..cols).map(mean).collect::<Vec<f64>>());
     }
-    let mut r2 = Vec::with_capacity(cols);
-    for j in 0..cols {
-        let truth: Vec<f64> = judged.iter().map(|&r| targets[[r, j]] as f64).collect();
-        let mean = truth.iter().sum::<f64>() / truth.len() as f64;
-        let total: f64 = truth.iter().map(|y| (y - mean).powi(2)).sum();
-        let residual: f64 = truth.iter().zip(&predictions).map(|(y, p)| (y - p[j]).powi(2)).sum();
-        if total > 0.0 {
-            r2.push(1.0 - residual / total);
-        }
-    }
-    if r2.is_empty() {
-        f64::NAN
-    } else {
-        r2.iter().sum::<f64>() / r2.len() as f64
-    }
+    mean_r2(judged.len(), cols, |i, j| targets[[judged[i], j]] as f64, |i, j| predictions[i][j])
 }
 
 #[cfg(test)]
