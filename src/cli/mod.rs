@@ -61,9 +61,11 @@ enum Command {
     Encode(encode::Args),
     /// Write a checkpoint's encoder as safetensors (PyTorch layout) for PyTorch and numpy users.
     Export(export::Args),
-    /// Every loss term of a checkpoint on a dataset, as JSON: unweighted terms and the weighted
-    /// total, over minibatches of train.batch_size from the shuffle the training's final loss
-    /// used (on its own training data, with nothing held out, this is meta.json's final_loss).
+    /// Every loss term of a checkpoint on a dataset, as JSON.
+    ///
+    /// Unweighted terms and the weighted total, over minibatches of train.batch_size from the
+    /// shuffle the training's final loss used: on the encoder's own training data, with nothing
+    /// held out, the total is meta.json's final_loss.
     Loss(loss::Args),
     /// Fig. 4 (states), Fig. 6 (weights) and gates.json for a checkpoint on a dataset.
     Inspect(inspect::Args),
