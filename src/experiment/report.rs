@@ -154,7 +154,10 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
                 (p.purity.unwrap_or(0.0), p.entropy.unwrap_or(f64::NAN), p.gates_used.unwrap_or(0.0));
             let holds = purity >= 0.95 && entropy <= 0.1 && (used - 2.0).abs() < 1e-9;
             let measured =
-                format!("purity {purity:.3}, entropy {entropy:.4} nats, gates used {used:.1} (mean over repetitions)");
+                format!(
+                    "purity {purity:.3} (worst repetition {:.3}), entropy {entropy:.4} nats, gates used {used:.1} (mean over repetitions)",
+                    p.worst_purity.unwrap_or(f64::NAN)
+                );
             claims.push(Claim {
                 claim: "Fig. 4: one gate per task, χ entropy near zero",
                 measured,

@@ -24,6 +24,9 @@ pub struct Point {
     pub purity: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gates_used: Option<f64>,
+    /// The worst case of the gates: the smallest purity of any repetition.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub worst_purity: Option<f64>,
     /// The worst case of the encoders: the smallest per-task position R² of any repetition.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub worst_position_r2: Option<f64>,
@@ -88,6 +91,7 @@ fn point(samples: usize, rows: &[&StageRow]) -> Point {
         entropy: mean_of(&|r| r.entropy),
         purity: mean_of(&|r| r.purity),
         gates_used: mean_of(&|r| r.gates_used.map(|g| g as f64)),
+        worst_purity: rows.iter().filter_map(|r| r.purity).reduce(f64::min),
         // NaN (a task too small to fit) counts as not tracking, and as the worst case.
         worst_position_r2: (!min_r2.is_empty()).then(|| min_r2.iter().copied().fold(f64::INFINITY, nan_min)),
         encoders_tracking_every_task: (!min_r2.is_empty()).then(|| min_r2.iter().filter(|&&r| r >= 0.8).count()),
