@@ -10,6 +10,7 @@ use crate::batch::Transitions;
 use crate::encoder::EncoderConfig;
 use crate::loss::LossConfig;
 use crate::normalization::NormStats;
+use crate::population_train::{train_population, Group, Member};
 use crate::train::{train, Silent, TrainConfig};
 
 /// Synthetic transitions owned in memory; [`Self::transitions`] borrows them.
@@ -95,12 +96,76 @@ pub fn bench_epoch(config: &EncoderConfig, epochs: usize, device: &Device) -> Be
     let trained =
         train(encoder, &transitions, &LossConfig::new(), &train_config, &mut Silent).expect("synthetic data train");
     let epoch_seconds: Vec<f64> = trained.history.iter().map(|r| r.seconds).collect();
-    let mut timed = if epoch_seconds.len() > 2 { epoch_seconds[1..].to_vec() } else { epoch_seconds.clone() };
-    timed.sort_by(f64::total_cmp);
     BenchResult {
-        median_seconds: timed[timed.len() / 2],
-        min_seconds: timed[0],
+        median_seconds: median_after_warm_up(&epoch_seconds),
+        min_seconds: epoch_seconds.iter().copied().fold(f64::INFINITY, f64::min),
         steps_per_epoch: trained.history[0].steps,
         epoch_seconds,
     }
+}
+
+/// Timings of [`bench_population`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct PopulationBenchResult {
+    /// Members trained together.
+    pub members: usize,
+    /// Whether they shared one batch (restarts) or had one each (repetitions).
+    pub shared: bool,
+    /// Median seconds per epoch of the whole population, the first (warm-up) epoch left out
+    /// when there are more than two.
+    pub median_seconds: f64,
+    /// `median_seconds / members`.
+    pub per_member_seconds: f64,
+    /// Every epoch's seconds.
+    pub epoch_seconds: Vec<f64>,
+    /// Adam steps per epoch.
+    pub steps_per_epoch: usize,
+}
+
+/// Train a population of `members` encoders of `config` for `epochs` epochs of 8 000
+/// synthetic transitions each (B = 100, no validation) on `device`: one dataset and one batch
+/// for all of them when `shared` (restarts), else a dataset of its own per member
+/// (repetitions). Reports seconds per epoch.
+pub fn bench_population(
+    config: &EncoderConfig,
+    members: usize,
+    shared: bool,
+    epochs: usize,
+    device: &Device,
+) -> PopulationBenchResult {
+    let n_datasets = if shared { 1 } else { members.max(1) };
+    let data: Vec<SyntheticData> =
+        (0..n_datasets).map(|g| SyntheticData::new(80, 100, config.n_inputs(), g as u64)).collect();
+    let per_group = if shared { members.max(1) } else { 1 };
+    let groups: Vec<Group> = data
+        .iter()
+        .enumerate()
+        .map(|(g, d)| Group {
+            data: d.transitions(),
+            seed: g as u64,
+            members: (0..per_group)
+                .map(|k| Member { init_seed: (g * per_group + k) as u64, loss: LossConfig::new() })
+                .collect(),
+        })
+        .collect();
+    let train_config = TrainConfig::new().with_epochs(epochs).with_validation_fraction(0.0);
+    let trained = train_population(config, &groups, &train_config, device, &mut Silent).expect("synthetic data train");
+    let history = &trained[0].as_ref().expect("a finite synthetic loss").history;
+    let epoch_seconds: Vec<f64> = history.iter().map(|r| r.seconds).collect();
+    let median_seconds = median_after_warm_up(&epoch_seconds);
+    PopulationBenchResult {
+        members: members.max(1),
+        shared,
+        median_seconds,
+        per_member_seconds: median_seconds / members.max(1) as f64,
+        steps_per_epoch: history[0].steps,
+        epoch_seconds,
+    }
+}
+
+/// The median of `seconds`, the first (warm-up) one left out when there are more than two.
+fn median_after_warm_up(seconds: &[f64]) -> f64 {
+    let mut timed = if seconds.len() > 2 { seconds[1..].to_vec() } else { seconds.to_vec() };
+    timed.sort_by(f64::total_cmp);
+    timed[timed.len() / 2]
 }

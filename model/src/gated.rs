@@ -143,11 +143,7 @@ impl Gated {
         // ⟨G[k,i,:], φ_pre(o)⟩ at column i·T + k, [R, M·T]
         let z_rest = z.slice([0..rows, t..k]);
         let projections = if self.phi_pre.is_empty() { z_rest } else { self.projections(z_rest) };
-        // s_i = Σ_k χ_k ⟨G[k,i,:], φ_pre(o)⟩: χ repeated once per state dimension, times the
-        // projections, summed in blocks of T columns.
-        let repeat = block_matrix([t, m * t], |r, c| c % t == r, &device);
-        let block_sums = block_matrix([m * t, m], |r, c| r / t == c, &device);
-        let states = (gates.clone().matmul(repeat) * projections).matmul(block_sums);
+        let states = gating_sum(gates.clone(), projections, m);
         EncoderOutput { states, gates, log_gates }
     }
 
@@ -198,6 +194,17 @@ impl Gated {
             _ => None,
         }
     }
+}
+
+/// s_i = Σ_k χ_k ⟨G[k,i,:], φ_pre(o)⟩ (Eq. 2) from χ `[R, T]` and the projections `[R, M·T]`
+/// (column i·T + k): χ repeated once per state dimension, times the projections, summed in
+/// blocks of T columns — two matmuls with 0/1 matrices. `[R, M]`.
+pub(crate) fn gating_sum(gates: Tensor<2>, projections: Tensor<2>, m: usize) -> Tensor<2> {
+    let t = gates.dims()[1];
+    let device = gates.device();
+    let repeat = block_matrix([t, m * t], |r, c| c % t == r, &device);
+    let block_sums = block_matrix([m * t, m], |r, c| r / t == c, &device);
+    (gates.matmul(repeat) * projections).matmul(block_sums)
 }
 
 /// A `[rows, cols]` 0/1 matrix, 1 where `one(r, c)`.

@@ -17,7 +17,11 @@
 //!   of the first layer, beside its pure-autodiff reference;
 //! - [`train`](mod@train): Adam over seeded minibatches, for at least a number of epochs and of
 //!   steps; [`restarts`]: K initialisations on the same batches, the lowest final loss kept; [`metrics`]: how well χ detects the (hidden)
-//!   tasks; [`bench`](mod@bench): seconds per training epoch on synthetic data.
+//!   tasks; [`bench`](mod@bench): seconds per training epoch on synthetic data;
+//! - populations: [`population`] (R encoders' parameters stacked, in G batch groups of K
+//!   members), [`population_batch`], [`population_loss`] (Eq. 3 for every member at once) and
+//!   [`population_train`] (the training loop for all of them) — what restarts, repetitions and
+//!   sweep points train with.
 //!
 //! The crate works on whatever Burn [`Device`](burn::tensor::Device) it is given (see
 //! [`device`]) and does no I/O besides encoder records. Why the training step is written as
@@ -37,6 +41,10 @@ pub mod metrics;
 pub mod normalization;
 pub mod output;
 pub mod pairs;
+pub mod population;
+pub mod population_batch;
+pub mod population_loss;
+pub mod population_train;
 pub mod priors;
 pub mod restarts;
 pub mod task_coherence;
@@ -51,5 +59,7 @@ pub use loss::{loss_terms, LossConfig, LossTerms, LossValues, TaskCoherence, TER
 pub use metrics::{gate_metrics, GateMetrics};
 pub use normalization::{NormStats, Normalization};
 pub use output::EncoderOutput;
+pub use population::Population;
+pub use population_train::{train_population, Group, Member};
 pub use restarts::{restart_seed, train_new, train_restart, train_restarts, Restarts};
 pub use train::{train, EpochRecord, Silent, Split, TrainConfig, TrainError, TrainObserver, TrainPlan, Trained};

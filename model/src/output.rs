@@ -27,3 +27,15 @@ pub(crate) fn add_grad<const D: usize>(grads: &mut GradientsParams, id: ParamId,
     };
     grads.register(id, sum);
 }
+
+/// What a population computes: every member's output for its group's observations, as
+/// `[G, K, rows, ·]` (G batch groups of K members, see [`crate::population`]).
+#[derive(Debug, Clone)]
+pub struct PopulationOutput {
+    /// s = φ(o), `[G, K, rows, M]`.
+    pub states: Tensor<4>,
+    /// χ(o), `[G, K, rows, T]` (T = 1 and χ = 1 for LRP).
+    pub gates: Tensor<4>,
+    /// log χ(o) from a log-softmax, `[G, K, rows, T]`.
+    pub log_gates: Tensor<4>,
+}

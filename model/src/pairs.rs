@@ -234,3 +234,31 @@ pub fn pairwise_sq_dist(x: Tensor<2>) -> Tensor<2> {
 pub fn pairwise_sq_diff(a: Tensor<2>) -> Tensor<2> {
     (a.clone().transpose() - a).square()
 }
+
+/// Every pair set of one minibatch as row-major `[B, B]` weights `1 / count` (0 elsewhere), on
+/// the CPU: a_i = a_j (i ≠ j), a_i = a_j with r_i ≠ r_j, same episode (i ≠ j), other
+/// episode — the dense masks a population stacks (see [`crate::population_batch`]).
+pub(crate) fn dense_pair_weights(actions: &[i64], rewards: &[f32], episodes: &[i64]) -> [Vec<f32>; 4] {
+    let b = actions.len();
+    let mut sets: [Vec<f32>; 4] = std::array::from_fn(|_| vec![0.0f32; b * b]);
+    for i in 0..b {
+        for j in (0..b).filter(|&j| j != i) {
+            let at = i * b + j;
+            if actions[i] == actions[j] {
+                sets[0][at] = 1.0;
+                if rewards[i] != rewards[j] {
+                    sets[1][at] = 1.0;
+                }
+            }
+            sets[if episodes[i] == episodes[j] { 2 } else { 3 }][at] = 1.0;
+        }
+    }
+    for set in &mut sets {
+        let count = set.iter().filter(|&&v| v != 0.0).count();
+        if count > 0 {
+            let w = 1.0 / count as f32;
+            set.iter_mut().for_each(|v| *v *= w);
+        }
+    }
+    sets
+}

@@ -31,9 +31,9 @@ use crate::first_layer;
 use crate::loss::{loss_terms, to_f64, LossConfig, LossValues, N_TERMS};
 
 /// Mixed into the seed of the shuffles, so that they do not replay the split's draws.
-const SHUFFLE_SEED: u64 = 0x5eed_0fba_7c4e_5a11;
+pub(crate) const SHUFFLE_SEED: u64 = 0x5eed_0fba_7c4e_5a11;
 /// Mixed into the seed of the final loss's batches.
-const FINAL_LOSS_SEED: u64 = 0xf1a1_1055_0b5e_55ed;
+pub(crate) const FINAL_LOSS_SEED: u64 = 0xf1a1_1055_0b5e_55ed;
 
 /// Optimiser and minibatch settings.
 #[derive(Config, Debug, PartialEq)]
@@ -88,6 +88,23 @@ pub struct TrainPlan {
     pub n_train: usize,
     /// Validation transitions.
     pub n_validation: usize,
+}
+
+impl TrainPlan {
+    /// The plan of training on `split` with `config`: B = `batch_size` (at most the training
+    /// transitions), ⌊n / B⌋ steps per epoch, and enough epochs for `min_steps`.
+    pub fn new(split: &Split, config: &TrainConfig) -> Self {
+        let n_train = split.train.len();
+        let b = config.batch_size.max(1).min(n_train).max(1);
+        let steps_per_epoch = n_train / b;
+        let epochs = config.epochs.max(config.min_steps.div_ceil(steps_per_epoch.max(1)));
+        Self { epochs, steps_per_epoch, n_train, n_validation: split.validation.len() }
+    }
+
+    /// The minibatch size B of this plan under `config`.
+    pub fn batch_size(&self, config: &TrainConfig) -> usize {
+        config.batch_size.max(1).min(self.n_train).max(1)
+    }
 }
 
 /// Progress reports (the CLI draws a progress bar from them). Both methods default to no-ops.
@@ -149,10 +166,8 @@ pub fn train(
     let mut model = with_gradients(encoder);
     let device = model.normalization.mean.val().device();
     let split = Split::new(data, train_config);
-    let b = train_config.batch_size.max(1).min(split.train.len());
-    let steps_per_epoch = split.train.len() / b;
-    let epochs = train_config.epochs.max(train_config.min_steps.div_ceil(steps_per_epoch));
-    let plan = TrainPlan { epochs, steps_per_epoch, n_train: split.train.len(), n_validation: split.validation.len() };
+    let plan = TrainPlan::new(&split, train_config);
+    let (b, epochs) = (plan.batch_size(train_config), plan.epochs);
     observer.on_start(&plan);
 
     let mut optim = AdamConfig::new().with_epsilon(train_config.adam_epsilon).init();
@@ -237,10 +252,8 @@ pub(crate) fn check_data(data: &Transitions, n_inputs: usize) -> Result<(), Trai
     Ok(())
 }
 
-/// Folds `step` over the minibatches `order.chunks_exact(b)`, in order. They are gathered
-/// (copied, normalised, masks built) on a second thread, one batch ahead of the step that
-/// uses them, so that the step does not wait for them (model/PERFORMANCE.md, "The gather
-/// thread").
+/// Folds `step` over the minibatches `order.chunks_exact(b)`, in order, gathered by
+/// [`fold_prefetched`].
 fn fold_batches(
     data: &Transitions,
     order: &[usize],
@@ -250,11 +263,24 @@ fn fold_batches(
     model: Encoder,
     step: impl FnMut(Encoder, Batch) -> Encoder,
 ) -> Encoder {
+    let gather = |j: usize| Batch::gather(data, &order[j * b..(j + 1) * b], stats, device);
+    fold_prefetched(order.len() / b, gather, model, step)
+}
+
+/// Folds `step` over the batches `gather(0..n)`, in order. They are gathered (copied,
+/// normalised, masks built) on a second thread, one batch ahead of the step that uses them,
+/// so that the step does not wait for them (model/PERFORMANCE.md, "The gather thread").
+pub(crate) fn fold_prefetched<B: Send, M>(
+    n: usize,
+    gather: impl Fn(usize) -> B + Send,
+    model: M,
+    step: impl FnMut(M, B) -> M,
+) -> M {
     std::thread::scope(|scope| {
         let (sender, batches) = std::sync::mpsc::sync_channel(1);
         scope.spawn(move || {
-            for indices in order.chunks_exact(b) {
-                if sender.send(Batch::gather(data, indices, stats, device)).is_err() {
+            for j in 0..n {
+                if sender.send(gather(j)).is_err() {
                     return;
                 }
             }

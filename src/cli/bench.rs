@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use super::say;
 use mtlrp::config::Config;
-use mtlrp::representation::bench::{bench_train, compare_backends};
+use mtlrp::representation::bench::{bench_population, bench_train, compare_backends};
 use mtlrp::rl::bench::bench_rl;
 use mtlrp::Error;
 use mtlrp_model::Backend;
@@ -29,6 +29,13 @@ enum What {
         /// A built backend, or `all` to compare every built backend.
         #[arg(long, value_name = "NAME|all", default_value = "ndarray")]
         backend: BenchBackends,
+        /// Train R encoders as one population (synthetic data, each its own unless --shared)
+        /// and compare with R = 1.
+        #[arg(long, value_name = "R", value_parser = clap::value_parser!(u64).range(1..=256))]
+        population: Option<u64>,
+        /// With --population: one batch for every member, as restarts share theirs.
+        #[arg(long, requires = "population")]
+        shared: bool,
     },
     /// Seconds to learn a policy from 8 000 random transitions for M = 2, 20 and 768.
     Rl {
@@ -43,8 +50,19 @@ enum What {
 
 pub fn run(args: Args) -> Result<(), Error> {
     let json = match args.what {
-        What::Train { data, epochs, backend } => {
+        What::Train { data, epochs, backend, population, shared } => {
             let epochs = epochs as usize;
+            if let Some(members) = population {
+                let BenchBackends::One(backend) = backend else {
+                    return Err(Error::Argument { arg: "--backend".into(), message: "--population times one backend, not `all`".into() });
+                };
+                if data.is_some() {
+                    return Err(Error::Argument { arg: "--data".into(), message: "--population times synthetic data; leave out --data".into() });
+                }
+                let bench = bench_population(members as usize, shared, epochs, backend)?;
+                say!("{}", serde_json::to_string_pretty(&bench).expect("bench results serialise"));
+                return Ok(());
+            }
             match backend {
                 BenchBackends::One(b) => serde_json::to_string_pretty(&bench_train(data.as_deref(), epochs, b)?),
                 BenchBackends::All => serde_json::to_string_pretty(&compare_backends(data.as_deref(), epochs)?),

@@ -65,6 +65,57 @@ pub fn bench_train(data: Option<&Path>, epochs: usize, backend: Backend) -> Resu
     })
 }
 
+/// `mtlrp bench train --population R [--shared]`: a population against one encoder, in one
+/// run.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct PopulationBench {
+    pub backend: String,
+    /// R, the members trained together.
+    pub members: usize,
+    /// One batch for all members (restarts), or one each (repetitions).
+    pub shared: bool,
+    pub transitions_per_member: usize,
+    pub steps_per_epoch: usize,
+    /// Medians over the epochs after the first (warm-up).
+    pub population_seconds_per_epoch: f64,
+    pub per_member_seconds_per_epoch: f64,
+    /// R = 1 through the same population code.
+    pub single_seconds_per_epoch: f64,
+    /// One encoder through the single-encoder loop (`mtlrp_model::train`, listed pairs).
+    pub lone_seconds_per_epoch: f64,
+    /// per member / single: below 1, a member costs less than training alone.
+    pub per_member_over_single: f64,
+    /// The population over one encoder alone.
+    pub population_over_single: f64,
+    /// Peak resident memory of the process (VmHWM), in MiB: the population runs first, so
+    /// this is its peak.
+    pub peak_memory_mib: Option<f64>,
+}
+
+/// Times a population of `members` MT-LRP encoders on synthetic data, then one encoder.
+pub fn bench_population(members: usize, shared: bool, epochs: usize, backend: Backend) -> Result<PopulationBench> {
+    let device = backend.open()?;
+    let encoder_cfg = Config::default().model.encoder(EncoderKind::Mtlrp, 768);
+    let population = mtlrp_model::bench::bench_population(&encoder_cfg, members, shared, epochs, &device);
+    let peak_memory_mib = peak_memory_mib();
+    let single = mtlrp_model::bench::bench_population(&encoder_cfg, 1, shared, epochs, &device);
+    let lone = mtlrp_model::bench::bench_epoch(&encoder_cfg, epochs, &device);
+    Ok(PopulationBench {
+        backend: backend.name().to_string(),
+        members: population.members,
+        shared,
+        transitions_per_member: 8000 - 80,
+        steps_per_epoch: population.steps_per_epoch,
+        population_seconds_per_epoch: population.median_seconds,
+        per_member_seconds_per_epoch: population.per_member_seconds,
+        single_seconds_per_epoch: single.median_seconds,
+        lone_seconds_per_epoch: lone.median_seconds,
+        per_member_over_single: population.per_member_seconds / single.median_seconds,
+        population_over_single: population.median_seconds / single.median_seconds,
+        peak_memory_mib,
+    })
+}
+
 /// `mtlrp bench train --backend all`: every built backend, back to back.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct BackendComparison {

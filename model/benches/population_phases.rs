@@ -1,0 +1,71 @@
+//! `cargo bench -p mtlrp-model --bench population_phases [--features flex] [-- R] [shared] [flex]`:
+//! microseconds per population training step (R members, default 8, each with its own
+//! synthetic data unless `shared`) spent gathering the batch, in forward + loss, in backward
+//! and in Adam — the step as `train_population` takes it (`population_loss::loss_and_grads`).
+//! "forward+loss" and "backward" are split by one extra loss evaluation without backward.
+
+use burn::module::Module;
+use burn::optim::AdamConfig;
+use mtlrp_model::bench::SyntheticData;
+use mtlrp_model::population::project;
+use mtlrp_model::population_batch::{GroupRows, PopulationBatch};
+use mtlrp_model::population_loss::{loss_and_grads, population_loss_of, MemberWeights};
+use mtlrp_model::*;
+use std::time::Instant;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let r: usize = args.iter().skip(1).find_map(|a| a.parse().ok()).unwrap_or(8);
+    let shared = args.iter().any(|a| a == "shared");
+    let backend = if args.iter().any(|a| a == "flex") { Backend::Flex } else { Backend::Ndarray };
+    let device = backend.device().expect("the backend is built").autodiff();
+    let groups = if shared { 1 } else { r };
+    let data: Vec<SyntheticData> = (0..groups).map(|g| SyntheticData::new(80, 100, 768, g as u64)).collect();
+    let transitions: Vec<Transitions> = data.iter().map(|d| d.transitions()).collect();
+    let stats: Vec<NormStats> =
+        data.iter().zip(&transitions).map(|(d, t)| NormStats::fit(&d.observations, 768, &t.observation_rows())).collect();
+    let cfg = EncoderConfig::Gated(GatedConfig::new());
+    let seeds: Vec<u64> = (0..r as u64).collect();
+    let mut model = Population::init(&cfg, &seeds, &device).unwrap();
+    let weights = MemberWeights::new(&vec![LossConfig::new(); r], 5, &device).unwrap();
+    let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
+    let idx: Vec<usize> = (0..8000).collect();
+    let mut t = [0.0f64; 4];
+    let steps = 200;
+    rayon::scope(|_| {
+        for s in 0..steps {
+            let i = &idx[(s * 100 * 7) % 7900..][..100];
+            let rows: Vec<GroupRows> =
+                transitions.iter().zip(&stats).map(|(data, stats)| GroupRows { data, indices: i, stats }).collect();
+            let t0 = Instant::now();
+            let batch = PopulationBatch::gather(&rows, &device);
+            let t1 = Instant::now();
+            let x = batch.inputs.clone().without_autodiff();
+            let z = project(x, model.first.val().without_autodiff()).autodiff().require_grad();
+            let _ = population_loss_of(model.head(z), &model, &batch, &weights);
+            let t2 = Instant::now();
+            let (_loss, grads) = loss_and_grads(&model, &batch, &weights);
+            let t3 = Instant::now();
+            model = optim.step(0.005, model, grads);
+            let t4 = Instant::now();
+            if s >= 20 {
+                t[0] += (t1 - t0).as_secs_f64();
+                t[1] += (t2 - t1).as_secs_f64();
+                t[2] += (t3 - t2).as_secs_f64();
+                t[3] += (t4 - t3).as_secs_f64();
+            }
+        }
+    });
+    let n = (steps - 20) as f64;
+    let us = |x: f64| x / n * 1e6;
+    println!(
+        "R = {r}{}: per step µs: gather {:.0}  forward+loss {:.0}  backward {:.0}  (loss+grads {:.0})  adam {:.0}  => per member epoch {:.4}s",
+        if shared { " shared" } else { "" },
+        us(t[0]),
+        us(t[1]),
+        us(t[2] - t[1]),
+        us(t[2]),
+        us(t[3]),
+        (t[0] + t[2] + t[3]) / n * 80.0 / r as f64
+    );
+}

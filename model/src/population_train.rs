@@ -1,0 +1,255 @@
+//! Training a population (see [`crate::population`]): the loop of [`crate::train`](mod@crate::train)
+//! for G groups of K members at once.
+//!
+//! Each group is one training as [`crate::train::train`] would run it: its own data, its own
+//! seed for the validation split, the shuffles and the final loss's batches, its input
+//! normalisation fitted on its training split. Its K members differ in their initial weights
+//! (and may differ in their loss weights). Every member's numbers come from ops that compute
+//! each member's slice on its own, so a member trains to the same bits whatever else is in
+//! its population; against [`crate::train::train`] of the same seed it differs by float
+//! rounding only (dense masks instead of listed pairs, sums in another order: the test
+//! `a_member_trains_like_a_lone_encoder` in `model/tests/population.rs` bounds it).
+//!
+//! All groups must have the same plan (training and validation transitions, hence steps and
+//! epochs), all members the same shape and ε of ‖Δs‖; a member whose loss stops being finite
+//! fails on its own ([`TrainError::NonFinite`]) while the others train on.
+
+use std::time::Instant;
+
+use burn::module::Module;
+use burn::optim::AdamConfig;
+use burn::tensor::{Device, Tensor};
+use rand::rngs::StdRng;
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+
+use crate::batch::Transitions;
+use crate::encoder::EncoderConfig;
+use crate::loss::{to_f64, LossConfig, LossValues, N_TERMS};
+use crate::normalization::NormStats;
+use crate::population::Population;
+use crate::population_batch::{GroupRows, PopulationBatch};
+use crate::population_loss::{evaluate, loss_and_grads, MemberWeights};
+use crate::train::{
+    check_data, fold_prefetched, EpochRecord, Split, TrainConfig, TrainError, TrainObserver, TrainPlan, Trained,
+    FINAL_LOSS_SEED, SHUFFLE_SEED,
+};
+
+/// One member of a group: its initial weights and its loss.
+#[derive(Debug, Clone)]
+pub struct Member {
+    /// Seeds the Glorot initial weights, as [`EncoderConfig::init`].
+    pub init_seed: u64,
+    /// The loss it trains with (members may differ in the weights, not in ε).
+    pub loss: LossConfig,
+}
+
+/// Members that train on the same data with the same minibatches.
+#[derive(Debug, Clone)]
+pub struct Group<'a> {
+    /// The group's transitions.
+    pub data: Transitions<'a>,
+    /// Seeds the validation split, the shuffles and the final loss's batches (what
+    /// [`TrainConfig::seed`] seeds in [`crate::train::train`]).
+    pub seed: u64,
+    /// K members, the same K in every group.
+    pub members: Vec<Member>,
+}
+
+/// A group's split and normalisation.
+struct Prepared {
+    split: Split,
+    stats: NormStats,
+}
+
+/// Trains every member of `groups` as one population on `device` (autodiff is added), with
+/// the optimiser and minibatch settings of `train_config` (its seed is unused: each group has
+/// its own). Returns one result per member, member r = g·K + k. `Err` when the population
+/// cannot be formed: an unsupported shape, bad data, unequal groups or members' ε.
+pub fn train_population(
+    config: &EncoderConfig,
+    groups: &[Group],
+    train_config: &TrainConfig,
+    device: &Device,
+    observer: &mut dyn TrainObserver,
+) -> Result<Vec<Result<Trained, TrainError>>, TrainError> {
+    let prepared = prepare(config, groups, train_config)?;
+    let plan = TrainPlan::new(&prepared[0].split, train_config);
+    let b = plan.batch_size(train_config);
+    let inner = device.clone().inner();
+    let device = inner.clone().autodiff();
+    let members: Vec<&Member> = groups.iter().flat_map(|g| &g.members).collect();
+    let k = groups[0].members.len();
+    let stats_of = |r: usize| &prepared[r / k].stats;
+    let seeds: Vec<u64> = members.iter().map(|m| m.init_seed).collect();
+    let mut model = Population::init(config, &seeds, &device).expect("a supported shape");
+    let losses: Vec<LossConfig> = members.iter().map(|m| m.loss.clone()).collect();
+    let weights = MemberWeights::new(&losses, config.n_gates(), &device)
+        .ok_or_else(|| TrainError::InvalidData("the members' loss.norm_epsilon differ".into()))?;
+    let eval_weights = MemberWeights::new(&losses, config.n_gates(), &inner).expect("checked above");
+    observer.on_start(&plan);
+
+    let mut optim = AdamConfig::new().with_epsilon(train_config.adam_epsilon).init();
+    let mut rngs: Vec<StdRng> = groups.iter().map(|g| StdRng::seed_from_u64(g.seed ^ SHUFFLE_SEED)).collect();
+    let mut orders: Vec<Vec<usize>> = prepared.iter().map(|p| p.split.train.clone()).collect();
+    let mut histories: Vec<Vec<EpochRecord>> = vec![Vec::with_capacity(plan.epochs); members.len()];
+    let mut failed: Vec<Option<TrainError>> = (0..members.len()).map(|_| None).collect();
+    for epoch in 1..=plan.epochs {
+        let start = Instant::now();
+        let last_good = model.clone();
+        orders.iter_mut().zip(&mut rngs).for_each(|(order, rng)| order.shuffle(rng));
+        let mut sum = Sum::default();
+        let gather = |j: usize| {
+            let rows = group_rows(groups, &prepared, |g| &orders[g][j * b..(j + 1) * b]);
+            PopulationBatch::gather(&rows, &device)
+        };
+        // On a rayon worker thread burn-ndarray's matmuls run inline (see `crate::train`).
+        model = rayon::scope(|_| {
+            fold_prefetched(plan.steps_per_epoch, gather, model, |model, batch| {
+                let (loss, grads) = loss_and_grads(&model, &batch, &weights);
+                sum.add(loss.terms, loss.totals);
+                optim.step(train_config.learning_rate, model, grads)
+            })
+        });
+        let train_values = sum.means(members.len());
+        let validation = (plan.n_validation > 0).then(|| {
+            let indices: Vec<&[usize]> = prepared.iter().map(|p| p.split.validation.as_slice()).collect();
+            evaluate_all(&model, groups, &prepared, &indices, b, &eval_weights)
+        });
+        let seconds = start.elapsed().as_secs_f64();
+        for (r, values) in train_values.into_iter().enumerate() {
+            if failed[r].is_some() {
+                continue;
+            }
+            if !values.is_finite() {
+                let last_good = Box::new(last_good.member(r, stats_of(r)));
+                failed[r] = Some(TrainError::NonFinite { epoch, values, last_good, history: histories[r].clone() });
+                continue;
+            }
+            let validation = validation.as_ref().map(|v| v[r]);
+            let steps = plan.steps_per_epoch;
+            histories[r].push(EpochRecord { epoch, steps, train: values, validation, seconds });
+        }
+        if let Some(best) = histories.iter().filter_map(|h| h.last().filter(|l| l.epoch == epoch)).min_by(|a, b| a.train.total.total_cmp(&b.train.total)) {
+            observer.on_epoch(best);
+        }
+    }
+    let final_orders: Vec<Vec<usize>> = groups
+        .iter()
+        .zip(&prepared)
+        .map(|(g, p)| {
+            let mut order = p.split.train.clone();
+            order.shuffle(&mut StdRng::seed_from_u64(g.seed ^ FINAL_LOSS_SEED));
+            order
+        })
+        .collect();
+    let indices: Vec<&[usize]> = final_orders.iter().map(Vec::as_slice).collect();
+    let final_losses = evaluate_all(&model, groups, &prepared, &indices, b, &eval_weights);
+    Ok(failed
+        .into_iter()
+        .zip(histories)
+        .enumerate()
+        .map(|(r, (failure, history))| match failure {
+            Some(e) => Err(e),
+            None => Ok(Trained { encoder: model.member(r, stats_of(r)), history, final_loss: final_losses[r] }),
+        })
+        .collect())
+}
+
+/// Checks that `groups` form a population of `config` and prepares each group's split and
+/// normalisation.
+fn prepare(config: &EncoderConfig, groups: &[Group], train_config: &TrainConfig) -> Result<Vec<Prepared>, TrainError> {
+    let invalid = |message: String| Err(TrainError::InvalidData(message));
+    if !Population::supports(config) {
+        return invalid("a population stacks LRP and MT-LRP with the identity φ_pre only".into());
+    }
+    let k = groups.first().map_or(0, |g| g.members.len());
+    if k == 0 || groups.iter().any(|g| g.members.len() != k) {
+        return invalid("a population needs groups with the same, non-zero number of members".into());
+    }
+    let mut prepared = Vec::with_capacity(groups.len());
+    for group in groups {
+        check_data(&group.data, config.n_inputs())?;
+        let split = Split::new(&group.data, &train_config.clone().with_seed(group.seed));
+        let stats = group.data.fit_normalization(&split.train);
+        prepared.push(Prepared { split, stats });
+    }
+    let sizes = |p: &Prepared| (p.split.train.len(), p.split.validation.len());
+    if let Some((g, p)) = prepared.iter().enumerate().find(|(_, p)| sizes(p) != sizes(&prepared[0])) {
+        let ((t0, v0), (t, v)) = (sizes(&prepared[0]), sizes(p));
+        return invalid(format!(
+            "the groups of a population differ in size: group 0 has {t0} training and {v0} validation \
+             transitions, group {g} has {t} and {v}"
+        ));
+    }
+    Ok(prepared)
+}
+
+/// Every group's rows `pick(g)` with its data and statistics.
+fn group_rows<'a>(
+    groups: &'a [Group<'a>],
+    prepared: &'a [Prepared],
+    pick: impl Fn(usize) -> &'a [usize],
+) -> Vec<GroupRows<'a>> {
+    groups
+        .iter()
+        .zip(prepared)
+        .enumerate()
+        .map(|(g, (group, p))| GroupRows { data: &group.data, indices: pick(g), stats: &p.stats })
+        .collect()
+}
+
+/// Every member's mean loss terms over its group's transitions `indices[g]` (of equal
+/// length), in chunks of `b`, without autodiff.
+fn evaluate_all(
+    model: &Population,
+    groups: &[Group],
+    prepared: &[Prepared],
+    indices: &[&[usize]],
+    b: usize,
+    weights: &MemberWeights,
+) -> Vec<LossValues> {
+    let model = model.valid();
+    let device = model.first.val().device();
+    let mut sum = Sum::default();
+    for start in (0..indices[0].len()).step_by(b.max(1)) {
+        let end = (start + b).min(indices[0].len());
+        let rows = group_rows(groups, prepared, |g| &indices[g][start..end]);
+        let loss = evaluate(&model, &PopulationBatch::gather(&rows, &device), weights);
+        sum.add(loss.terms, loss.totals);
+    }
+    sum.means(model.len())
+}
+
+/// Running sums of every member's terms `[R, 7]` and totals `[R]`, kept on the device.
+#[derive(Default)]
+struct Sum {
+    terms: Option<(Tensor<2>, Tensor<1>)>,
+    count: usize,
+}
+
+impl Sum {
+    fn add(&mut self, terms: Tensor<2>, totals: Tensor<1>) {
+        let (t, s) = (terms.without_autodiff(), totals.without_autodiff());
+        self.terms = Some(match self.terms.take() {
+            None => (t, s),
+            Some((st, ss)) => (st + t, ss + s),
+        });
+        self.count += 1;
+    }
+
+    /// Each member's mean (all zero without a batch).
+    fn means(self, r: usize) -> Vec<LossValues> {
+        let Some((terms, totals)) = self.terms else {
+            return vec![LossValues::default(); r];
+        };
+        let n = self.count as f64;
+        let (terms, totals) = (to_f64(terms), to_f64(totals));
+        (0..r)
+            .map(|m| {
+                let row: Vec<f64> = terms[m * N_TERMS..(m + 1) * N_TERMS].iter().map(|x| x / n).collect();
+                LossValues::from_parts(&row, totals[m] / n)
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,225 @@
+//! Populations: R encoders trained in one graph give each member what it would get alone.
+
+use burn::module::Module;
+use burn::tensor::{Device, Tensor};
+use mtlrp_model::bench::SyntheticData;
+use mtlrp_model::population_batch::{GroupRows, PopulationBatch};
+use mtlrp_model::population_loss::{loss_and_grads, loss_and_grads_autodiff, population_loss_of, MemberWeights};
+use mtlrp_model::{
+    loss_terms, ndarray_autodiff_device, ndarray_device, train, train_population, Batch, Encoder, EncoderConfig,
+    GatedConfig, Group, LossConfig, LrpConfig, Member, NormStats, Population, Silent, TrainConfig,
+    Trained,
+};
+
+fn gated() -> EncoderConfig {
+    EncoderConfig::Gated(GatedConfig::new().with_n_inputs(48).with_n_gates(3))
+}
+
+fn lrp() -> EncoderConfig {
+    EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(48).with_state_dim(3))
+}
+
+fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data().convert::<f32>().try_to_vec::<f32>().unwrap()
+}
+
+fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
+}
+
+/// Every value of an encoder: its fused weights and, for MT-LRP, χ_pre's bias.
+fn weights_of(e: &Encoder) -> Vec<f32> {
+    let mut v = values(e.valid().fused_weights());
+    if let mtlrp_model::Net::Gated(g) = &e.valid().net {
+        v.extend(values(g.gate.bias.as_ref().unwrap().val()));
+    }
+    v
+}
+
+/// Three datasets of equal size, the batch of transitions `idx` of each (normalised with
+/// its own statistics), and a population of `k` members per group.
+struct Setup {
+    data: Vec<SyntheticData>,
+    stats: Vec<NormStats>,
+}
+
+impl Setup {
+    fn new(groups: usize) -> Self {
+        let data: Vec<SyntheticData> = (0..groups).map(|g| SyntheticData::new(4, 30, 48, 10 + g as u64)).collect();
+        let stats = data
+            .iter()
+            .map(|d| {
+                let t = d.transitions();
+                NormStats::fit(&d.observations, 48, &t.observation_rows())
+            })
+            .collect();
+        Self { data, stats }
+    }
+
+    fn batch(&self, idx: &[usize], device: &Device) -> PopulationBatch {
+        let transitions: Vec<_> = self.data.iter().map(|d| d.transitions()).collect();
+        let rows: Vec<GroupRows> = transitions
+            .iter()
+            .zip(&self.stats)
+            .map(|(data, stats)| GroupRows { data, indices: idx, stats })
+            .collect();
+        PopulationBatch::gather(&rows, device)
+    }
+}
+
+#[test]
+fn each_members_loss_is_its_lone_encoders_loss() {
+    let device = ndarray_device();
+    let setup = Setup::new(2);
+    let idx: Vec<usize> = (0..40).map(|i| (i * 7) % 120).collect();
+    for config in [gated(), lrp()] {
+        // 2 groups × 2 members, the second member with other loss weights.
+        let seeds = [3, 4, 5, 6];
+        let population = Population::init(&config, &seeds, &device).unwrap();
+        let losses = [LossConfig::new(), LossConfig::new().with_l1(0.1).with_temporal(2.0)];
+        let losses: Vec<LossConfig> = (0..4).map(|r| losses[r % 2].clone()).collect();
+        let weights = MemberWeights::new(&losses, config.n_gates(), &device).unwrap();
+        let batch = setup.batch(&idx, &device);
+        let loss = population_loss_of(population.forward(batch.inputs.clone()), &population, &batch, &weights);
+        let (terms, totals) = (values(loss.terms), values(loss.totals));
+        for (r, &seed) in seeds.iter().enumerate() {
+            let g = r / 2;
+            let lone = config.init(&setup.stats[g], seed, &device);
+            let t = setup.data[g].transitions();
+            let lone_batch = Batch::gather(&t, &idx, &setup.stats[g], &device);
+            let lone_terms = loss_terms(&lone, &lone_batch, &losses[r]).values();
+            let expected: Vec<f32> = lone_terms.as_array().iter().map(|&v| v as f32).collect();
+            let got: Vec<f32> = terms[r * 7..(r + 1) * 7].iter().copied().chain([totals[r]]).collect();
+            for (i, (e, g)) in expected.iter().zip(&got).enumerate() {
+                assert!((e - g).abs() <= 1e-5 * e.abs().max(1.0), "{config:?} member {r} term {i}: {g} ≠ {e}");
+            }
+        }
+    }
+}
+
+#[test]
+fn the_first_layer_gradient_is_the_autodiff_gradient() {
+    let device = ndarray_autodiff_device();
+    let setup = Setup::new(3);
+    let idx: Vec<usize> = (0..30).map(|i| (i * 11) % 120).collect();
+    for (config, groups) in [(gated(), 3), (gated(), 1), (lrp(), 3)] {
+        let setup = Setup { data: setup.data[..groups].to_vec(), stats: setup.stats[..groups].to_vec() };
+        let population = Population::init(&config, &[1, 2, 3, 4, 5, 6], &device).unwrap();
+        let weights = MemberWeights::new(&vec![LossConfig::new(); 6], config.n_gates(), &device).unwrap();
+        let batch = setup.batch(&idx, &device);
+        let (by_hand, mut hand) = loss_and_grads(&population, &batch, &weights);
+        let (reference, mut auto) = loss_and_grads_autodiff(&population, &batch, &weights);
+        assert!(max_abs_diff(&values(by_hand.totals), &values(reference.totals)) < 1e-5);
+        let first = |g: &mut burn::optim::GradientsParams| values(g.remove::<3>(population.first.id).unwrap());
+        let (h, a) = (first(&mut hand), first(&mut auto));
+        let scale = a.iter().fold(0.0f32, |m, x| m.max(x.abs()));
+        assert!(scale > 0.0);
+        assert!(max_abs_diff(&h, &a) <= 1e-4 * scale, "{config:?}, {groups} groups: first-layer gradients differ");
+        if let Some(bias) = &population.gate_bias {
+            let (h, a) = (values(hand.remove::<2>(bias.id).unwrap()), values(auto.remove::<2>(bias.id).unwrap()));
+            assert!(max_abs_diff(&h, &a) <= 1e-5, "bias gradients differ");
+        }
+    }
+}
+
+fn short_training() -> TrainConfig {
+    TrainConfig::new().with_batch_size(40).with_epochs(3).with_validation_fraction(0.25)
+}
+
+fn members(seeds: &[u64]) -> Vec<Member> {
+    seeds.iter().map(|&init_seed| Member { init_seed, loss: LossConfig::new() }).collect()
+}
+
+/// Trains group g of `setup` (with seed `100 + first_seed + g`) with the members `seeds[g]`.
+fn train_groups(config: &EncoderConfig, setup: &Setup, seeds: &[&[u64]], first_seed: u64) -> Vec<Trained> {
+    let transitions: Vec<_> = setup.data.iter().map(|d| d.transitions()).collect();
+    let groups: Vec<Group> = transitions
+        .iter()
+        .zip(seeds)
+        .enumerate()
+        .map(|(g, (data, s))| Group { data: *data, seed: 100 + first_seed + g as u64, members: members(s) })
+        .collect();
+    let results = train_population(config, &groups, &short_training(), &ndarray_device(), &mut Silent).unwrap();
+    results.into_iter().map(Result::unwrap).collect()
+}
+
+#[test]
+fn a_member_trains_to_the_same_bits_whatever_else_is_in_its_population() {
+    let setup = Setup::new(3);
+    for config in [gated(), lrp()] {
+        let all = train_groups(&config, &setup, &[&[7, 8], &[9, 10], &[11, 12]], 0);
+        // Group 1 alone, with its first member only: the same member as all[2].
+        let second_group = Setup { data: vec![setup.data[1].clone()], stats: vec![setup.stats[1].clone()] };
+        let alone = train_groups(&config, &second_group, &[&[9]], 1);
+        assert_eq!(weights_of(&all[2].encoder), weights_of(&alone[0].encoder), "{config:?}");
+        assert_eq!(all[2].final_loss, alone[0].final_loss);
+        let curve = |t: &Trained| t.history.iter().map(|r| (r.train, r.validation)).collect::<Vec<_>>();
+        assert_eq!(curve(&all[2]), curve(&alone[0]));
+    }
+}
+
+#[test]
+fn a_member_trains_like_a_lone_encoder() {
+    let setup = Setup::new(2);
+    for config in [gated(), lrp()] {
+        let population = train_groups(&config, &setup, &[&[7, 8], &[9, 10]], 0);
+        for (r, trained) in population.iter().enumerate() {
+            let g = r / 2;
+            let t = setup.data[g].transitions();
+            let train_config = short_training().with_seed(100 + g as u64);
+            let split = mtlrp_model::Split::new(&t, &train_config);
+            let stats = t.fit_normalization(&split.train);
+            let lone = config.init(&stats, [7, 8, 9, 10][r], &ndarray_autodiff_device());
+            let lone = train(lone, &t, &LossConfig::new(), &train_config, &mut Silent).unwrap();
+            let (a, b) = (weights_of(&trained.encoder), weights_of(&lone.encoder));
+            let scale = b.iter().fold(0.0f32, |m, x| m.max(x.abs()));
+            // 3 epochs × 2 Adam steps: float rounding only (dense masks against listed pairs).
+            assert!(max_abs_diff(&a, &b) <= 1e-4 * scale, "{config:?} member {r}: {}", max_abs_diff(&a, &b));
+            let (x, y) = (trained.final_loss.total, lone.final_loss.total);
+            assert!((x - y).abs() <= 1e-4 * y.abs(), "final loss {x} ≠ {y}");
+            assert_eq!(trained.history.len(), lone.history.len());
+        }
+    }
+}
+
+#[test]
+fn a_member_is_an_ordinary_encoder() {
+    let device = ndarray_device();
+    let setup = Setup::new(2);
+    let population = Population::init(&gated(), &[1, 2, 3, 4], &device).unwrap();
+    let idx: Vec<usize> = (0..20).collect();
+    let out = population.forward(setup.batch(&idx, &device).inputs);
+    let states = values(out.states);
+    for r in 0..4 {
+        let member = population.member(r, &setup.stats[r / 2]);
+        let obs: Vec<f32> = idx
+            .iter()
+            .flat_map(|&i| {
+                let row = setup.data[r / 2].rows[i];
+                setup.data[r / 2].observations[row * 48..(row + 1) * 48].to_vec()
+            })
+            .collect();
+        let (lone, _) = member.encode(&obs, 64);
+        // Member r's states of o_t are rows 0..20 of its block (2 state dims, 40 rows).
+        let block = &states[r * 40 * 2..r * 40 * 2 + 20 * 2];
+        assert!(max_abs_diff(block, &lone) < 1e-5, "member {r}");
+        assert_eq!(member.config(), gated());
+    }
+    // The L1 of a member is its lone encoder's.
+    let l1 = values(population.phi_l1());
+    let lone = values(population.member(3, &setup.stats[1]).phi_l1());
+    assert!((l1[3] - lone[0]).abs() < 1e-3);
+}
+
+#[test]
+fn groups_of_unequal_size_are_an_error() {
+    let (a, b) = (SyntheticData::new(4, 30, 48, 1), SyntheticData::new(4, 20, 48, 2));
+    let groups =
+        [a.transitions(), b.transitions()].map(|data| Group { data, seed: 0, members: members(&[1]) }).to_vec();
+    let err = train_population(&gated(), &groups, &short_training(), &ndarray_device(), &mut Silent).unwrap_err();
+    assert!(err.to_string().contains("differ in size"), "{err}");
+    let phi_pre = EncoderConfig::gated(48, 3, 2, vec![8]);
+    let err = train_population(&phi_pre, &groups[..1], &short_training(), &ndarray_device(), &mut Silent);
+    assert!(err.is_err());
+}
