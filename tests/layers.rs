@@ -38,7 +38,11 @@ const MODEL: &[(&str, &str)] = &[
     ("loss", "loss"),
     ("first_layer", "training"),
     ("train", "training"),
-    ("restarts", "training"),
+    ("population", "populations"),
+    ("population_batch", "populations"),
+    ("population_loss", "populations"),
+    ("population_train", "populations"),
+    ("restarts", "restarts"),
     ("bench", "bench"),
 ];
 

@@ -22,8 +22,11 @@ fn main() {
     let groups = if shared { 1 } else { r };
     let data: Vec<SyntheticData> = (0..groups).map(|g| SyntheticData::new(80, 100, 768, g as u64)).collect();
     let transitions: Vec<Transitions> = data.iter().map(|d| d.transitions()).collect();
-    let stats: Vec<NormStats> =
-        data.iter().zip(&transitions).map(|(d, t)| NormStats::fit(&d.observations, 768, &t.observation_rows())).collect();
+    let stats: Vec<NormStats> = data
+        .iter()
+        .zip(&transitions)
+        .map(|(d, t)| NormStats::fit(&d.observations, 768, &t.observation_rows()))
+        .collect();
     let cfg = EncoderConfig::Gated(GatedConfig::new());
     let seeds: Vec<u64> = (0..r as u64).collect();
     let mut model = Population::init(&cfg, &seeds, &device).unwrap();

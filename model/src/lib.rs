@@ -16,12 +16,15 @@
 //! - [`first_layer`]: the training step's loss and gradients — the one hand-written gradient,
 //!   of the first layer, beside its pure-autodiff reference;
 //! - [`train`](mod@train): Adam over seeded minibatches, for at least a number of epochs and of
-//!   steps; [`restarts`]: K initialisations on the same batches, the lowest final loss kept; [`metrics`]: how well χ detects the (hidden)
-//!   tasks; [`bench`](mod@bench): seconds per training epoch on synthetic data;
+//!   steps, one encoder at a time (any shape, also one loaded to train further);
 //! - populations: [`population`] (R encoders' parameters stacked, in G batch groups of K
-//!   members), [`population_batch`], [`population_loss`] (Eq. 3 for every member at once) and
-//!   [`population_train`] (the training loop for all of them) — what restarts, repetitions and
-//!   sweep points train with.
+//!   members), [`population_batch`], [`population_loss`] (Eq. 3 for every member at once, its
+//!   first-layer gradient behind the same seam as [`first_layer`]) and [`population_train`]
+//!   (the training loop for all of them);
+//! - [`restarts`]: K initialisations on the same batches, the lowest final loss kept — for one
+//!   training or many (repetitions), trained as populations;
+//! - [`metrics`]: how well χ detects the (hidden) tasks; [`bench`](mod@bench): seconds per
+//!   training epoch on synthetic data, for one encoder and for populations.
 //!
 //! The crate works on whatever Burn [`Device`](burn::tensor::Device) it is given (see
 //! [`device`]) and does no I/O besides encoder records. Why the training step is written as
@@ -61,5 +64,7 @@ pub use normalization::{NormStats, Normalization};
 pub use output::EncoderOutput;
 pub use population::Population;
 pub use population_train::{train_population, Group, Member};
-pub use restarts::{restart_seed, train_new, train_restart, train_restarts, Restarts};
+pub use restarts::{
+    restart_seed, train_new, train_restart, train_restarts, train_restarts_together, Restarts, Training,
+};
 pub use train::{train, EpochRecord, Silent, Split, TrainConfig, TrainError, TrainObserver, TrainPlan, Trained};

@@ -82,9 +82,8 @@ impl PopulationBatch {
                 all.extend(set);
             }
         }
-        let [same_action, other_reward, same_episode, other_episode] = masks.map(|values| StackedMask {
-            weights: Tensor::from_data(TensorData::new(values, [g, 1, b, b]), device),
-        });
+        let [same_action, other_reward, same_episode, other_episode] = masks
+            .map(|values| StackedMask { weights: Tensor::from_data(TensorData::new(values, [g, 1, b, b]), device) });
         Self {
             inputs: Tensor::from_data(TensorData::new(inputs, [g, 2 * b, n]), device),
             masks: StackedMasks { same_action, other_reward, same_episode, other_episode },

@@ -70,11 +70,8 @@ pub fn population_loss_of(
         task_coherence(out.gates.narrow(2, 0, b), out.log_gates.narrow(2, 0, b), &batch.masks);
     let [g, k, _, _] = temporal.dims();
     let l1 = model.phi_l1().reshape([g, k, 1, 1]);
-    let terms = Tensor::cat(
-        vec![temporal, proportionality, causality, repeatability, consistency, separation, l1],
-        3,
-    )
-    .reshape([r, N_TERMS]);
+    let terms = Tensor::cat(vec![temporal, proportionality, causality, repeatability, consistency, separation, l1], 3)
+        .reshape([r, N_TERMS]);
     let totals = (terms.clone() * weights.weights.clone()).sum_dim(1).reshape([r]);
     PopulationLoss { terms, total: totals.clone().sum(), totals }
 }

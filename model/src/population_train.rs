@@ -130,7 +130,11 @@ pub fn train_population(
             let steps = plan.steps_per_epoch;
             histories[r].push(EpochRecord { epoch, steps, train: values, validation, seconds });
         }
-        if let Some(best) = histories.iter().filter_map(|h| h.last().filter(|l| l.epoch == epoch)).min_by(|a, b| a.train.total.total_cmp(&b.train.total)) {
+        if let Some(best) = histories
+            .iter()
+            .filter_map(|h| h.last().filter(|l| l.epoch == epoch))
+            .min_by(|a, b| a.train.total.total_cmp(&b.train.total))
+        {
             observer.on_epoch(best);
         }
     }

@@ -9,6 +9,8 @@ use burn::tensor::Device;
 use crate::batch::Transitions;
 use crate::encoder::EncoderConfig;
 use crate::loss::LossConfig;
+use crate::population::Population;
+use crate::population_train::{train_population, Group, Member};
 use crate::train::{check_data, train, Split, TrainConfig, TrainError, TrainObserver, Trained};
 
 /// The kept training and what every restart reached.
@@ -72,6 +74,8 @@ pub fn train_restart(
 
 /// Trains `restarts` (≥ 1) restarts of `config` (see [`train_restart`]) and keeps the one with
 /// the lowest final loss. Fails only if every restart failed (with the first one's error).
+/// The restarts train as one population sharing its batches where the shape allows it
+/// ([`Population::supports`]), else one after the other.
 pub fn train_restarts(
     config: &EncoderConfig,
     data: &Transitions,
@@ -81,20 +85,108 @@ pub fn train_restarts(
     device: &Device,
     observer: &mut dyn TrainObserver,
 ) -> Result<Restarts, TrainError> {
+    let training = Training { data: *data, seed: train_config.seed, loss: loss.clone() };
+    let mut all = train_restarts_together(config, &[training], train_config, restarts, device, observer)?;
+    all.pop().expect("one result per training")
+}
+
+/// One training whose restarts [`train_restarts_together`] runs: its data, the seed of its
+/// split, shuffles and initial weights (what [`TrainConfig::seed`] is for one training), and
+/// its loss.
+#[derive(Debug, Clone)]
+pub struct Training<'a> {
+    /// The transitions.
+    pub data: Transitions<'a>,
+    /// Seeds the split, the shuffles, the final loss's batches and (through [`restart_seed`])
+    /// the restarts' initial weights.
+    pub seed: u64,
+    /// The loss.
+    pub loss: LossConfig,
+}
+
+/// The restarts of several trainings of one shape (the repetitions of a stage, the points of
+/// a sweep), each kept as [`train_restarts`] keeps them, one result per training in order.
+/// They train as populations (see [`crate::population`]): every training a group of
+/// `restarts` members, one population per training size (trainings of equal split sizes
+/// share minibatch counts). Member results do not depend on what else is in a population,
+/// so the result of a training is the same whichever trainings it came with.
+/// `train_config.seed` is unused. `Err` only for bad data, which is bad for every training.
+pub fn train_restarts_together(
+    config: &EncoderConfig,
+    trainings: &[Training],
+    train_config: &TrainConfig,
+    restarts: usize,
+    device: &Device,
+    observer: &mut dyn TrainObserver,
+) -> Result<Vec<Result<Restarts, TrainError>>, TrainError> {
+    let restarts = restarts.max(1);
+    if !Population::supports(config) {
+        let mut all = Vec::with_capacity(trainings.len());
+        for t in trainings {
+            let one = train_config.clone().with_seed(t.seed);
+            let results = (0..restarts).map(|r| train_restart(config, &t.data, &t.loss, &one, r, device, observer));
+            all.push(bad_data_for_all(keep_best(results.collect()))?);
+        }
+        return Ok(all);
+    }
+    let mut results: Vec<Option<Result<Restarts, TrainError>>> = (0..trainings.len()).map(|_| None).collect();
+    for indices in by_split_size(trainings, train_config) {
+        let groups: Vec<Group> = indices
+            .iter()
+            .map(|&i| {
+                let t = &trainings[i];
+                let members = (0..restarts)
+                    .map(|r| Member { init_seed: restart_seed(t.seed, r), loss: t.loss.clone() })
+                    .collect();
+                Group { data: t.data, seed: t.seed, members }
+            })
+            .collect();
+        let mut members = train_population(config, &groups, train_config, device, observer)?.into_iter();
+        for i in indices {
+            results[i] = Some(bad_data_for_all(keep_best(members.by_ref().take(restarts).collect()))?);
+        }
+    }
+    Ok(results.into_iter().map(|r| r.expect("every training is in a population")).collect())
+}
+
+/// The trainings' indices, grouped by their split's sizes, in order of first appearance.
+fn by_split_size(trainings: &[Training], train_config: &TrainConfig) -> Vec<Vec<usize>> {
+    let mut sizes: Vec<((usize, usize), Vec<usize>)> = Vec::new();
+    for (i, t) in trainings.iter().enumerate() {
+        let split = Split::new(&t.data, &train_config.clone().with_seed(t.seed));
+        let size = (split.train.len(), split.validation.len());
+        match sizes.iter_mut().find(|(s, _)| *s == size) {
+            Some((_, indices)) => indices.push(i),
+            None => sizes.push((size, vec![i])),
+        }
+    }
+    sizes.into_iter().map(|(_, indices)| indices).collect()
+}
+
+/// Bad data as the error of the whole call (it is bad for every training); any other
+/// result as the training's own.
+fn bad_data_for_all(result: Result<Restarts, TrainError>) -> Result<Result<Restarts, TrainError>, TrainError> {
+    match result {
+        Err(e @ TrainError::InvalidData(_)) => Err(e),
+        other => Ok(other),
+    }
+}
+
+/// The restart with the lowest final loss among `results` (ties keep the earlier one); the
+/// first error if every restart failed. Bad data is returned as it is: it is bad for all.
+fn keep_best(results: Vec<Result<Trained, TrainError>>) -> Result<Restarts, TrainError> {
     let mut kept: Option<(usize, Trained)> = None;
     let (mut final_losses, mut histories, mut first_error) = (Vec::new(), Vec::new(), None);
-    for r in 0..restarts.max(1) {
-        match train_restart(config, data, loss, train_config, r, device, observer) {
+    for (r, result) in results.into_iter().enumerate() {
+        match result {
             Ok(trained) => {
                 let total = trained.final_loss.total;
                 final_losses.push(total);
                 histories.push(trained.history.clone());
-                // Ties keep the earlier restart.
                 if kept.as_ref().is_none_or(|(_, k)| total < k.final_loss.total) {
                     kept = Some((r, trained));
                 }
             }
-            // Bad data is bad for every restart.
             Err(e @ TrainError::InvalidData(_)) => return Err(e),
             Err(e) => {
                 final_losses.push(f64::NAN);

@@ -7,8 +7,7 @@ use mtlrp_model::population_batch::{GroupRows, PopulationBatch};
 use mtlrp_model::population_loss::{loss_and_grads, loss_and_grads_autodiff, population_loss_of, MemberWeights};
 use mtlrp_model::{
     loss_terms, ndarray_autodiff_device, ndarray_device, train, train_population, Batch, Encoder, EncoderConfig,
-    GatedConfig, Group, LossConfig, LrpConfig, Member, NormStats, Population, Silent, TrainConfig,
-    Trained,
+    GatedConfig, Group, LossConfig, LrpConfig, Member, NormStats, Population, Silent, TrainConfig, Trained,
 };
 
 fn gated() -> EncoderConfig {
@@ -59,11 +58,8 @@ impl Setup {
 
     fn batch(&self, idx: &[usize], device: &Device) -> PopulationBatch {
         let transitions: Vec<_> = self.data.iter().map(|d| d.transitions()).collect();
-        let rows: Vec<GroupRows> = transitions
-            .iter()
-            .zip(&self.stats)
-            .map(|(data, stats)| GroupRows { data, indices: idx, stats })
-            .collect();
+        let rows: Vec<GroupRows> =
+            transitions.iter().zip(&self.stats).map(|(data, stats)| GroupRows { data, indices: idx, stats }).collect();
         PopulationBatch::gather(&rows, device)
     }
 }

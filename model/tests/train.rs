@@ -4,9 +4,9 @@ use std::sync::Mutex;
 
 use mtlrp_model::bench::SyntheticData;
 use mtlrp_model::{
-    ndarray_autodiff_device, ndarray_device, train, train_new, train_restart, train_restarts, EncoderConfig,
-    EpochRecord, GatedConfig, LossConfig, LrpConfig, NormStats, Split, TrainConfig, TrainError, TrainObserver,
-    TrainPlan, Transitions,
+    ndarray_autodiff_device, ndarray_device, restart_seed, train, train_new, train_population, train_restart,
+    train_restarts, EncoderConfig, EpochRecord, GatedConfig, Group, LossConfig, LrpConfig, Member, NormStats, Silent,
+    Split, TrainConfig, TrainError, TrainObserver, TrainPlan, Transitions,
 };
 
 /// Burn's ndarray generator is global: tests that seed it and draw take turns.
@@ -152,20 +152,12 @@ fn an_encoder_loaded_for_inference_can_train_further() {
 }
 
 /// The encoder's weights as bits, for exact comparisons.
-fn weight_bits(encoder: &mtlrp_model::Encoder) -> Vec<u32> {
-    encoder
-        .fused_weights()
-        .into_data()
-        .convert::<f32>()
-        .try_to_vec::<f32>()
-        .unwrap()
-        .iter()
-        .map(|v| v.to_bits())
-        .collect()
+fn weights(encoder: &mtlrp_model::Encoder) -> Vec<f32> {
+    encoder.fused_weights().into_data().convert::<f32>().try_to_vec::<f32>().unwrap()
 }
 
 #[test]
-fn one_restart_is_a_plain_training() {
+fn one_restart_trains_like_a_plain_training() {
     let _rng = RNG.lock().unwrap();
     let data = SyntheticData::new(6, 50, 48, 1);
     let (loss, train) = (LossConfig::new(), train_config());
@@ -175,10 +167,16 @@ fn one_restart_is_a_plain_training() {
         train_restarts(&config(), &data.transitions(), &loss, &train, 1, &ndarray_device(), &mut Log::default())
             .unwrap();
     assert_eq!(restarts.chosen, 0);
-    assert_eq!(restarts.final_losses, vec![plain.final_loss.total]);
-    assert_eq!(weight_bits(&restarts.best.encoder), weight_bits(&plain.encoder));
+    // Restarts train as a population (dense masks, other sums): float rounding apart, the
+    // plain training's numbers.
+    let (a, b) = (restarts.final_losses[0], plain.final_loss.total);
+    assert!((a - b).abs() <= 1e-5 * b.abs(), "final loss {a} ≠ {b}");
+    let close = |x: f32, y: f32| (x - y).abs() <= 1e-4 * y.abs().max(0.1);
+    let (x, y) = (weights(&restarts.best.encoder), weights(&plain.encoder));
+    assert!(x.iter().zip(&y).all(|(&x, &y)| close(x, y)), "weights differ beyond rounding");
     let totals = |h: &[EpochRecord]| h.iter().map(|r| r.train.total).collect::<Vec<_>>();
-    assert_eq!(totals(&restarts.best.history), totals(&plain.history));
+    let (p, q) = (totals(&restarts.best.history), totals(&plain.history));
+    assert!(p.iter().zip(&q).all(|(a, b)| (a - b).abs() <= 1e-5 * b.abs()), "{p:?} ≠ {q:?}");
 }
 
 #[test]
@@ -193,11 +191,20 @@ fn restarts_differ_in_their_start_and_the_lowest_final_loss_is_kept() {
     assert_eq!(r.chosen, best);
     assert_eq!(r.best.final_loss.total, r.final_losses[best]);
     assert!(r.final_losses[0] != r.final_losses[1] && r.final_losses[1] != r.final_losses[2], "{:?}", r.final_losses);
-    // Restart 1 trained on its own ends where it ended among the three.
-    let one = train_restart(&config(), &data.transitions(), &loss, &train, 1, &ndarray_device(), &mut Log::default())
+    // Restart 1 trained on its own (a population of one) ends where it ended among the three,
+    // to the bit; the plain loop gets there up to rounding.
+    let alone = Group {
+        data: data.transitions(),
+        seed: train.seed,
+        members: vec![Member { init_seed: restart_seed(train.seed, 1), loss: loss.clone() }],
+    };
+    let one = train_population(&config(), &[alone], &train, &ndarray_device(), &mut Silent).unwrap();
+    assert_eq!(one[0].as_ref().unwrap().final_loss.total, r.final_losses[1]);
+    let plain = train_restart(&config(), &data.transitions(), &loss, &train, 1, &ndarray_device(), &mut Log::default())
         .unwrap();
-    assert_eq!(one.final_loss.total, r.final_losses[1]);
-    assert_eq!(log.epochs.len(), 3 * 2, "the observer sees every restart's epochs");
+    assert!((plain.final_loss.total - r.final_losses[1]).abs() <= 1e-5 * r.final_losses[1]);
+    // The observer sees the population's epochs once, with its plan.
+    assert_eq!(log.epochs, vec![1, 2]);
 }
 
 #[test]

@@ -54,10 +54,16 @@ pub fn run(args: Args) -> Result<(), Error> {
             let epochs = epochs as usize;
             if let Some(members) = population {
                 let BenchBackends::One(backend) = backend else {
-                    return Err(Error::Argument { arg: "--backend".into(), message: "--population times one backend, not `all`".into() });
+                    return Err(Error::Argument {
+                        arg: "--backend".into(),
+                        message: "--population times one backend, not `all`".into(),
+                    });
                 };
                 if data.is_some() {
-                    return Err(Error::Argument { arg: "--data".into(), message: "--population times synthetic data; leave out --data".into() });
+                    return Err(Error::Argument {
+                        arg: "--data".into(),
+                        message: "--population times synthetic data; leave out --data".into(),
+                    });
                 }
                 let bench = bench_population(members as usize, shared, epochs, backend)?;
                 say!("{}", serde_json::to_string_pretty(&bench).expect("bench results serialise"));

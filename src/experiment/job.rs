@@ -1,20 +1,25 @@
-//! One method × one repetition of the learning-curve protocol (paper §5.1), resumable.
+//! The learning-curve protocol (paper §5.1) for one method and all its repetitions, resumable.
 //!
-//! Start with no data; each round collects one episode per task, ε-greedy around the current
-//! agent (uniformly random before the first one); every `retrain_every` rounds (and after the
-//! last) the representation is relearnt from all data so far, the policies are relearnt, and
-//! the agent is evaluated greedily — one row of results per such stage.
+//! Each repetition starts with no data; each round collects one episode per task, ε-greedy
+//! around the current agent (uniformly random before the first one); every `retrain_every`
+//! rounds (and after the last) the representation is relearnt from all data so far, the
+//! policies are relearnt, and the agent is evaluated greedily — one row of results per such
+//! stage. The repetitions of a method go from stage to stage together, so that their encoders
+//! of a stage train as one population ([`run_method`]).
 //!
-//! Every finished stage is on disk before the next begins: `data-rN.npz` (the rows collected
-//! since the previous stage), `agent-rN/` (encoder checkpoint and policies) and, written last
-//! and atomically, `state.json` naming round N. A run killed at any point resumes from the last `state.json`; since every
-//! episode, training and evaluation is seeded from (repetition, round), the resumed run's
-//! results equal an uninterrupted run's.
+//! Every finished stage of a repetition is on disk before its next begins: `data-rN.npz` (the
+//! rows collected since the previous stage), `agent-rN/` (encoder checkpoint and policies) and,
+//! written last and atomically, `state.json` naming round N. A run killed at any point resumes
+//! from each repetition's last `state.json`; since every episode, training and evaluation is
+//! seeded from (repetition, round), and a member of a population trains to the same bits
+//! whatever it trains with, the resumed run's results equal an uninterrupted run's.
 
 use burn::tensor::Device;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+use rayon::prelude::*;
 
 use crate::config::{Config, EncoderKind, Method};
 use crate::dataset::{Dataset, DatasetBuilder};
@@ -24,7 +29,7 @@ use crate::representation::checkpoint;
 use crate::representation::inspect::gate_report;
 use crate::representation::learned::LearnedEncoder;
 use crate::representation::position_fit::{min_position_r2, task_fits, TaskFit};
-use crate::representation::training::{meta_for, train_encoder};
+use crate::representation::training::{meta_for, train_encoders};
 use crate::representation::{EncoderInput, StateEncoder};
 use crate::rl::learn::{evaluate_fixed, fitted_representation, fixed_policy, learn_and_evaluate};
 use crate::rl::saved::{load_agent, EncoderSpec, SavedAgent};
@@ -108,48 +113,105 @@ struct Current {
     policies: TaskPolicies,
 }
 
-/// Runs (or resumes) `job`, training encoders on `device`; calls `on_stage` for every stage it
-/// finishes now.
-pub fn run_job(
-    cfg: &Config,
+/// A repetition of a method while it runs: what it has finished and what it acts with.
+struct Repetition {
     job: Job,
+    dir: PathBuf,
+    state: JobState,
+    builder: DatasetBuilder,
+    current: Option<Current>,
+    env: SlotCarEnv,
+}
+
+impl Repetition {
+    /// The repetition as its folder left it (nothing finished in a new folder).
+    fn resume(cfg: &Config, job: Job, out: &Path, device: &Device) -> Result<Self> {
+        let dir = job.dir(out);
+        let state = read_state(&dir.join("state.json"))?;
+        let (builder, current) = if state.finished { Default::default() } else { restore(&dir, &state, device)? };
+        Ok(Self { job, dir, state, builder, current, env: SlotCarEnv::new(&cfg.env) })
+    }
+
+    /// Collects the episodes of every round after the last finished stage up to `round`.
+    fn collect_until(&mut self, cfg: &Config, round: usize) {
+        let (seed, tasks) = (self.job.seed(cfg), self.env.n_tasks());
+        for r in self.state.round + 1..=round {
+            collect_round(cfg, &mut self.env, self.current.as_ref(), &mut self.builder, seed, r, tasks);
+        }
+    }
+
+    /// Learns and evaluates the stage at `round` on `data` (the encoder, if any, trained
+    /// into `agent-rN/encoder` already, in `train_seconds`) and writes it down.
+    fn finish_stage(
+        &mut self,
+        cfg: &Config,
+        round: usize,
+        data: &Dataset,
+        train_seconds: f64,
+        device: &Device,
+    ) -> Result<StageRow> {
+        let (row, next) = stage(cfg, self.job, data, round, &self.dir, train_seconds, device)?;
+        let since_last_stage = self.state.rows.last().map_or(0, |r| r.samples);
+        self.builder.snapshot_from(since_last_stage).write_npz(&self.dir.join(format!("data-r{round}.npz")))?;
+        self.state.rows.push(row.clone());
+        self.state.round = round;
+        self.state.finished = round == cfg.experiment.episodes_per_task;
+        write_json(&self.dir.join("state.json"), &self.state)?;
+        remove_older_than(&self.dir, round);
+        self.current = next;
+        Ok(row)
+    }
+}
+
+/// Runs (or resumes) every repetition of `method`, stage by stage, training encoders on
+/// `device`; calls `on_stage` for every stage a repetition finishes now.
+///
+/// The repetitions collect their episodes and learn their policies in parallel, and the
+/// encoders of one stage — every repetition's, with their restarts — train as one
+/// population (`mtlrp_model::train_restarts_together`). A member's result does not depend on
+/// what it trains with, so a resumed run, whose repetitions may stand at different stages,
+/// gives the same bits as an uninterrupted one.
+pub fn run_method(
+    cfg: &Config,
+    method: Method,
     out: &Path,
     device: &Device,
-    mut on_stage: impl FnMut(&StageRow),
+    on_stage: &(dyn Fn(&StageRow) + Sync),
 ) -> Result<Vec<StageRow>> {
-    let dir = job.dir(out);
-    let state_path = dir.join("state.json");
-    let mut state = read_state(&state_path)?;
-    if state.finished {
-        return Ok(state.rows);
-    }
-    let (mut builder, mut current) = restore(&dir, &state, device)?;
-    let mut env = SlotCarEnv::new(&cfg.env);
-    let tasks = env.n_tasks();
-    let seed = job.seed(cfg);
-    let stages = stage_rounds(cfg);
-    for round in state.round + 1..=cfg.experiment.episodes_per_task {
-        collect_round(cfg, &mut env, current.as_ref(), &mut builder, seed, round, tasks);
-        if !stages.contains(&round) {
+    let mut reps = (0..cfg.experiment.repetitions)
+        .map(|repetition| Repetition::resume(cfg, Job { method, repetition }, out, device))
+        .collect::<Result<Vec<_>>>()?;
+    for round in stage_rounds(cfg) {
+        let mut due: Vec<&mut Repetition> =
+            reps.iter_mut().filter(|r| !r.state.finished && r.state.round < round).collect();
+        if due.is_empty() {
             continue;
         }
-        let data = builder.snapshot();
-        let (row, next) = stage(cfg, job, &data, round, &dir, device)?;
-        let since_last_stage = state.rows.last().map_or(0, |r| r.samples);
-        builder.snapshot_from(since_last_stage).write_npz(&dir.join(format!("data-r{round}.npz")))?;
-        state.rows.push(row.clone());
-        state.round = round;
-        state.finished = round == cfg.experiment.episodes_per_task;
-        write_json(&state_path, &state)?;
-        remove_older_than(&dir, round);
-        on_stage(&row);
-        current = next;
+        due.par_iter_mut().for_each(|rep| rep.collect_until(cfg, round));
+        let data: Vec<Dataset> = due.iter().map(|rep| rep.builder.snapshot()).collect();
+        let train_seconds = if method.trains_encoder() {
+            let jobs: Vec<(Job, &Path)> = due.iter().map(|rep| (rep.job, rep.dir.as_path())).collect();
+            train_stage_encoders(cfg, &jobs, &data, round, device)?
+        } else {
+            vec![0.0; due.len()]
+        };
+        due.par_iter_mut()
+            .zip(&data)
+            .zip(train_seconds)
+            .map(|((rep, data), seconds)| {
+                let row = rep.finish_stage(cfg, round, data, seconds, device)?;
+                on_stage(&row);
+                Ok(())
+            })
+            .collect::<Result<Vec<()>>>()?;
     }
-    if !state.finished {
-        state.finished = true;
-        write_json(&state_path, &state)?;
+    for rep in &mut reps {
+        if !rep.state.finished {
+            rep.state.finished = true;
+            write_json(&rep.dir.join("state.json"), &rep.state)?;
+        }
     }
-    Ok(state.rows)
+    Ok(reps.into_iter().flat_map(|rep| rep.state.rows).collect())
 }
 
 /// All data a job has collected up to its last finished stage.
@@ -215,25 +277,33 @@ fn collect_round(
     }
 }
 
-/// Relearns the representation and the policies on `data` and evaluates them.
+/// The seed of a repetition's stage at `round`: its encoder's training, its policies and
+/// its evaluation derive from it.
+fn stage_seed(cfg: &Config, job: Job, round: usize) -> u64 {
+    derive_seed(job.seed(cfg), round as u64, 2)
+}
+
+/// Learns the policies on `data` — with the encoder trained into `agent-rN/encoder` (MT-LRP,
+/// LRP) or the representation fitted here — and evaluates them.
 fn stage(
     cfg: &Config,
     job: Job,
     data: &Dataset,
     round: usize,
     dir: &Path,
+    train_seconds: f64,
     device: &Device,
 ) -> Result<(StageRow, Option<Current>)> {
-    let seed = derive_seed(job.seed(cfg), round as u64, 2);
+    let seed = stage_seed(cfg, job, round);
     let agent_dir = dir.join(format!("agent-r{round}"));
     let started = Instant::now();
     let (spec, diagnostics) = if job.method.trains_encoder() {
-        let (spec, diagnostics) = train_stage(cfg, job.method, data, seed, &agent_dir, device)?;
+        let (spec, diagnostics) = judge_encoder(job.method, data, &agent_dir, device)?;
         (Some(spec), diagnostics)
     } else {
         (fitted_representation(job.method, data), Diagnostics::default())
     };
-    let train_seconds = started.elapsed().as_secs_f64();
+    let train_seconds = train_seconds + started.elapsed().as_secs_f64();
     let started = Instant::now();
     let name = job.method.to_string();
     let eval_seed = derive_seed(seed, 0, 3);
@@ -292,15 +362,8 @@ struct Diagnostics {
     fits: Vec<TaskFit>,
 }
 
-/// Trains MT-LRP or LRP on all data so far into `agent_dir/encoder`, and measures it.
-fn train_stage(
-    cfg: &Config,
-    method: Method,
-    data: &Dataset,
-    seed: u64,
-    agent_dir: &Path,
-    device: &Device,
-) -> Result<(EncoderSpec, Diagnostics)> {
+/// The config `method` trains its encoder with in the protocol, and the encoder's kind.
+fn stage_config(cfg: &Config, method: Method) -> (Config, EncoderKind) {
     let mut cfg = cfg.clone();
     // The protocol relearns from all data so far: no episodes are held out.
     cfg.train.validation_fraction = 0.0;
@@ -316,14 +379,46 @@ fn train_stage(
         _ => unreachable!("only MT-LRP and LRP train an encoder"),
     };
     cfg.model.method = kind;
-    let trained = train_encoder(&cfg, kind, data, seed, device, &mut mtlrp_model::Silent)?;
-    let ckpt = agent_dir.join("encoder");
-    checkpoint::save(&ckpt, &trained.best.encoder, &meta_for(&trained, kind, data, seed), &cfg)?;
-    // Judge (and act with) the encoder as reloaded from disk, so a resumed run has the same bits.
-    let learned = LearnedEncoder::load(&ckpt, device)?;
+    (cfg, kind)
+}
+
+/// Trains the MT-LRP or LRP encoders of one stage of the repetitions `jobs` (each with its
+/// folder), repetition i on `data[i]`, all as one population, into `agent-rN/encoder` of each
+/// folder. Returns each repetition's share of the wall time.
+fn train_stage_encoders(
+    cfg: &Config,
+    jobs: &[(Job, &Path)],
+    data: &[Dataset],
+    round: usize,
+    device: &Device,
+) -> Result<Vec<f64>> {
+    let started = Instant::now();
+    let (cfg, kind) = stage_config(cfg, jobs[0].0.method);
+    let seeds: Vec<u64> = jobs.iter().map(|&(job, _)| stage_seed(&cfg, job, round)).collect();
+    let inputs: Vec<(&Dataset, u64)> = data.iter().zip(seeds.iter().copied()).collect();
+    let trained = train_encoders(&cfg, kind, &inputs, device, &mut mtlrp_model::Silent)?;
+    for (((_, dir), (data, seed)), trained) in jobs.iter().zip(&inputs).zip(trained) {
+        let trained = trained?;
+        let ckpt = dir.join(format!("agent-r{round}")).join("encoder");
+        checkpoint::save(&ckpt, &trained.best.encoder, &meta_for(&trained, kind, data, *seed), &cfg)?;
+    }
+    let share = started.elapsed().as_secs_f64() / jobs.len() as f64;
+    Ok(vec![share; jobs.len()])
+}
+
+/// The encoder trained into `agent_dir/encoder`, as the agent names it, and what is measured
+/// of it on the data it learned from. It is judged (and acts) as reloaded from disk, so that a
+/// resumed run has the same bits.
+fn judge_encoder(
+    method: Method,
+    data: &Dataset,
+    agent_dir: &Path,
+    device: &Device,
+) -> Result<(EncoderSpec, Diagnostics)> {
+    let learned = LearnedEncoder::load(&agent_dir.join("encoder"), device)?;
     let (states, chi) = learned.states_and_gates(EncoderInput::of_dataset(data))?;
     let truth = data.ground_truth.as_ref().expect("an experiment's data keep their ground truth");
-    let gates = (kind == EncoderKind::Mtlrp).then(|| {
+    let gates = matches!(method, Method::Mtlrp(_)).then(|| {
         let m = gate_report(&chi, &truth.tasks.to_vec()).metrics;
         (m.purity, m.mean_entropy_nats, m.gates_used)
     });

@@ -1,5 +1,7 @@
 //! `mtlrp experiment`: the learning-curve protocol of the paper's §5.1 for every method of a
-//! config, repeated with independent seeds, run in parallel on all cores, resumable.
+//! config, repeated with independent seeds, run in parallel on all cores, resumable. The
+//! methods run side by side; the repetitions of a method run in step, so that the encoders of
+//! a stage train as one population (see [`job::run_method`]).
 
 pub mod job;
 pub mod report;
@@ -16,7 +18,7 @@ use std::time::Instant;
 use crate::config::{Config, Figure};
 use crate::error::{Error, Result};
 use crate::io::{write_json, write_text};
-use job::{run_job, stage_rounds, Job, StageRow};
+use job::{run_method, stage_rounds, StageRow};
 use results::{final_bars, learning_curves, results_csv, summarise, timings_csv, Summary};
 
 /// What an experiment produced.
@@ -34,30 +36,29 @@ pub fn run_experiment(cfg: &Config, out: &Path, backend: Backend) -> Result<Outc
     let device = backend.open()?;
     claim_output_folder(cfg, backend, out)?;
     let e = &cfg.experiment;
-    let jobs: Vec<Job> = e
-        .methods
-        .iter()
-        .flat_map(|&method| (0..e.repetitions).map(move |repetition| Job { method, repetition }))
-        .collect();
     let stages = stage_rounds(cfg).len();
-    let bar = crate::progress::bar((jobs.len() * stages) as u64, &e.title, "stages");
+    let bar = crate::progress::bar((e.methods.len() * e.repetitions * stages) as u64, &e.title, "stages");
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(e.threads)
         .build()
         .map_err(|err| Error::Training(format!("cannot start worker threads: {err}")))?;
-    let per_job: Vec<Result<Vec<StageRow>>> = pool.install(|| {
-        jobs.par_iter()
-            .map(|&job| {
-                let rows = run_job(cfg, job, out, &device, |_| bar.inc(1))?;
-                let last = rows.last().map_or(f64::NAN, |r| r.reward);
-                bar.println(format!("{} rep {}: final mean reward {last:.2}", job.method, job.repetition));
+    let on_stage = |_: &StageRow| bar.inc(1);
+    let per_method: Vec<Result<Vec<StageRow>>> = pool.install(|| {
+        e.methods
+            .par_iter()
+            .map(|&method| {
+                let rows = run_method(cfg, method, out, &device, &on_stage)?;
+                for rep in 0..e.repetitions {
+                    let last = rows.iter().rfind(|r| r.repetition == rep).map_or(f64::NAN, |r| r.reward);
+                    bar.println(format!("{method} rep {rep}: final mean reward {last:.2}"));
+                }
                 Ok(rows)
             })
             .collect()
     });
     bar.finish_and_clear();
     let mut rows = Vec::new();
-    for r in per_job {
+    for r in per_method {
         rows.extend(r?);
     }
     let order: Vec<String> = e.methods.iter().map(|m| m.to_string()).collect();

@@ -47,7 +47,8 @@ pub struct Encoded {
     pub gates: Vec<usize>,
 }
 
-pub trait StateEncoder {
+/// `Send`, so that the repetitions of an experiment can act on worker threads.
+pub trait StateEncoder: Send {
     fn name(&self) -> String;
     fn state_dim(&self) -> usize;
     /// Gate units (1 for encoders without a task detector).

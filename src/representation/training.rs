@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use burn::tensor::Device;
-use mtlrp_model::{train_restarts, Restarts, TrainError, TrainObserver, Transitions};
+use mtlrp_model::{train_restarts_together, Restarts, TrainError, TrainObserver, Training, Transitions};
 
 use super::checkpoint::{self, DatasetMeta, Meta, NormalizationMeta, FORMAT_VERSION};
 use super::train_log::{log_csv, loss_curve};
@@ -35,16 +35,42 @@ pub fn train_encoder(
     device: &Device,
     observer: &mut dyn TrainObserver,
 ) -> Result<Restarts> {
-    let arrays = data.transition_arrays();
-    let encoder_cfg = cfg.model.encoder(kind, data.observation_len());
-    let (loss, train) = (cfg.loss.to_model(), cfg.train.to_model(seed));
+    let mut trained = train_encoders(cfg, kind, &[(data, seed)], device, observer)?;
+    trained.pop().expect("one result per dataset")
+}
+
+/// Trains the `kind` encoder of `cfg` on each `(data, seed)` as [`train_encoder`] would, all
+/// of them (with their restarts) as populations of one graph where the shapes allow it (see
+/// `mtlrp_model::train_restarts_together`): one result per dataset, in order. The outer error
+/// is for data that no training can use.
+pub fn train_encoders(
+    cfg: &Config,
+    kind: EncoderKind,
+    inputs: &[(&Dataset, u64)],
+    device: &Device,
+    observer: &mut dyn TrainObserver,
+) -> Result<Vec<Result<Restarts>>> {
+    let Some(&(first, _)) = inputs.first() else { return Ok(Vec::new()) };
+    let encoder_cfg = cfg.model.encoder(kind, first.observation_len());
+    let loss = cfg.loss.to_model();
+    let arrays: Vec<TransitionArrays> = inputs.iter().map(|(data, _)| data.transition_arrays()).collect();
+    let trainings: Vec<Training> = inputs
+        .iter()
+        .zip(&arrays)
+        .map(|(&(data, seed), arrays)| Training { data: transitions(arrays, data), seed, loss: loss.clone() })
+        .collect();
+    let train = cfg.train.to_model(0);
     let restarts = cfg.train.restarts;
-    train_restarts(&encoder_cfg, &transitions(&arrays, data), &loss, &train, restarts, device, observer).map_err(|e| {
-        match e {
-            TrainError::InvalidData(message) => Error::input("the training data", message),
-            other => Error::Training(other.to_string()),
-        }
-    })
+    let results = train_restarts_together(&encoder_cfg, &trainings, &train, restarts, device, observer)
+        .map_err(training_error)?;
+    Ok(results.into_iter().map(|r| r.map_err(training_error)).collect())
+}
+
+fn training_error(e: TrainError) -> Error {
+    match e {
+        TrainError::InvalidData(message) => Error::input("the training data", message),
+        other => Error::Training(other.to_string()),
+    }
 }
 
 /// Metadata of an encoder trained on `data` from `seed`.
