@@ -4,7 +4,6 @@
 //! and in Adam — the step as `train_population` takes it (`population_loss::loss_and_grads`).
 //! "forward+loss" and "backward" are split by one extra loss evaluation without backward.
 
-use burn::module::Module;
 use burn::optim::AdamConfig;
 use mtlrp_model::bench::SyntheticData;
 use mtlrp_model::population::project;
