@@ -78,40 +78,57 @@ pub fn population_loss_of(
 
 /// Eq. 1's four terms per member (`[G, K, 1, 1]` each) for states `s` and next states `s_next`
 /// `[G, K, B, M]`; see [`crate::priors`].
+///
+/// The same means as there, written so that few operations touch the `[B, B]` pair matrices,
+/// the largest tensors of a population's step. Every pair set is symmetric, and so is every
+/// pair quantity, which turns two of the three same-action terms into matrix products with
+/// the mask W (row sums r = W·1):
+///
+/// - proportionality: Σᵢⱼ Wᵢⱼ (nᵢ − nⱼ)² = 2 Σᵢ rᵢ nᵢ² − 2 nᵀ W n, with n = ‖Δs‖;
+/// - repeatability: Σᵢⱼ Aᵢⱼ ‖Δsᵢ − Δsⱼ‖² = 2 Σᵢ ‖Δsᵢ‖² (A·1)ᵢ − 2 Σᵢ Δsᵢ · (A Δs)ᵢ, with
+///   A = W ⊙ exp(−‖sᵢ − sⱼ‖²): one product of A with [1 | Δs].
+///
+/// Rounding differs from the pairwise form by about 1e-7 of ‖Δs‖² (as in
+/// [`crate::pairs::pairwise_sq_dist`]).
 fn robotic_priors(s: Tensor<4>, s_next: Tensor<4>, masks: &StackedMasks, norm_eps: f64) -> [Tensor<4>; 4] {
-    let ds = s_next - s.clone(); // Δs
+    let ds = s_next - s.clone(); // Δs, [G, K, B, M]
     let ds_sq = ds.clone().square().sum_dim(3); // ‖Δs_i‖², [G, K, B, 1]
     let temporal = ds_sq.clone().mean_dim(2);
-    let ds_norm = ds_sq.add_scalar(norm_eps).sqrt(); // ‖Δs_i‖
-    let similarity = pairwise_sq_dist(s).neg().exp(); // exp(−‖s_j − s_i‖²)
-    [
-        temporal,
-        masks.same_action.mean(pairwise_sq_diff(ds_norm)), // (‖Δs_j‖ − ‖Δs_i‖)²
-        masks.other_reward.mean(similarity.clone()),
-        masks.same_action.mean(similarity * pairwise_sq_dist(ds)), // ·‖Δs_j − Δs_i‖²
-    ]
+    let n_sq = ds_sq.clone().add_scalar(norm_eps); // n² = ‖Δs‖² + ε
+    let n = n_sq.clone().sqrt();
+    let same = &masks.same_action;
+    let wn = same.weights.clone().matmul(n.clone()); // W n, [G, K, B, 1]
+    let proportionality = (n_sq * same.row_sums.clone() - n * wn).sum_dim(2).mul_scalar(2.0);
+
+    let similarity = neg_pairwise_sq_dist(s).exp(); // exp(−‖s_j − s_i‖²), [G, K, B, B]
+    let causality = masks.other_reward.mean(similarity.clone());
+    let a = similarity * same.weights.clone(); // A
+    let ones = Tensor::ones_like(&ds_sq);
+    let ay = a.matmul(Tensor::cat(vec![ones, ds.clone()], 3)); // [A·1 | A Δs], [G, K, B, 1 + M]
+    let z = Tensor::cat(vec![ds_sq, ds.neg()], 3); // [‖Δs‖² | −Δs]
+    let repeatability = (z * ay).sum_dim(3).sum_dim(2).mul_scalar(2.0);
+    [temporal, proportionality, causality, repeatability]
 }
 
 /// Eqs. 5 and 6 per member (`[G, K, 1, 1]` each) from χ and log χ `[G, K, B, T]`; see
-/// [`crate::task_coherence`].
+/// [`crate::task_coherence`]. Consistency, Σᵢⱼ Wᵢⱼ Σₖ χᵢₖ log χⱼₖ, is Σᵢₖ χᵢₖ (W log χ)ᵢₖ: a
+/// product with the mask rather than a pass over the `[B, B]` cross-entropies.
 fn task_coherence(gates: Tensor<4>, log_gates: Tensor<4>, masks: &StackedMasks) -> [Tensor<4>; 2] {
+    let w_log = masks.same_episode.weights.clone().matmul(log_gates.clone()); // [G, K, B, T]
+    let consistency = (gates.clone() * w_log).sum_dim(3).sum_dim(2).neg();
     let neg_h = gates.matmul(log_gates.swap_dims(2, 3)); // −H(χ(o_i), χ(o_j)), [G, K, B, B]
-    [masks.same_episode.mean(neg_h.clone()).neg(), masks.other_episode.mean(neg_h.exp())]
+    [consistency, masks.other_episode.mean(neg_h.exp())]
 }
 
-/// ‖x_i − x_j‖² for all pairs of rows of every member's `x` `[G, K, B, D]`: `[G, K, B, B]`,
-/// one batched matmul as in [`crate::pairs::pairwise_sq_dist`].
-fn pairwise_sq_dist(x: Tensor<4>) -> Tensor<4> {
+/// −‖x_i − x_j‖² for all pairs of rows of every member's `x` `[G, K, B, D]`: `[G, K, B, B]`,
+/// one batched matmul [x_i, ‖x_i‖², 1] · [2x_j, −1, −‖x_j‖²] as in
+/// [`crate::pairs::pairwise_sq_dist`], with the sign folded in.
+fn neg_pairwise_sq_dist(x: Tensor<4>) -> Tensor<4> {
     let sq = x.clone().square().sum_dim(3); // [G, K, B, 1]
     let ones = Tensor::ones_like(&sq);
     let left = Tensor::cat(vec![x.clone(), sq.clone(), ones.clone()], 3);
-    let right = Tensor::cat(vec![x.mul_scalar(-2.0), ones, sq], 3);
+    let right = Tensor::cat(vec![x.mul_scalar(2.0), ones.neg(), sq.neg()], 3);
     left.matmul(right.swap_dims(2, 3))
-}
-
-/// (a_j − a_i)² for all pairs of every member's column `a` `[G, K, B, 1]`: `[G, K, B, B]`.
-fn pairwise_sq_diff(a: Tensor<4>) -> Tensor<4> {
-    (a.clone().swap_dims(2, 3) - a).square()
 }
 
 /// Every member's loss on `batch` and the gradient of their sum with respect to every
