@@ -122,3 +122,30 @@ fn a_record_saved_on_one_backend_loads_on_the_other() {
         }
     }
 }
+
+#[test]
+fn a_population_trains_alike_on_both_backends() {
+    let data: Vec<SyntheticData> = (0..2).map(|g| SyntheticData::new(4, 30, 48, 20 + g)).collect();
+    let train = TrainConfig::new().with_batch_size(40).with_epochs(2).with_validation_fraction(0.0);
+    for config in configs() {
+        let runs: Vec<Vec<f32>> = devices()
+            .iter()
+            .map(|device| {
+                let groups: Vec<mtlrp_model::Group> = data
+                    .iter()
+                    .enumerate()
+                    .map(|(g, d)| mtlrp_model::Group {
+                        data: d.transitions(),
+                        seed: g as u64,
+                        members: (0..2)
+                            .map(|k| mtlrp_model::Member { init_seed: k, loss: LossConfig::new() })
+                            .collect(),
+                    })
+                    .collect();
+                let trained = mtlrp_model::train_population(&config, &groups, &train, device, &mut Silent).unwrap();
+                trained.iter().flat_map(|t| fused(&t.as_ref().unwrap().encoder)).collect()
+            })
+            .collect();
+        assert_close(&runs[0], &runs[1], "population weights after 2 epochs");
+    }
+}

@@ -219,3 +219,65 @@ fn groups_of_unequal_size_are_an_error() {
     let err = train_population(&phi_pre, &groups[..1], &short_training(), &ndarray_device(), &mut Silent);
     assert!(err.is_err());
 }
+
+#[test]
+fn a_member_whose_loss_stops_being_finite_fails_alone() {
+    let mut bad = SyntheticData::new(4, 30, 48, 1);
+    bad.observations[48 * 7] = f32::NAN;
+    let good = SyntheticData::new(4, 30, 48, 2);
+    let groups: Vec<Group> = [bad.transitions(), good.transitions()]
+        .into_iter()
+        .enumerate()
+        .map(|(g, data)| Group { data, seed: g as u64, members: members(&[1, 2]) })
+        .collect();
+    let results = train_population(&gated(), &groups, &short_training(), &ndarray_device(), &mut Silent).unwrap();
+    for r in 0..2 {
+        match &results[r] {
+            Err(mtlrp_model::TrainError::NonFinite { epoch, last_good, .. }) => {
+                assert_eq!(*epoch, 1);
+                assert!(weights_of(last_good).iter().all(|x| x.is_finite()));
+            }
+            other => panic!("member {r}: expected NonFinite, got {other:?}"),
+        }
+    }
+    // The other group trains on, to what it reaches without the failing one.
+    let alone = Group { data: good.transitions(), seed: 1, members: members(&[1, 2]) };
+    let expected = train_population(&gated(), &[alone], &short_training(), &ndarray_device(), &mut Silent).unwrap();
+    for r in 0..2 {
+        let (got, want) = (results[2 + r].as_ref().unwrap(), expected[r].as_ref().unwrap());
+        assert_eq!(weights_of(&got.encoder), weights_of(&want.encoder));
+        assert!(got.final_loss.is_finite());
+    }
+}
+
+#[test]
+fn trainings_of_other_sizes_train_apart_and_give_what_each_gives_alone() {
+    let sizes = [30, 20, 30];
+    let data: Vec<SyntheticData> =
+        sizes.iter().enumerate().map(|(i, &steps)| SyntheticData::new(4, steps, 48, i as u64)).collect();
+    let trainings: Vec<mtlrp_model::Training> = data
+        .iter()
+        .enumerate()
+        .map(|(i, d)| mtlrp_model::Training { data: d.transitions(), seed: 50 + i as u64, loss: LossConfig::new() })
+        .collect();
+    let device = ndarray_device();
+    let together =
+        mtlrp_model::train_restarts_together(&gated(), &trainings, &short_training(), 2, &device, &mut Silent).unwrap();
+    assert_eq!(together.len(), 3);
+    for (t, result) in trainings.iter().zip(&together) {
+        let alone = mtlrp_model::train_restarts(
+            &gated(),
+            &t.data,
+            &t.loss,
+            &short_training().with_seed(t.seed),
+            2,
+            &device,
+            &mut Silent,
+        )
+        .unwrap();
+        let result = result.as_ref().unwrap();
+        assert_eq!(result.final_losses, alone.final_losses);
+        assert_eq!(result.chosen, alone.chosen);
+        assert_eq!(weights_of(&result.best.encoder), weights_of(&alone.best.encoder));
+    }
+}
