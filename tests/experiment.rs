@@ -176,3 +176,27 @@ fn a_sweep_split_over_two_shards_merges_into_one_table() {
     assert!(csv.lines().nth(2).unwrap().starts_with("p001_model.gates=3,3,mtlrp,600,1,"), "{csv}");
     assert!(out.join("sweep-model_gates.png").exists());
 }
+
+#[test]
+fn sweep_points_trained_as_one_population_get_what_each_gets_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = config_path("fig7-task-coherence.toml");
+    let sweep = dir.path().join("sweep.toml");
+    // Two loss weights: one encoder shape and training, so both points' encoders (and both
+    // repetitions of each) train in one population at every stage.
+    let text = format!(
+        "base = {base:?}\n[set]\n\"experiment.methods\" = [\"mtlrp\", \"lrp-4\"]\n\"experiment.repetitions\" = 2\n\"experiment.episodes_per_task\" = 4\n\"experiment.retrain_every\" = 2\n\"train.min_steps\" = 60\n[grid]\n\"loss.l1\" = [0.0, 0.01]\n"
+    );
+    std::fs::write(&sweep, text).unwrap();
+    let out = dir.path().join("out");
+    mtlrp().args(["sweep", "--config"]).arg(&sweep).arg("--out").arg(&out).assert().success();
+    for point in ["p000_loss.l1=0.0", "p001_loss.l1=0.01"] {
+        let point_dir = out.join("points").join(point);
+        let alone = dir.path().join(format!("alone-{point}"));
+        let config = point_dir.join("config.toml");
+        assert!(experiment(&config, &alone, 2).status().unwrap().success());
+        let (together, apart) = (read(&point_dir.join("results.csv")), read(&alone.join("results.csv")));
+        assert_eq!(together.lines().count(), 1 + 2 * 2 * 2, "{together}");
+        assert_eq!(together, apart, "{point}: results in the sweep's population equal a run of its own");
+    }
+}

@@ -231,8 +231,8 @@ fn a_member_whose_loss_stops_being_finite_fails_alone() {
         .map(|(g, data)| Group { data, seed: g as u64, members: members(&[1, 2]) })
         .collect();
     let results = train_population(&gated(), &groups, &short_training(), &ndarray_device(), &mut Silent).unwrap();
-    for r in 0..2 {
-        match &results[r] {
+    for (r, result) in results.iter().take(2).enumerate() {
+        match result {
             Err(mtlrp_model::TrainError::NonFinite { epoch, last_good, .. }) => {
                 assert_eq!(*epoch, 1);
                 assert!(weights_of(last_good).iter().all(|x| x.is_finite()));

@@ -16,6 +16,7 @@
 
 use burn::tensor::Device;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -29,7 +30,7 @@ use crate::representation::checkpoint;
 use crate::representation::inspect::gate_report;
 use crate::representation::learned::LearnedEncoder;
 use crate::representation::position_fit::{min_position_r2, task_fits, TaskFit};
-use crate::representation::training::{meta_for, train_encoders};
+use crate::representation::training::{meta_for, train_encoders, EncoderTraining};
 use crate::representation::{EncoderInput, StateEncoder};
 use crate::rl::learn::{evaluate_fixed, fitted_representation, fixed_policy, learn_and_evaluate};
 use crate::rl::saved::{load_agent, EncoderSpec, SavedAgent};
@@ -113,8 +114,19 @@ struct Current {
     policies: TaskPolicies,
 }
 
+/// One method of one experiment: its config and its output folder (the experiment's).
+#[derive(Debug, Clone, Copy)]
+pub struct Series<'a> {
+    pub cfg: &'a Config,
+    pub method: Method,
+    pub out: &'a Path,
+}
+
 /// A repetition of a method while it runs: what it has finished and what it acts with.
-struct Repetition {
+struct Repetition<'a> {
+    cfg: &'a Config,
+    /// Which of the [`Series`] it belongs to.
+    series: usize,
     job: Job,
     dir: PathBuf,
     state: JobState,
@@ -123,95 +135,142 @@ struct Repetition {
     env: SlotCarEnv,
 }
 
-impl Repetition {
-    /// The repetition as its folder left it (nothing finished in a new folder).
-    fn resume(cfg: &Config, job: Job, out: &Path, device: &Device) -> Result<Self> {
+impl<'a> Repetition<'a> {
+    /// Repetition `repetition` of `series` as its folder left it (nothing finished in a new
+    /// folder).
+    fn resume(series: (usize, Series<'a>), repetition: usize, device: &Device) -> Result<Self> {
+        let (index, Series { cfg, method, out }) = series;
+        let job = Job { method, repetition };
         let dir = job.dir(out);
         let state = read_state(&dir.join("state.json"))?;
         let (builder, current) = if state.finished { Default::default() } else { restore(&dir, &state, device)? };
-        Ok(Self { job, dir, state, builder, current, env: SlotCarEnv::new(&cfg.env) })
+        Ok(Self { cfg, series: index, job, dir, state, builder, current, env: SlotCarEnv::new(&cfg.env) })
+    }
+
+    /// Whether the stage at `round` is this repetition's and still to do.
+    fn is_due(&self, round: usize) -> bool {
+        !self.state.finished && self.state.round < round && stage_rounds(self.cfg).contains(&round)
     }
 
     /// Collects the episodes of every round after the last finished stage up to `round`.
-    fn collect_until(&mut self, cfg: &Config, round: usize) {
-        let (seed, tasks) = (self.job.seed(cfg), self.env.n_tasks());
+    fn collect_until(&mut self, round: usize) {
+        let (seed, tasks) = (self.job.seed(self.cfg), self.env.n_tasks());
         for r in self.state.round + 1..=round {
-            collect_round(cfg, &mut self.env, self.current.as_ref(), &mut self.builder, seed, r, tasks);
+            collect_round(self.cfg, &mut self.env, self.current.as_ref(), &mut self.builder, seed, r, tasks);
         }
     }
 
     /// Learns and evaluates the stage at `round` on `data` (the encoder, if any, trained
     /// into `agent-rN/encoder` already, in `train_seconds`) and writes it down.
-    fn finish_stage(
-        &mut self,
-        cfg: &Config,
-        round: usize,
-        data: &Dataset,
-        train_seconds: f64,
-        device: &Device,
-    ) -> Result<StageRow> {
-        let (row, next) = stage(cfg, self.job, data, round, &self.dir, train_seconds, device)?;
+    fn finish_stage(&mut self, round: usize, data: &Dataset, train_seconds: f64, device: &Device) -> Result<StageRow> {
+        let (row, next) = stage(self.cfg, self.job, data, round, &self.dir, train_seconds, device)?;
         let since_last_stage = self.state.rows.last().map_or(0, |r| r.samples);
         self.builder.snapshot_from(since_last_stage).write_npz(&self.dir.join(format!("data-r{round}.npz")))?;
         self.state.rows.push(row.clone());
         self.state.round = round;
-        self.state.finished = round == cfg.experiment.episodes_per_task;
+        self.state.finished = round == self.cfg.experiment.episodes_per_task;
         write_json(&self.dir.join("state.json"), &self.state)?;
         remove_older_than(&self.dir, round);
         self.current = next;
         Ok(row)
     }
+
+    /// What this repetition's encoder training shares with others it can train with as one
+    /// population: the encoder's shape and the training settings (not the loss weights).
+    fn training_key(&self, n_inputs: usize) -> String {
+        let (cfg, kind) = stage_config(self.cfg, self.job.method);
+        let shape = serde_json::to_string(&cfg.model.encoder(kind, n_inputs)).expect("configs serialise");
+        let train = serde_json::to_string(&cfg.train).expect("configs serialise");
+        format!("{shape} {train} {}", cfg.loss.to_model().norm_epsilon)
+    }
 }
 
-/// Runs (or resumes) every repetition of `method`, stage by stage, training encoders on
-/// `device`; calls `on_stage` for every stage a repetition finishes now.
+/// Runs (or resumes) every repetition of every series (the methods of one or several
+/// experiments), stage by stage, training encoders on `device`; calls `on_stage` for every
+/// stage a repetition finishes now. Returns each series' rows, in order.
 ///
-/// The repetitions collect their episodes and learn their policies in parallel, and the
-/// encoders of one stage — every repetition's, with their restarts — train as one
-/// population (`mtlrp_model::train_restarts_together`). A member's result does not depend on
-/// what it trains with, so a resumed run, whose repetitions may stand at different stages,
-/// gives the same bits as an uninterrupted one.
-pub fn run_method(
-    cfg: &Config,
-    method: Method,
-    out: &Path,
+/// All repetitions go through the stage rounds together. At each, the due repetitions collect
+/// their episodes and learn their policies in parallel, and their encoders train as
+/// populations (`mtlrp_model::train_restarts_together`): one per encoder shape and training
+/// settings, so the repetitions of a method, the MT-LRP variants of Fig. 7 and the points of a
+/// loss-weight sweep each share a graph. A member's result does not depend on what it trains
+/// with, so a resumed run, whose repetitions may stand at different stages, gives the same
+/// bits as an uninterrupted one.
+pub fn run_series(
+    series: &[Series],
     device: &Device,
     on_stage: &(dyn Fn(&StageRow) + Sync),
-) -> Result<Vec<StageRow>> {
-    let mut reps = (0..cfg.experiment.repetitions)
-        .map(|repetition| Repetition::resume(cfg, Job { method, repetition }, out, device))
-        .collect::<Result<Vec<_>>>()?;
-    for round in stage_rounds(cfg) {
-        let mut due: Vec<&mut Repetition> =
-            reps.iter_mut().filter(|r| !r.state.finished && r.state.round < round).collect();
+) -> Result<Vec<Vec<StageRow>>> {
+    let mut reps = Vec::new();
+    for (index, s) in series.iter().enumerate() {
+        for repetition in 0..s.cfg.experiment.repetitions {
+            reps.push(Repetition::resume((index, *s), repetition, device)?);
+        }
+    }
+    let rounds: BTreeSet<usize> = series.iter().flat_map(|s| stage_rounds(s.cfg)).collect();
+    for round in rounds {
+        let mut due: Vec<&mut Repetition> = reps.iter_mut().filter(|r| r.is_due(round)).collect();
         if due.is_empty() {
             continue;
         }
-        due.par_iter_mut().for_each(|rep| rep.collect_until(cfg, round));
+        due.par_iter_mut().for_each(|rep| rep.collect_until(round));
         let data: Vec<Dataset> = due.iter().map(|rep| rep.builder.snapshot()).collect();
-        let train_seconds = if method.trains_encoder() {
-            let jobs: Vec<(Job, &Path)> = due.iter().map(|rep| (rep.job, rep.dir.as_path())).collect();
-            train_stage_encoders(cfg, &jobs, &data, round, device)?
-        } else {
-            vec![0.0; due.len()]
-        };
+        let train_seconds = train_stage_populations(&due, &data, round, device)?;
         due.par_iter_mut()
             .zip(&data)
             .zip(train_seconds)
             .map(|((rep, data), seconds)| {
-                let row = rep.finish_stage(cfg, round, data, seconds, device)?;
+                let row = rep.finish_stage(round, data, seconds, device)?;
                 on_stage(&row);
                 Ok(())
             })
             .collect::<Result<Vec<()>>>()?;
     }
-    for rep in &mut reps {
+    let mut rows = vec![Vec::new(); series.len()];
+    for mut rep in reps {
         if !rep.state.finished {
             rep.state.finished = true;
             write_json(&rep.dir.join("state.json"), &rep.state)?;
         }
+        rows[rep.series].append(&mut rep.state.rows);
     }
-    Ok(reps.into_iter().flat_map(|rep| rep.state.rows).collect())
+    Ok(rows)
+}
+
+/// Trains the encoders of the due repetitions that have one (MT-LRP, LRP) on their `data`,
+/// one population per [`Repetition::training_key`], the populations side by side. Returns
+/// each repetition's share of its population's wall time (0 for those without an encoder).
+fn train_stage_populations(
+    due: &[&mut Repetition],
+    data: &[Dataset],
+    round: usize,
+    device: &Device,
+) -> Result<Vec<f64>> {
+    let mut populations: Vec<(String, Vec<usize>)> = Vec::new();
+    for (i, rep) in due.iter().enumerate().filter(|(_, rep)| rep.job.method.trains_encoder()) {
+        let key = rep.training_key(data[i].observation_len());
+        match populations.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, members)) => members.push(i),
+            None => populations.push((key, vec![i])),
+        }
+    }
+    let jobs: Vec<Vec<StageTraining>> = populations
+        .iter()
+        .map(|(_, members)| {
+            let job = |i: usize| StageTraining { cfg: due[i].cfg, job: due[i].job, dir: &due[i].dir, data: &data[i] };
+            members.iter().map(|&i| job(i)).collect()
+        })
+        .collect();
+    let shares = jobs
+        .par_iter()
+        .zip(&populations)
+        .map(|(jobs, (_, members))| Ok(members.iter().copied().zip(train_stage_encoders(jobs, round, device)?)))
+        .collect::<Result<Vec<_>>>()?;
+    let mut seconds = vec![0.0; due.len()];
+    for (i, share) in shares.into_iter().flatten() {
+        seconds[i] = share;
+    }
+    Ok(seconds)
 }
 
 /// All data a job has collected up to its last finished stage.
@@ -382,25 +441,32 @@ fn stage_config(cfg: &Config, method: Method) -> (Config, EncoderKind) {
     (cfg, kind)
 }
 
-/// Trains the MT-LRP or LRP encoders of one stage of the repetitions `jobs` (each with its
-/// folder), repetition i on `data[i]`, all as one population, into `agent-rN/encoder` of each
-/// folder. Returns each repetition's share of the wall time.
-fn train_stage_encoders(
-    cfg: &Config,
-    jobs: &[(Job, &Path)],
-    data: &[Dataset],
-    round: usize,
-    device: &Device,
-) -> Result<Vec<f64>> {
+/// One repetition's encoder training at a stage.
+struct StageTraining<'a> {
+    cfg: &'a Config,
+    job: Job,
+    dir: &'a Path,
+    data: &'a Dataset,
+}
+
+/// Trains the MT-LRP or LRP encoders of one stage of `jobs` (of one training key: see
+/// [`Repetition::training_key`]) as one population, into `agent-rN/encoder` of each job's
+/// folder. Returns each job's share of the wall time.
+fn train_stage_encoders(jobs: &[StageTraining], round: usize, device: &Device) -> Result<Vec<f64>> {
     let started = Instant::now();
-    let (cfg, kind) = stage_config(cfg, jobs[0].0.method);
-    let seeds: Vec<u64> = jobs.iter().map(|&(job, _)| stage_seed(&cfg, job, round)).collect();
-    let inputs: Vec<(&Dataset, u64)> = data.iter().zip(seeds.iter().copied()).collect();
-    let trained = train_encoders(&cfg, kind, &inputs, device, &mut mtlrp_model::Silent)?;
-    for (((_, dir), (data, seed)), trained) in jobs.iter().zip(&inputs).zip(trained) {
+    let configs: Vec<(Config, EncoderKind)> = jobs.iter().map(|j| stage_config(j.cfg, j.job.method)).collect();
+    let inputs: Vec<EncoderTraining> = jobs
+        .iter()
+        .zip(&configs)
+        .map(|(j, (cfg, _))| EncoderTraining { cfg, data: j.data, seed: stage_seed(j.cfg, j.job, round) })
+        .collect();
+    let kind = configs[0].1;
+    let trained = train_encoders(kind, &inputs, device, &mut mtlrp_model::Silent)?;
+    for ((j, input), trained) in jobs.iter().zip(&inputs).zip(trained) {
         let trained = trained?;
-        let ckpt = dir.join(format!("agent-r{round}")).join("encoder");
-        checkpoint::save(&ckpt, &trained.best.encoder, &meta_for(&trained, kind, data, *seed), &cfg)?;
+        let ckpt = j.dir.join(format!("agent-r{round}")).join("encoder");
+        let meta = meta_for(&trained, kind, j.data, input.seed);
+        checkpoint::save(&ckpt, &trained.best.encoder, &meta, input.cfg)?;
     }
     let share = started.elapsed().as_secs_f64() / jobs.len() as f64;
     Ok(vec![share; jobs.len()])

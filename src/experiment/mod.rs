@@ -1,7 +1,7 @@
 //! `mtlrp experiment`: the learning-curve protocol of the paper's §5.1 for every method of a
-//! config, repeated with independent seeds, run in parallel on all cores, resumable. The
-//! methods run side by side; the repetitions of a method run in step, so that the encoders of
-//! a stage train as one population (see [`job::run_method`]).
+//! config, repeated with independent seeds, run in parallel on all cores, resumable. All
+//! methods and repetitions (of one experiment or several) go from stage to stage together, so
+//! that the encoders of a stage train as populations (see [`job::run_series`]).
 
 pub mod job;
 pub mod report;
@@ -10,7 +10,6 @@ pub mod results;
 pub mod sweep;
 
 use mtlrp_model::Backend;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::Instant;
@@ -18,7 +17,7 @@ use std::time::Instant;
 use crate::config::{Config, Figure};
 use crate::error::{Error, Result};
 use crate::io::{write_json, write_text};
-use job::{run_method, stage_rounds, StageRow};
+use job::{run_series, stage_rounds, Series, StageRow};
 use results::{final_bars, learning_curves, results_csv, summarise, timings_csv, Summary};
 
 /// What an experiment produced.
@@ -32,35 +31,58 @@ pub struct Outcome {
 /// Runs (or resumes) every method × repetition of `cfg` into `out`, training encoders on
 /// `backend`, then writes `results.csv`, `summary.json` and the figure.
 pub fn run_experiment(cfg: &Config, out: &Path, backend: Backend) -> Result<Outcome> {
+    let mut outcomes = run_experiments(&[(cfg, out)], cfg.experiment.threads, backend)?;
+    Ok(outcomes.pop().expect("one outcome per experiment"))
+}
+
+/// Runs (or resumes) several experiments side by side on `threads` worker threads (0: all
+/// cores), each into its own folder, as [`run_experiment`] runs one; their repetitions go from
+/// stage to stage together, so that encoders of one shape and training settings train as one
+/// population whichever experiment they belong to (see [`job::run_series`]). The results of
+/// each equal those of running it alone.
+pub fn run_experiments(experiments: &[(&Config, &Path)], threads: usize, backend: Backend) -> Result<Vec<Outcome>> {
     let started = Instant::now();
     let device = backend.open()?;
-    claim_output_folder(cfg, backend, out)?;
-    let e = &cfg.experiment;
-    let stages = stage_rounds(cfg).len();
-    let bar = crate::progress::bar((e.methods.len() * e.repetitions * stages) as u64, &e.title, "stages");
+    for &(cfg, out) in experiments {
+        claim_output_folder(cfg, backend, out)?;
+    }
+    let series: Vec<Series> = experiments
+        .iter()
+        .flat_map(|&(cfg, out)| cfg.experiment.methods.iter().map(move |&method| Series { cfg, method, out }))
+        .collect();
+    let total: usize = series.iter().map(|s| s.cfg.experiment.repetitions * stage_rounds(s.cfg).len()).sum();
+    let title = match experiments {
+        [(cfg, _)] => cfg.experiment.title.clone(),
+        _ => format!("{} experiments", experiments.len()),
+    };
+    let bar = crate::progress::bar(total as u64, &title, "stages");
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(e.threads)
+        .num_threads(threads)
         .build()
         .map_err(|err| Error::Training(format!("cannot start worker threads: {err}")))?;
     let on_stage = |_: &StageRow| bar.inc(1);
-    let per_method: Vec<Result<Vec<StageRow>>> = pool.install(|| {
-        e.methods
-            .par_iter()
-            .map(|&method| {
-                let rows = run_method(cfg, method, out, &device, &on_stage)?;
-                for rep in 0..e.repetitions {
-                    let last = rows.iter().rfind(|r| r.repetition == rep).map_or(f64::NAN, |r| r.reward);
-                    bar.println(format!("{method} rep {rep}: final mean reward {last:.2}"));
-                }
-                Ok(rows)
-            })
-            .collect()
-    });
+    let per_series = pool.install(|| run_series(&series, &device, &on_stage));
     bar.finish_and_clear();
-    let mut rows = Vec::new();
-    for r in per_method {
-        rows.extend(r?);
+    let mut per_series = per_series?.into_iter();
+    let mut outcomes = Vec::with_capacity(experiments.len());
+    for &(cfg, out) in experiments {
+        let rows: Vec<StageRow> = per_series.by_ref().take(cfg.experiment.methods.len()).flatten().collect();
+        for &method in &cfg.experiment.methods {
+            for rep in 0..cfg.experiment.repetitions {
+                let name = method.to_string();
+                let last =
+                    rows.iter().rfind(|r| r.method == name && r.repetition == rep).map_or(f64::NAN, |r| r.reward);
+                bar.println(format!("{method} rep {rep}: final mean reward {last:.2}"));
+            }
+        }
+        outcomes.push(write_outcome(cfg, out, rows, started.elapsed().as_secs_f64())?);
     }
+    Ok(outcomes)
+}
+
+/// Writes `results.csv`, `timings.csv`, `summary.json` and the figure of one experiment.
+fn write_outcome(cfg: &Config, out: &Path, rows: Vec<StageRow>, seconds: f64) -> Result<Outcome> {
+    let e = &cfg.experiment;
     let order: Vec<String> = e.methods.iter().map(|m| m.to_string()).collect();
     let summary = summarise(&e.title, &order, &rows);
     write_text(&out.join("results.csv"), &results_csv(&rows))?;
@@ -70,7 +92,7 @@ pub fn run_experiment(cfg: &Config, out: &Path, backend: Backend) -> Result<Outc
         Figure::Curve => learning_curves(&out.join("learning-curves.png"), &summary)?,
         Figure::Bars => final_bars(&out.join("final-rewards.png"), &summary)?,
     }
-    Ok(Outcome { rows, summary, seconds: started.elapsed().as_secs_f64() })
+    Ok(Outcome { rows, summary, seconds })
 }
 
 /// `experiment.json`: what a run's results depend on besides the code.

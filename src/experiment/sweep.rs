@@ -23,7 +23,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use super::results::Summary;
-use super::run_experiment;
+use super::run_experiments;
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::io::{read_json, write_json, write_text};
@@ -147,24 +147,29 @@ fn set_dotted(table: &mut toml::Table, key: &str, value: toml::Value) -> std::re
     Ok(())
 }
 
-/// Runs the points of `shard` (all by default) into `out/points/`, on `backend`.
+/// Runs the points of `shard` (all by default) into `out/points/`, on `backend`. The unfinished
+/// points run side by side (see [`run_experiments`]): their encoders of a shape and training
+/// settings train as one population, as the repetitions of one point do, and each point's
+/// results are those it gets alone.
 pub fn run_sweep(sweep: &Sweep, out: &Path, shard: Option<Shard>, backend: Backend) -> Result<Vec<PathBuf>> {
     let shard = shard.unwrap_or(Shard { index: 0, count: 1 });
     write_json(&out.join("sweep-points.json"), &sweep.index())?;
-    let mut done = Vec::new();
-    for point in sweep.points.iter().filter(|p| p.index % shard.count == shard.index) {
-        let dir = out.join("points").join(&point.name);
+    let mine: Vec<&SweepPoint> = sweep.points.iter().filter(|p| p.index % shard.count == shard.index).collect();
+    let dirs: Vec<PathBuf> = mine.iter().map(|p| out.join("points").join(&p.name)).collect();
+    let mut pending = Vec::new();
+    for (point, dir) in mine.iter().zip(&dirs) {
         if dir.join("summary.json").exists() {
             eprintln!("{}: finished, skipped", point.name);
-            done.push(dir);
             continue;
         }
         eprintln!("{}", point.name);
         write_text(&dir.join("config.toml"), &point.toml)?;
-        run_experiment(&point.config, &dir, backend)?;
-        done.push(dir);
+        pending.push((&point.config, dir.as_path()));
     }
-    Ok(done)
+    if let Some((first, _)) = pending.first() {
+        run_experiments(&pending, first.experiment.threads, backend)?;
+    }
+    Ok(dirs)
 }
 
 /// `DIR/sweep-points.json`: the keys and points of the sweep run in DIR (the same for every

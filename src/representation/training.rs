@@ -35,32 +35,44 @@ pub fn train_encoder(
     device: &Device,
     observer: &mut dyn TrainObserver,
 ) -> Result<Restarts> {
-    let mut trained = train_encoders(cfg, kind, &[(data, seed)], device, observer)?;
+    let mut trained = train_encoders(kind, &[EncoderTraining { cfg, data, seed }], device, observer)?;
     trained.pop().expect("one result per dataset")
 }
 
-/// Trains the `kind` encoder of `cfg` on each `(data, seed)` as [`train_encoder`] would, all
-/// of them (with their restarts) as populations of one graph where the shapes allow it (see
-/// `mtlrp_model::train_restarts_together`): one result per dataset, in order. The outer error
-/// is for data that no training can use.
+/// One training of [`train_encoders`]: its config (whose `[loss]` it trains with), data and seed.
+#[derive(Debug, Clone, Copy)]
+pub struct EncoderTraining<'a> {
+    pub cfg: &'a Config,
+    pub data: &'a Dataset,
+    pub seed: u64,
+}
+
+/// Trains the `kind` encoder of each input as [`train_encoder`] would, all of them (with their
+/// restarts) as populations of one graph where the shapes allow it (see
+/// `mtlrp_model::train_restarts_together`): one result per input, in order. The shape, the
+/// `[train]` settings and `loss.norm_epsilon` are the first input's (the caller groups inputs
+/// that share them); the loss weights are each input's own. The outer error is for data that
+/// no training can use.
 pub fn train_encoders(
-    cfg: &Config,
     kind: EncoderKind,
-    inputs: &[(&Dataset, u64)],
+    inputs: &[EncoderTraining],
     device: &Device,
     observer: &mut dyn TrainObserver,
 ) -> Result<Vec<Result<Restarts>>> {
-    let Some(&(first, _)) = inputs.first() else { return Ok(Vec::new()) };
-    let encoder_cfg = cfg.model.encoder(kind, first.observation_len());
-    let loss = cfg.loss.to_model();
-    let arrays: Vec<TransitionArrays> = inputs.iter().map(|(data, _)| data.transition_arrays()).collect();
+    let Some(first) = inputs.first() else { return Ok(Vec::new()) };
+    let encoder_cfg = first.cfg.model.encoder(kind, first.data.observation_len());
+    let arrays: Vec<TransitionArrays> = inputs.iter().map(|input| input.data.transition_arrays()).collect();
     let trainings: Vec<Training> = inputs
         .iter()
         .zip(&arrays)
-        .map(|(&(data, seed), arrays)| Training { data: transitions(arrays, data), seed, loss: loss.clone() })
+        .map(|(input, arrays)| Training {
+            data: transitions(arrays, input.data),
+            seed: input.seed,
+            loss: input.cfg.loss.to_model(),
+        })
         .collect();
-    let train = cfg.train.to_model(0);
-    let restarts = cfg.train.restarts;
+    let train = first.cfg.train.to_model(0);
+    let restarts = first.cfg.train.restarts;
     let results = train_restarts_together(&encoder_cfg, &trainings, &train, restarts, device, observer)
         .map_err(training_error)?;
     Ok(results.into_iter().map(|r| r.map_err(training_error)).collect())
