@@ -153,16 +153,31 @@ fn a_sweep_split_over_two_shards_merges_into_one_table() {
     );
     std::fs::write(&sweep, text).unwrap();
     let out = dir.path().join("out");
-    for shard in ["0/2", "1/2"] {
-        mtlrp()
-            .args(["sweep", "--config"])
-            .arg(&sweep)
-            .arg("--out")
-            .arg(&out)
-            .args(["--shard", shard])
-            .assert()
-            .success();
-    }
+    let run_shard = |shard: &str| {
+        let run =
+            mtlrp().args(["sweep", "--config"]).arg(&sweep).arg("--out").arg(&out).args(["--shard", shard]).output();
+        let run = run.unwrap();
+        assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+        String::from_utf8_lossy(&run.stdout).into_owned()
+    };
+    // Shard 0 of 2 runs points 0 and 2, and says where the whole sweep stands.
+    let said = run_shard("0/2");
+    assert!(said.contains("this shard's 2 point(s) finished") && said.contains("has 2 of 3 finished"), "{said}");
+    // A merge now would leave a point out: refused, naming it, unless --partial.
+    let refused = mtlrp().args(["sweep", "--merge"]).arg(&out).output().unwrap();
+    assert_eq!(refused.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(stderr.contains("1 point(s) have not finished: p001_model.gates=3"), "{stderr}");
+    let partial = mtlrp().args(["sweep", "--merge"]).arg(&out).arg("--partial").output().unwrap();
+    assert!(partial.status.success());
+    let said = String::from_utf8_lossy(&partial.stdout);
+    assert!(
+        said.contains("merged 2 finished points") && said.contains("left out 1 unfinished point(s): p001"),
+        "{said}"
+    );
+    assert_eq!(read(&out.join("sweep.csv")).lines().count(), 1 + 2);
+    let said = run_shard("1/2");
+    assert!(said.contains("has 3 of 3 finished"), "{said}");
     let points: Vec<String> = std::fs::read_dir(out.join("points"))
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())

@@ -202,9 +202,29 @@ pub fn read_index(out: &Path) -> Result<SweepIndex> {
     read_json(&out.join("sweep-points.json"))
 }
 
+/// The points of the sweep in `out` that have not finished (no `summary.json`), by name.
+pub fn unfinished_points(out: &Path) -> Result<Vec<String>> {
+    let sweep = read_index(out)?;
+    let finished = |p: &PointIndex| out.join("points").join(&p.name).join("summary.json").exists();
+    Ok(sweep.points.iter().filter(|p| !finished(p)).map(|p| p.name.clone()).collect())
+}
+
 /// Gathers every finished point of the sweep in `out` into `sweep.csv` and one PNG per swept
-/// key; returns the paths written and the number of finished points.
-pub fn merge_sweep(out: &Path) -> Result<(Vec<PathBuf>, usize)> {
+/// key; returns the paths written and the number of finished points. A sweep with unfinished
+/// points is an error naming them, unless `partial`.
+pub fn merge_sweep(out: &Path, partial: bool) -> Result<(Vec<PathBuf>, usize)> {
+    let missing = unfinished_points(out)?;
+    if !missing.is_empty() && !partial {
+        return Err(Error::input(
+            format!("sweep {}", out.display()),
+            format!(
+                "{} point(s) have not finished: {}; run their shards first, or merge the finished ones \
+                 with --partial",
+                missing.len(),
+                missing.join(", ")
+            ),
+        ));
+    }
     let sweep = read_index(out)?;
     let mut csv = String::from("point");
     sweep.keys.iter().for_each(|k| write!(csv, ",{k}").expect("String"));
