@@ -124,6 +124,8 @@ fn reproduce_quick_writes_every_figure_and_sane_results() {
     assert!(
         report.contains("## Deviations from the paper") && report.contains("final MT-LRP encoders have every task")
     );
+    assert_tables_are_whole(&report);
+    assert!(report.contains("here d = 2000; the paper: 8 000"), "the quick run names its own data size");
 
     // Per-task judgement of the learned encoders at every stage, the low-noise reward at the last.
     let csv = read(&out.join("fig3-static/results.csv"));
@@ -214,4 +216,37 @@ fn sweep_points_trained_as_one_population_get_what_each_gets_alone() {
         assert_eq!(together.lines().count(), 1 + 2 * 2 * 2, "{together}");
         assert_eq!(together, apart, "{point}: results in the sweep's population equal a run of its own");
     }
+}
+
+/// Every table of `markdown`, parsed by a CommonMark parser with tables on, has as many cells in
+/// each row as in its header, and the claims table's last cell says whether the claim holds: a
+/// `|` left unescaped inside a cell (a rule such as "|mean + 84.9| ≤ …") would split it, and
+/// the parser drops a row's excess cells, so "holds" would read "mean + 84.9".
+fn assert_tables_are_whole(markdown: &str) {
+    use pulldown_cmark::{Event, Options, Parser, Tag, TagEnd};
+    let (mut tables, mut header, mut row, mut cell, mut claims) = (0, 0, Vec::<String>::new(), String::new(), false);
+    for event in Parser::new_ext(markdown, Options::ENABLE_TABLES) {
+        match event {
+            Event::Start(Tag::Table(alignments)) => {
+                tables += 1;
+                header = alignments.len();
+            }
+            Event::Start(Tag::TableHead | Tag::TableRow) => row.clear(),
+            Event::Start(Tag::TableCell) => cell.clear(),
+            Event::Text(text) | Event::Code(text) => cell.push_str(&text),
+            Event::End(TagEnd::TableCell) => row.push(cell.trim().to_string()),
+            Event::End(TagEnd::TableHead) => {
+                assert_eq!(row.len(), header, "the header of table {tables}");
+                claims = row[0] == "claim (paper)";
+            }
+            Event::End(TagEnd::TableRow) => {
+                assert_eq!(row.len(), header, "a row of table {tables}: {row:?}");
+                if claims {
+                    assert!(["yes", "no"].contains(&row[header - 1].as_str()), "a claim's verdict: {row:?}");
+                }
+            }
+            _ => {}
+        }
+    }
+    assert!(tables >= 3, "report.md has its claims, results and deviations tables ({tables} found)");
 }

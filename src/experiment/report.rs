@@ -48,7 +48,7 @@ pub fn render_report(
             let final_reward = last
                 .and_then(|p| Some(format!("{:.2} ± {:.2}", p.final_reward?, p.final_reward_sem?)))
                 .unwrap_or_else(|| "—".into());
-            writeln!(md, "| {m} | {} | {} | {final_reward} |", fmt(o.summary.at(m, small)), fmt(last)).unwrap();
+            md.push_str(&row(&[m, &fmt(o.summary.at(m, small)), &fmt(last), &final_reward]));
         }
         let figure = match cfg.experiment.figure {
             Figure::Bars => "final-rewards.png",
@@ -66,9 +66,16 @@ pub fn render_report(
     md
 }
 
+/// A Markdown table row of `cells`, each escaped: a `|` inside a cell (as in the rule
+/// "|mean + 84.9| ≤ …") would otherwise end it, and a line break would end the row.
+fn row(cells: &[&str]) -> String {
+    let escaped: Vec<String> = cells.iter().map(|c| c.replace('|', "\\|").replace('\n', " ")).collect();
+    format!("| {} |\n", escaped.join(" | "))
+}
+
 /// One row: the claim, what was measured, the rule and whether it holds.
 struct Claim {
-    claim: &'static str,
+    claim: String,
     measured: String,
     rule: &'static str,
     holds: bool,
@@ -82,7 +89,7 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
         if let Some(r) = s.at("random", full) {
             let holds = (r.reward + 84.9).abs() <= 3.0 + 2.0 * r.reward_sem;
             claims.push(Claim {
-                claim: "random agent ≈ −84.9 per episode",
+                claim: "random agent ≈ −84.9 per episode".into(),
                 measured: fmt(Some(r)),
                 rule: "|mean + 84.9| ≤ 3 + 2 s.e.",
                 holds,
@@ -98,7 +105,9 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
             others.iter().map(|(m, o)| format!("{m} {}", fmt(*o))).collect::<Vec<_>>().join("; ")
         );
         claims.push(Claim {
-            claim: "static cue: MT-LRP above LRP-4, PCA-20 and raw at d = 8 000 (all data)",
+            claim: format!(
+                "static cue: MT-LRP above LRP-4, PCA-20 and raw with all data (here d = {full}; the paper: 8 000)"
+            ),
             measured,
             rule: "MT-LRP mean > each",
             holds,
@@ -107,7 +116,7 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
         let holds = matches!((mt, tp), (Some(a), Some(b)) if a.reward >= 0.9 * b.reward);
         let measured = format!("d = {small}: MT-LRP {}, true position {}", fmt(mt), fmt(tp));
         claims.push(Claim {
-            claim: "static cue: MT-LRP close to true position already for d < 2 500",
+            claim: "static cue: MT-LRP close to true position already for d < 2 500".into(),
             measured,
             rule: "MT-LRP ≥ 0.9 × true position",
             holds,
@@ -125,7 +134,7 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
         };
         let measured = format!("MT-LRP {}, LRP-4 {}, LRP-2 {}", fmt(mt), fmt(l4), fmt(l2));
         claims.push(Claim {
-            claim: "dynamic cue: LRP-4 (and LRP-2) on par with MT-LRP",
+            claim: "dynamic cue: LRP-4 (and LRP-2) on par with MT-LRP".into(),
             measured,
             rule: "|difference| ≤ max(2 s.e., 10 %)",
             holds: on_par(mt, l4) && on_par(mt, l2),
@@ -141,7 +150,7 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
         let measured =
             format!("gap with three cars {:.2}, with two {:.2}", g3.unwrap_or(f64::NAN), g2.unwrap_or(f64::NAN));
         claims.push(Claim {
-            claim: "three cars: the MT-LRP − LRP-4 gap larger than with two",
+            claim: "three cars: the MT-LRP − LRP-4 gap larger than with two".into(),
             measured,
             rule: "gap₃ > gap₂ at full data",
             holds,
@@ -159,7 +168,7 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
                     p.worst_purity.unwrap_or(f64::NAN)
                 );
             claims.push(Claim {
-                claim: "Fig. 4: one gate per task, χ entropy near zero",
+                claim: "Fig. 4: one gate per task, χ entropy near zero".into(),
                 measured,
                 rule: "purity ≥ 0.95, entropy ≤ 0.1, 2 gates",
                 holds,
@@ -176,20 +185,20 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
         let used = |p: Option<&Point>| p.and_then(|p| p.gates_used).unwrap_or(f64::NAN);
         let holds_none = entropy(none) > 0.5 && reward(none) < reward(both);
         claims.push(Claim {
-            claim: "Fig. 7: without task coherence poor, χ high-entropy",
+            claim: "Fig. 7: without task coherence poor, χ high-entropy".into(),
             measured: format!("reward {}, entropy {:.3} nats (both: {})", fmt(none), entropy(none), fmt(both)),
             rule: "entropy > 0.5 and reward < both",
             holds: holds_none,
         });
         claims.push(Claim {
-            claim: "Fig. 7: separation only poor, every gate used",
+            claim: "Fig. 7: separation only poor, every gate used".into(),
             measured: format!("reward {}, gates used {:.1} (both: {})", fmt(sep), used(sep), fmt(both)),
             rule: "all 5 gates used and reward < both",
             holds: used(sep) >= 5.0 - 1e-9 && reward(sep) < reward(both),
         });
         let close = (reward(con) - reward(both)).abs() <= 0.1 * reward(both).abs().max(1.0);
         claims.push(Claim {
-            claim: "Fig. 7: consistency only about as good as both",
+            claim: "Fig. 7: consistency only about as good as both".into(),
             measured: format!("consistency {}, both {}", fmt(con), fmt(both)),
             rule: "within 10 %",
             holds: close,
@@ -199,8 +208,7 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
         "| claim (paper) | measured (mean ± s.e. over repetitions) | rule | holds |\n| --- | --- | --- | --- |\n",
     );
     for c in claims {
-        writeln!(md, "| {} | {} | {} | {} |", c.claim, c.measured, c.rule, if c.holds { "yes" } else { "**no**" })
-            .unwrap();
+        md.push_str(&row(&[&c.claim, &c.measured, c.rule, if c.holds { "yes" } else { "**no**" }]));
     }
     md
 }
@@ -219,7 +227,7 @@ fn tracking_claim(outcomes: &[(&str, Config, Outcome)]) -> Claim {
         parts.push(format!("{name} {k} of {}, worst {w:.3}", p.repetitions));
     }
     Claim {
-        claim: "Fig. 4: the states trace the circuit, for every task",
+        claim: "Fig. 4: the states trace the circuit, for every task".into(),
         measured: format!(
             "{tracking} of {encoders} final MT-LRP encoders have every task's position R² ≥ 0.8 ({}; worst {worst:.3})",
             parts.join("; ")
@@ -288,7 +296,7 @@ fn deviations_table(cfg: &Config) -> String {
     ];
     let mut md = String::from("| what | mtlrp | why |\n| --- | --- | --- |\n");
     for (what, ours, why) in rows {
-        writeln!(md, "| {what} | {ours} | {why} |").unwrap();
+        md.push_str(&row(&[what, &ours, why]));
     }
     md
 }
