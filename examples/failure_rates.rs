@@ -6,7 +6,8 @@
 //!     cargo run --release --example failure_rates -- DIR [DIR ...]
 //!
 //! Each DIR is an experiment folder (`mtlrp experiment --out DIR`) with MT-LRP jobs; the data
-//! of each repetition's last stage are used. Restart r of a (dataset, budget) is trained once
+//! of each repetition's last stage are used. `BUDGETS=2400 RESTARTS=1,2,4,8` (comma-separated)
+//! replace the default grid. Restart r of a (dataset, budget) is trained once
 //! and shared by every restart count: K restarts keep the lowest final loss among restarts
 //! 0..K, exactly as `train.restarts = K` does.
 
@@ -24,6 +25,16 @@ use mtlrp_model::{ndarray_device, train_restart, Silent};
 const BUDGETS: [usize; 4] = [800, 1600, 2400, 3200];
 const RESTARTS: [usize; 3] = [1, 2, 4];
 
+/// The comma-separated numbers of the environment variable `name`, or `default`.
+fn grid(name: &str, default: &[usize]) -> Vec<usize> {
+    match std::env::var(name) {
+        Ok(text) => {
+            text.split(',').map(|v| v.trim().parse().unwrap_or_else(|e| panic!("{name}={text}: {e}"))).collect()
+        }
+        Err(_) => default.to_vec(),
+    }
+}
+
 /// One trained restart: its final loss, the smallest per-task R², and its seconds.
 #[derive(Clone, Copy)]
 struct Run {
@@ -37,12 +48,13 @@ fn main() {
     assert!(!dirs.is_empty(), "usage: failure_rates EXPERIMENT_DIR [...]");
     let datasets: Vec<(String, Dataset)> = dirs.iter().flat_map(|d| repetitions(d)).collect();
     let cfg = Config::default();
-    let max_restarts = *RESTARTS.last().unwrap();
+    let (budgets, restarts) = (grid("BUDGETS", &BUDGETS), grid("RESTARTS", &RESTARTS));
+    let max_restarts = *restarts.iter().max().unwrap();
     let work: Vec<(usize, usize, usize)> = (0..datasets.len())
-        .flat_map(|d| BUDGETS.iter().flat_map(move |&b| (0..max_restarts).map(move |r| (d, b, r))))
+        .flat_map(|d| budgets.iter().flat_map(move |&b| (0..max_restarts).map(move |r| (d, b, r))))
         .collect();
     let runs: Vec<Run> = work.par_iter().map(|&(d, budget, r)| train_one(&cfg, &datasets[d].1, d, budget, r)).collect();
-    let run = |d: usize, b: usize, r: usize| runs[(d * BUDGETS.len() + b) * max_restarts + r];
+    let run = |d: usize, b: usize, r: usize| runs[(d * budgets.len() + b) * max_restarts + r];
 
     println!("{} datasets: {}\n", datasets.len(), datasets.iter().map(|d| d.0.as_str()).collect::<Vec<_>>().join(", "));
     let figures: Vec<String> = {
@@ -56,8 +68,8 @@ fn main() {
     }
     println!("{header} median s per training |");
     println!("|{}", " --- |".repeat(3 + 3 * figures.len()));
-    for (b, budget) in BUDGETS.iter().enumerate() {
-        for &k in &RESTARTS {
+    for (b, budget) in budgets.iter().enumerate() {
+        for &k in &restarts {
             let kept: Vec<Run> = (0..datasets.len())
                 .map(|d| (0..k).map(|r| run(d, b, r)).min_by(|x, y| x.loss.total_cmp(&y.loss)).unwrap())
                 .collect();
@@ -78,7 +90,7 @@ fn main() {
     }
     println!("\nper dataset and budget, restarts 0..{max_restarts}: final loss / min R²");
     for (d, (name, _)) in datasets.iter().enumerate() {
-        for (b, budget) in BUDGETS.iter().enumerate() {
+        for (b, budget) in budgets.iter().enumerate() {
             let cells: Vec<String> =
                 (0..max_restarts).map(|r| format!("{:.4}/{:.3}", run(d, b, r).loss, run(d, b, r).min_r2)).collect();
             println!("{name} {budget}: {}", cells.join("  "));

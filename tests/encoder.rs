@@ -11,6 +11,7 @@ use mtlrp::representation::learned::LearnedEncoder;
 use mtlrp::representation::training::{meta_for, save_trained, train_encoder};
 use mtlrp::representation::EncoderInput;
 use mtlrp_model::{ndarray_device, Silent, TaskCoherence};
+use std::path::Path;
 
 /// Random-exploration data, `episodes_per_task` episodes per task (40: 8 000 rows with two cars).
 fn random_rounds(cfg: &Config, episodes_per_task: usize) -> Dataset {
@@ -234,4 +235,53 @@ fn loss_on_the_training_data_is_the_recorded_final_loss() {
     let total = report["total"].as_f64().unwrap();
     assert!((total - recorded).abs() <= 1e-5 * recorded.abs(), "loss {total} against meta.json's {recorded}");
     assert_eq!(report["seed"], 7);
+}
+
+/// `train --out` never loses the user's files: an existing checkpoint is replaced only with
+/// `--force`, and a file or a folder holding anything else is refused (exit 2) before training.
+#[test]
+fn train_refuses_to_overwrite_what_is_not_its_own() {
+    let cfg = load_config("two-cars-static.toml");
+    let dir = tempfile::tempdir().unwrap();
+    let (data_path, config) = (dir.path().join("d.npz"), dir.path().join("c.toml"));
+    random_rounds(&cfg, 2).write_npz(&data_path).unwrap();
+    std::fs::write(&config, "[train]\nepochs = 1\nmin_steps = 0\nrestarts = 1\n").unwrap();
+    let (c, d) = (config.to_str().unwrap(), data_path.to_str().unwrap());
+    let train = |out: &Path, force: bool| {
+        let mut cmd = mtlrp();
+        cmd.args(["train", "--config", c, "--data", d, "--out"]).arg(out);
+        if force {
+            cmd.arg("--force");
+        }
+        cmd.output().unwrap()
+    };
+    let refused = |out: &Path, force: bool, says: &str| {
+        let run = train(out, force);
+        assert_eq!(run.status.code(), Some(2), "{}", out.display());
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(stderr.contains(says), "{stderr}");
+    };
+
+    let ckpt = dir.path().join("ckpt");
+    assert!(train(&ckpt, false).status.success());
+    let first = std::fs::read(ckpt.join("encoder.bpk")).unwrap();
+    refused(&ckpt, false, "holds a checkpoint already; --force replaces it");
+    assert_eq!(std::fs::read(ckpt.join("encoder.bpk")).unwrap(), first, "untouched without --force");
+    assert!(train(&ckpt, true).status.success(), "--force replaces a checkpoint");
+
+    let mine = dir.path().join("my-results");
+    std::fs::create_dir(&mine).unwrap();
+    std::fs::write(mine.join("notes.txt"), "mine").unwrap();
+    refused(&mine, true, "holds \"notes.txt\", which is not a checkpoint's file");
+    assert_eq!(std::fs::read_to_string(mine.join("notes.txt")).unwrap(), "mine");
+
+    let before = std::fs::read(&data_path).unwrap();
+    refused(&data_path, true, "is a file");
+    assert_eq!(std::fs::read(&data_path).unwrap(), before, "--out = --data leaves the data alone");
+    let hidden: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(hidden.is_empty(), "nothing left behind: {hidden:?}");
 }

@@ -6,6 +6,7 @@ use super::{say, BackendArg, Overrides};
 use mtlrp::config::{Config, EncoderKind};
 use mtlrp::dataset::Dataset;
 use mtlrp::progress::EpochBar;
+use mtlrp::representation::checkpoint;
 use mtlrp::representation::training::{meta_for, save_trained, train_encoder};
 use mtlrp::Error;
 
@@ -27,6 +28,9 @@ pub struct Args {
     epochs: Option<usize>,
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Replace the checkpoint already in --out (a folder with other files is never replaced).
+    #[arg(long)]
+    force: bool,
     #[command(flatten)]
     backend: BackendArg,
 }
@@ -38,6 +42,7 @@ pub fn run(args: Args) -> Result<(), Error> {
     overrides.set("--method", &mut cfg.model.method, args.method);
     overrides.validate(&cfg, &args.config)?;
     let kind = cfg.model.method;
+    checkpoint::check_output(&args.out, args.force)?;
     let dataset = Dataset::read_npz(&args.data)?;
     let mut bar = EpochBar::new();
     let trained = train_encoder(&cfg, kind, &dataset, args.seed, &args.backend.open()?, &mut bar)?;

@@ -129,9 +129,38 @@ pub fn save(dir: &Path, encoder: &Encoder, meta: &Meta, config: &Config) -> Resu
     replace_dir(&staged, dir)
 }
 
+/// The files a checkpoint folder holds (the record, its metadata, the training's log and curve,
+/// an export): nothing else is ever replaced or deleted with it.
+const CHECKPOINT_FILES: [&str; 6] =
+    [RECORD_FILE, "meta.json", "config.json", "train_log.csv", "loss.png", "encoder.safetensors"];
+
+/// `Ok` when a checkpoint may be written to `dir`: it does not exist, or it is a checkpoint
+/// folder (only [`CHECKPOINT_FILES`]) and `replace` allows replacing it. Anything else — a file,
+/// a folder with other files, a checkpoint without `replace` — is an error that says so, before
+/// any work is done.
+pub fn check_output(dir: &Path, replace: bool) -> Result<()> {
+    let what = || format!("--out {}", dir.display());
+    if dir.is_file() {
+        return Err(Error::input(what(), "is a file; a checkpoint is a folder: choose a folder path"));
+    }
+    let Ok(entries) = std::fs::read_dir(dir) else { return Ok(()) };
+    let names: Vec<String> = entries.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect();
+    if let Some(other) = names.iter().find(|n| !CHECKPOINT_FILES.contains(&n.as_str())) {
+        return Err(Error::input(
+            what(),
+            format!("holds {other:?}, which is not a checkpoint's file; choose an empty or new folder"),
+        ));
+    }
+    if !names.is_empty() && !replace {
+        return Err(Error::input(what(), "holds a checkpoint already; --force replaces it"));
+    }
+    Ok(())
+}
+
 /// Moves `staged` to `dir`, replacing an earlier checkpoint there (kept until the new one is in
 /// place).
 fn replace_dir(staged: &Path, dir: &Path) -> Result<()> {
+    check_output(dir, true)?;
     let old = if dir.exists() {
         let old = staged.with_extension("old");
         std::fs::rename(dir, &old).map_err(|e| Error::io(dir, e))?;
