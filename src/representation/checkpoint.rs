@@ -115,6 +115,18 @@ fn bad(dir: &Path, message: impl Into<String>) -> Error {
 
 /// Writes `encoder` with its metadata and config to the folder `dir`, atomically.
 pub fn save(dir: &Path, encoder: &Encoder, meta: &Meta, config: &Config) -> Result<()> {
+    save_with(dir, encoder, meta, config, |_| Ok(()))
+}
+
+/// [`save`], with `extras` writing further files (a training log, a figure) into the staged
+/// folder before it replaces `dir`: a kill leaves the old checkpoint or the whole new one.
+pub fn save_with(
+    dir: &Path,
+    encoder: &Encoder,
+    meta: &Meta,
+    config: &Config,
+    extras: impl FnOnce(&Path) -> Result<()>,
+) -> Result<()> {
     let parent = dir.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
     let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "checkpoint".into());
@@ -125,6 +137,7 @@ pub fn save(dir: &Path, encoder: &Encoder, meta: &Meta, config: &Config) -> Resu
     encoder.save(tmp.path()).map_err(|e| bad(dir, format!("cannot write the record: {e}")))?;
     write_json(&tmp.path().join("meta.json"), meta)?;
     write_json(&tmp.path().join("config.json"), config)?;
+    extras(tmp.path())?;
     let staged = tmp.keep();
     replace_dir(&staged, dir)
 }

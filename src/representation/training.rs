@@ -115,8 +115,10 @@ pub fn meta_for(trained: &Restarts, kind: EncoderKind, data: &Dataset, seed: u64
 }
 
 /// Writes the checkpoint, `train_log.csv` (every restart) and `loss.png` into `dir`.
+/// All of them appear together, with the checkpoint's atomic rename.
 pub fn save_trained(dir: &Path, trained: &Restarts, meta: &Meta, cfg: &Config) -> Result<()> {
-    checkpoint::save(dir, &trained.best.encoder, meta, cfg)?;
-    write_text(&dir.join("train_log.csv"), &log_csv(&trained.histories))?;
-    loss_curve(&dir.join("loss.png"), &trained.histories, trained.chosen)
+    checkpoint::save_with(dir, &trained.best.encoder, meta, cfg, |staged| {
+        write_text(&staged.join("train_log.csv"), &log_csv(&trained.histories))?;
+        loss_curve(&staged.join("loss.png"), &trained.histories, trained.chosen)
+    })
 }
