@@ -19,7 +19,9 @@ pub fn write_atomic(
 ) -> Result<()> {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let tmp = tempfile::NamedTempFile::new_in(dir).map_err(|e| Error::io(path, e))?;
+    let prefix = temporary_prefix(path);
+    remove_stale_temporaries(dir, &prefix);
+    let tmp = tempfile::Builder::new().prefix(&prefix).tempfile_in(dir).map_err(|e| Error::io(path, e))?;
     {
         let mut writer = BufWriter::new(tmp.as_file());
         let failed = |message| Error::Write { path: path.to_path_buf(), message };
@@ -36,6 +38,26 @@ pub fn write_atomic(
     }
     tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
     Ok(())
+}
+
+/// The name prefix of the temporary files and folders that stand in for `path` while it is
+/// written: `.NAME.tmp-`, so that they are hidden and say what they were for.
+pub fn temporary_prefix(path: &Path) -> String {
+    let name = path.file_name().map_or_else(|| "output".into(), |n| n.to_string_lossy().into_owned());
+    format!(".{name}.tmp-")
+}
+
+/// Removes what a killed write of the same target left in `dir`: files and folders whose
+/// names start with `prefix` (see [`temporary_prefix`]). Only this target's: a write of
+/// another file beside it is never touched. Failing to remove one is not an error.
+pub fn remove_stale_temporaries(dir: &Path, prefix: &str) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for entry in entries.flatten() {
+        if entry.file_name().to_string_lossy().starts_with(prefix) {
+            let path = entry.path();
+            let _ = if path.is_dir() { std::fs::remove_dir_all(&path) } else { std::fs::remove_file(&path) };
+        }
+    }
 }
 
 /// Writes `text` to `path` atomically.
@@ -58,4 +80,32 @@ pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T> {
 /// Writes `img` to `path` as a PNG, atomically.
 pub fn write_png(path: &Path, img: &RgbImage) -> Result<()> {
     write_atomic(path, |w| img.write_to(w, image::ImageFormat::Png).map_err(|e| e.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_write_removes_what_a_killed_write_of_the_same_file_left_and_nothing_else() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("results.csv");
+        // What a SIGKILL mid-write leaves: a temporary file (and, from a checkpoint, a folder).
+        let stale_file = dir.path().join(format!("{}abc123", temporary_prefix(&target)));
+        let stale_dir = dir.path().join(format!("{}def456-old", temporary_prefix(&target)));
+        std::fs::write(&stale_file, "half").unwrap();
+        std::fs::create_dir(&stale_dir).unwrap();
+        // Another file's temporary and the user's own hidden file stay.
+        let other = dir.path().join(format!("{}xyz", temporary_prefix(&dir.path().join("summary.json"))));
+        let user = dir.path().join(".results.csv.notes");
+        std::fs::write(&other, "in progress").unwrap();
+        std::fs::write(&user, "mine").unwrap();
+        write_text(&target, "a,b\n").unwrap();
+        assert_eq!(std::fs::read_to_string(&target).unwrap(), "a,b\n");
+        assert!(!stale_file.exists() && !stale_dir.exists(), "the stale temporaries are gone");
+        assert!(other.exists() && user.exists(), "nothing else is touched");
+        let names: Vec<String> =
+            std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into()).collect();
+        assert_eq!(names.len(), 3, "{names:?}");
+    }
 }

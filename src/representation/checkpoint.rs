@@ -129,11 +129,9 @@ pub fn save_with(
 ) -> Result<()> {
     let parent = dir.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
-    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "checkpoint".into());
-    let tmp = tempfile::Builder::new()
-        .prefix(&format!(".{name}.tmp-"))
-        .tempdir_in(parent)
-        .map_err(|e| Error::io(parent, e))?;
+    let prefix = crate::io::temporary_prefix(dir);
+    crate::io::remove_stale_temporaries(parent, &prefix);
+    let tmp = tempfile::Builder::new().prefix(&prefix).tempdir_in(parent).map_err(|e| Error::io(parent, e))?;
     encoder.save(tmp.path()).map_err(|e| bad(dir, format!("cannot write the record: {e}")))?;
     write_json(&tmp.path().join("meta.json"), meta)?;
     write_json(&tmp.path().join("config.json"), config)?;
@@ -175,7 +173,10 @@ pub fn check_output(dir: &Path, replace: bool) -> Result<()> {
 fn replace_dir(staged: &Path, dir: &Path) -> Result<()> {
     check_output(dir, true)?;
     let old = if dir.exists() {
-        let old = staged.with_extension("old");
+        // Named after the staged folder, so that a killed run's leftover is removed as stale.
+        let mut old = staged.as_os_str().to_owned();
+        old.push("-old");
+        let old = std::path::PathBuf::from(old);
         std::fs::rename(dir, &old).map_err(|e| Error::io(dir, e))?;
         Some(old)
     } else {
