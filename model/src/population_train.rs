@@ -117,38 +117,31 @@ pub fn train_population(
             evaluate_all(&model, groups, &prepared, &indices, b, &eval_weights)
         });
         let seconds = start.elapsed().as_secs_f64();
+        let epoch_of = |r: usize, train: LossValues| EpochRecord {
+            epoch,
+            steps: plan.steps_per_epoch,
+            train,
+            validation: validation.as_ref().map(|v| v[r]),
+            seconds,
+        };
         for (r, values) in train_values.into_iter().enumerate() {
             if failed[r].is_some() {
-                continue;
+                continue; // a failed member's numbers are not read again
             }
-            if !values.is_finite() {
+            if values.is_finite() {
+                histories[r].push(epoch_of(r, values));
+            } else {
                 let last_good = Box::new(last_good.member(r, stats_of(r)));
                 failed[r] = Some(TrainError::NonFinite { epoch, values, last_good, history: histories[r].clone() });
-                continue;
             }
-            let validation = validation.as_ref().map(|v| v[r]);
-            let steps = plan.steps_per_epoch;
-            histories[r].push(EpochRecord { epoch, steps, train: values, validation, seconds });
         }
-        if let Some(best) = histories
-            .iter()
-            .filter_map(|h| h.last().filter(|l| l.epoch == epoch))
-            .min_by(|a, b| a.train.total.total_cmp(&b.train.total))
-        {
+        // The progress shown is the best member's.
+        let this_epoch = histories.iter().filter_map(|h| h.last().filter(|l| l.epoch == epoch));
+        if let Some(best) = this_epoch.min_by(|a, b| a.train.total.total_cmp(&b.train.total)) {
             observer.on_epoch(best);
         }
     }
-    let final_orders: Vec<Vec<usize>> = groups
-        .iter()
-        .zip(&prepared)
-        .map(|(g, p)| {
-            let mut order = p.split.train.clone();
-            order.shuffle(&mut StdRng::seed_from_u64(g.seed ^ FINAL_LOSS_SEED));
-            order
-        })
-        .collect();
-    let indices: Vec<&[usize]> = final_orders.iter().map(Vec::as_slice).collect();
-    let final_losses = evaluate_all(&model, groups, &prepared, &indices, b, &eval_weights);
+    let final_losses = final_losses(&model, groups, &prepared, b, &eval_weights);
     Ok(failed
         .into_iter()
         .zip(histories)
@@ -158,6 +151,28 @@ pub fn train_population(
             None => Ok(Trained { encoder: model.member(r, stats_of(r)), history, final_loss: final_losses[r] }),
         })
         .collect())
+}
+
+/// Every member's loss over its group's training split in minibatches of `b` cut from one
+/// fixed shuffle of the group's seed, as [`crate::train::final_loss`] judges one encoder.
+fn final_losses(
+    model: &Population,
+    groups: &[Group],
+    prepared: &[Prepared],
+    b: usize,
+    weights: &MemberWeights,
+) -> Vec<LossValues> {
+    let orders: Vec<Vec<usize>> = groups
+        .iter()
+        .zip(prepared)
+        .map(|(g, p)| {
+            let mut order = p.split.train.clone();
+            order.shuffle(&mut StdRng::seed_from_u64(g.seed ^ FINAL_LOSS_SEED));
+            order
+        })
+        .collect();
+    let indices: Vec<&[usize]> = orders.iter().map(Vec::as_slice).collect();
+    evaluate_all(model, groups, prepared, &indices, b, weights)
 }
 
 /// Checks that `groups` form a population of `config` and prepares each group's split and
