@@ -98,7 +98,7 @@ pub fn bench_epoch(config: &EncoderConfig, epochs: usize, device: &Device) -> Be
     let epoch_seconds: Vec<f64> = trained.history.iter().map(|r| r.seconds).collect();
     BenchResult {
         median_seconds: median_after_warm_up(&epoch_seconds),
-        min_seconds: epoch_seconds.iter().copied().fold(f64::INFINITY, f64::min),
+        min_seconds: after_warm_up(&epoch_seconds).into_iter().fold(f64::INFINITY, f64::min),
         steps_per_epoch: trained.history[0].steps,
         epoch_seconds,
     }
@@ -163,9 +163,18 @@ pub fn bench_population(
     }
 }
 
-/// The median of `seconds`, the first (warm-up) one left out when there are more than two.
+/// `seconds` without the first (warm-up) one when there are more than two.
+fn after_warm_up(seconds: &[f64]) -> Vec<f64> {
+    if seconds.len() > 2 {
+        seconds[1..].to_vec()
+    } else {
+        seconds.to_vec()
+    }
+}
+
+/// The median of [`after_warm_up`]`(seconds)`.
 fn median_after_warm_up(seconds: &[f64]) -> f64 {
-    let mut timed = if seconds.len() > 2 { seconds[1..].to_vec() } else { seconds.to_vec() };
+    let mut timed = after_warm_up(seconds);
     timed.sort_by(f64::total_cmp);
     timed[timed.len() / 2]
 }
