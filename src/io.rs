@@ -60,6 +60,29 @@ pub fn remove_stale_temporaries(dir: &Path, prefix: &str) {
     }
 }
 
+/// Writes `text` to `path` atomically unless `path` exists; returns whether it wrote. Of
+/// several processes that claim the same path at once (shards starting on a shared folder),
+/// exactly one writes it, and the others then read what it wrote. Its temporary is named
+/// apart from [`write_atomic`]'s, which a concurrent writer would remove as stale.
+pub fn write_new_text(path: &Path, text: &str) -> Result<bool> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let name = path.file_name().map_or_else(|| "output".into(), |n| n.to_string_lossy().into_owned());
+    let mut tmp =
+        tempfile::Builder::new().prefix(&format!(".{name}.claim-")).tempfile_in(dir).map_err(|e| Error::io(path, e))?;
+    tmp.write_all(text.as_bytes()).and_then(|()| tmp.as_file().sync_all()).map_err(|e| Error::io(path, e))?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(tmp.path(), std::fs::Permissions::from_mode(0o644)).map_err(|e| Error::io(path, e))?;
+    }
+    match tmp.persist_noclobber(path) {
+        Ok(_) => Ok(true),
+        Err(e) if e.error.kind() == std::io::ErrorKind::AlreadyExists => Ok(false),
+        Err(e) => Err(Error::io(path, e.error)),
+    }
+}
+
 /// Writes `text` to `path` atomically.
 pub fn write_text(path: &Path, text: &str) -> Result<()> {
     write_atomic(path, |w| w.write_all(text.as_bytes()).map_err(|e| e.to_string()))
@@ -107,5 +130,29 @@ mod tests {
         let names: Vec<String> =
             std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into()).collect();
         assert_eq!(names.len(), 3, "{names:?}");
+    }
+
+    #[test]
+    fn of_many_claims_of_one_file_at_once_exactly_one_writes_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("experiment.json");
+        let wrote: Vec<bool> = std::thread::scope(|s| {
+            let claims: Vec<_> = (0..8)
+                .map(|i| {
+                    s.spawn({
+                        let t = &target;
+                        move || write_new_text(t, &format!("{i}\n")).unwrap()
+                    })
+                })
+                .collect();
+            claims.into_iter().map(|c| c.join().unwrap()).collect()
+        });
+        assert_eq!(wrote.iter().filter(|&&w| w).count(), 1, "{wrote:?}");
+        let winner = wrote.iter().position(|&w| w).unwrap();
+        assert_eq!(std::fs::read_to_string(&target).unwrap(), format!("{winner}\n"));
+        assert!(!write_new_text(&target, "late\n").unwrap(), "an existing file is never replaced");
+        let names: Vec<String> =
+            std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into()).collect();
+        assert_eq!(names, ["experiment.json"], "no temporary is left");
     }
 }

@@ -43,6 +43,7 @@ fn a_killed_experiment_resumes_to_the_uninterrupted_results_and_threads_do_not_m
     let single = dir.path().join("one-thread");
     assert!(experiment(&config, &single, 1).status().unwrap().success());
     assert_eq!(read(&single.join("results.csv")), expected, "one thread gives the same results");
+    assert_eq!(read(&single.join("summary.json")), read(&reference.join("summary.json")), "to the last bit");
 
     let resumed = dir.path().join("resumed");
     let mut kills = 0;
@@ -59,6 +60,38 @@ fn a_killed_experiment_resumes_to_the_uninterrupted_results_and_threads_do_not_m
     assert!(experiment(&config, &resumed, 2).status().unwrap().success());
     assert_eq!(read(&resumed.join("results.csv")), expected, "resumed results equal the uninterrupted run's");
     assert_eq!(read(&resumed.join("summary.json")), read(&reference.join("summary.json")));
+}
+
+#[test]
+fn an_experiment_split_over_two_concurrent_shards_merges_into_the_one_machine_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("small.toml");
+    std::fs::write(&config, SMALL).unwrap();
+    let reference = dir.path().join("reference");
+    assert!(experiment(&config, &reference, 2).status().unwrap().success());
+
+    let sharded = dir.path().join("sharded");
+    let shard = |k: usize| {
+        let mut cmd = experiment(&config, &sharded, 1);
+        cmd.arg("--shard").arg(format!("{k}/2"));
+        cmd
+    };
+    let merge = |extra: &[&str]| mtlrp().arg("experiment").arg("--merge").arg(&sharded).args(extra).output().unwrap();
+    assert!(shard(0).status().unwrap().success());
+    let incomplete = merge(&[]);
+    let stderr = String::from_utf8_lossy(&incomplete.stderr);
+    assert_eq!(incomplete.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("4 job(s) have not finished") && stderr.contains("jobs/mtlrp/rep01"), "{stderr}");
+    assert!(merge(&["--partial"]).status.success(), "--partial merges the jobs so far");
+
+    // Both shards at once on the shared folder (shard 0 again: it has finished, and says so).
+    let (mut first, mut second) = (shard(0).spawn().unwrap(), shard(1).spawn().unwrap());
+    assert!(first.wait().unwrap().success() && second.wait().unwrap().success());
+    assert!(merge(&[]).status.success());
+    for file in ["results.csv", "summary.json", "learning-curves.png"] {
+        let (a, b) = (std::fs::read(reference.join(file)).unwrap(), std::fs::read(sharded.join(file)).unwrap());
+        assert!(a == b, "{file}: the merge of the shards differs from the one-machine run");
+    }
 }
 
 /// The message of an experiment run that must be refused as bad input (exit code 2).
@@ -192,6 +225,12 @@ fn a_sweep_split_over_two_shards_merges_into_one_table() {
     assert_eq!(csv.lines().count(), 1 + 3, "{csv}");
     assert!(csv.lines().nth(2).unwrap().starts_with("p001_model.gates=3,3,mtlrp,600,1,"), "{csv}");
     assert!(out.join("sweep-model_gates.png").exists());
+
+    // Another grid into the same folder is refused before anything runs.
+    std::fs::write(&sweep, read(&sweep).replace("[2, 3, 4]", "[2, 5]")).unwrap();
+    let other = mtlrp().args(["sweep", "--config"]).arg(&sweep).arg("--out").arg(&out).output().unwrap();
+    assert_eq!(other.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&other.stderr).contains("it holds another sweep"));
 }
 
 #[test]

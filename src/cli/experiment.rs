@@ -1,36 +1,85 @@
-//! `mtlrp experiment`: the learning-curve protocol for every method of a config; resumable.
+//! `mtlrp experiment`: the learning-curve protocol for every method of a config; resumable,
+//! and split over machines with `--shard K/N`, then `--merge DIR`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use super::{say, BackendArg, Overrides};
 use mtlrp::config::Config;
-use mtlrp::experiment::run_experiment;
+use mtlrp::experiment::shard::Shard;
+use mtlrp::experiment::{claimed_run, merge_experiment, run_experiment, run_shard, Outcome};
 use mtlrp::Error;
 
 #[derive(clap::Args)]
 pub struct Args {
-    #[arg(long)]
-    config: PathBuf,
+    #[arg(long, required_unless_present = "merge")]
+    config: Option<PathBuf>,
     /// Output folder: results.csv, summary.json, the figure, and jobs/ (resume state).
-    #[arg(long)]
-    out: PathBuf,
+    #[arg(long, required_unless_present = "merge")]
+    out: Option<PathBuf>,
     /// Repetitions (default: the config's experiment.repetitions).
     #[arg(long)]
     repetitions: Option<usize>,
     /// Worker threads (default: the config's experiment.threads; 0 = all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Run only shard K of N of the jobs (method × repetition), for cluster job arrays; every
+    /// shard writes into the same --out, and `--merge` gathers them.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<Shard>,
+    /// Gather the jobs in DIR into results.csv, summary.json and the figure (all of them must
+    /// have finished, unless --partial).
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "out", "shard", "repetitions", "threads", "backend"])]
+    merge: Option<PathBuf>,
+    /// With --merge: gather the stages finished so far, even if some jobs have not finished.
+    #[arg(long, requires = "merge")]
+    partial: bool,
     #[command(flatten)]
     backend: BackendArg,
 }
 
 pub fn run(args: Args) -> Result<(), Error> {
-    let mut cfg = Config::load(&args.config)?;
+    if let Some(dir) = &args.merge {
+        let (cfg, _) = claimed_run(dir)?;
+        let outcome = merge_experiment(&cfg, dir, args.partial, 0.0)?;
+        say!(
+            "merged {} stage rows of {} jobs",
+            outcome.rows.len(),
+            cfg.experiment.methods.len() * cfg.experiment.repetitions
+        );
+        print_final(&outcome);
+        say!("wrote {}", dir.join("results.csv").display());
+        return Ok(());
+    }
+    let (config, out) = (args.config.expect("clap requires --config"), args.out.expect("clap requires --out"));
+    let mut cfg = Config::load(&config)?;
     let mut overrides = Overrides::default();
     overrides.set("--repetitions", &mut cfg.experiment.repetitions, args.repetitions);
     overrides.set("--threads", &mut cfg.experiment.threads, args.threads);
-    overrides.validate(&cfg, &args.config)?;
-    let outcome = run_experiment(&cfg, &args.out, args.backend.name)?;
+    overrides.validate(&cfg, &config)?;
+    match args.shard {
+        Some(shard) => run_one_shard(&cfg, &out, shard, args.backend),
+        None => {
+            let outcome = run_experiment(&cfg, &out, args.backend.name)?;
+            print_final(&outcome);
+            say!("wrote {} ({:.1} s)", out.join("results.csv").display(), outcome.seconds);
+            Ok(())
+        }
+    }
+}
+
+fn run_one_shard(cfg: &Config, out: &Path, shard: Shard, backend: BackendArg) -> Result<(), Error> {
+    let jobs = run_shard(&[(cfg, out)], cfg.experiment.threads, backend.name, shard)?;
+    let (_, unfinished) = mtlrp::experiment::job::experiment_rows(cfg, out)?;
+    let total = cfg.experiment.methods.len() * cfg.experiment.repetitions;
+    say!(
+        "shard {shard}: its {jobs} job(s) finished; the experiment in {} has {} of {total} finished",
+        out.display(),
+        total - unfinished.len()
+    );
+    Ok(())
+}
+
+fn print_final(outcome: &Outcome) {
     for (method, curve) in &outcome.summary.methods {
         if let Some(p) = curve.last() {
             say!(
@@ -42,6 +91,4 @@ pub fn run(args: Args) -> Result<(), Error> {
             );
         }
     }
-    say!("wrote {} ({:.1} s)", args.out.join("results.csv").display(), outcome.seconds);
-    Ok(())
 }

@@ -1,9 +1,11 @@
-//! `mtlrp reproduce`: every figure of the paper and `report.md`.
+//! `mtlrp reproduce`: every figure of the paper and `report.md`; split over machines with
+//! `--shard K/N`, then `--merge DIR`.
 
 use std::path::PathBuf;
 
 use super::{say, BackendArg};
-use mtlrp::experiment::reproduce::{reproduce, Scale};
+use mtlrp::experiment::reproduce::{merge_reproduction, reproduce, reproduce_shard, Scale};
+use mtlrp::experiment::shard::Shard;
 use mtlrp::Error;
 
 #[derive(clap::Args)]
@@ -18,15 +20,39 @@ pub struct Args {
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Run only shard K of N of the jobs of every figure, for cluster job arrays; every shard
+    /// writes into the same --out, and `--merge` gathers them.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<Shard>,
+    /// Gather the shards in DIR into every figure, the results and report.md (all jobs must
+    /// have finished, unless --partial).
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["quick", "out", "shard", "threads", "backend"])]
+    merge: Option<PathBuf>,
+    /// With --merge: gather the stages finished so far, even if some jobs have not finished.
+    #[arg(long, requires = "merge")]
+    partial: bool,
     #[command(flatten)]
     backend: BackendArg,
 }
 
 pub fn run(args: Args) -> Result<(), Error> {
+    if let Some(dir) = &args.merge {
+        let report = merge_reproduction(dir, args.partial)?;
+        say!("wrote {}", report.display());
+        return Ok(());
+    }
     let (scale, default) =
         if args.quick { (Scale::Quick, "artifacts/reproduce-quick") } else { (Scale::Full, "artifacts/reproduce") };
     let out = args.out.unwrap_or_else(|| PathBuf::from(default));
-    let report = reproduce(scale, &out, args.threads, args.backend.name)?;
-    say!("wrote {}", report.display());
+    match args.shard {
+        Some(shard) => {
+            let jobs = reproduce_shard(scale, &out, args.threads, args.backend.name, shard)?;
+            say!("shard {shard}: its {jobs} job(s) finished in {}; merge with --merge", out.display());
+        }
+        None => {
+            let report = reproduce(scale, &out, args.threads, args.backend.name)?;
+            say!("wrote {}", report.display());
+        }
+    }
     Ok(())
 }

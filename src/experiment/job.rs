@@ -1,11 +1,11 @@
-//! The learning-curve protocol (paper §5.1) for one method and all its repetitions, resumable.
+//! The learning-curve protocol (paper §5.1) for jobs (a method's repetition each), resumable.
 //!
 //! Each repetition starts with no data; each round collects one episode per task, ε-greedy
 //! around the current agent (uniformly random before the first one); every `retrain_every`
 //! rounds (and after the last) the representation is relearnt from all data so far, the
 //! policies are relearnt, and the agent is evaluated greedily — one row of results per such
-//! stage. The repetitions of a method go from stage to stage together, so that their encoders
-//! of a stage train as one population ([`run_method`]).
+//! stage. The jobs of a run go from stage to stage together, so that their encoders of a stage
+//! train as populations ([`run_jobs`]).
 //!
 //! Every finished stage of a repetition is on disk before its next begins: `data-rN.npz` (the
 //! rows collected since the previous stage), `agent-rN/` (encoder checkpoint and policies) and,
@@ -114,19 +114,56 @@ struct Current {
     policies: TaskPolicies,
 }
 
-/// One method of one experiment: its config and its output folder (the experiment's).
+/// A method and a repetition of one experiment (its config and output folder): the unit that
+/// shards are dealt (see [`super::shard`]). It writes only inside [`Job::dir`].
 #[derive(Debug, Clone, Copy)]
-pub struct Series<'a> {
+pub struct ExperimentJob<'a> {
     pub cfg: &'a Config,
-    pub method: Method,
     pub out: &'a Path,
+    pub job: Job,
+}
+
+impl ExperimentJob<'_> {
+    pub fn dir(&self) -> PathBuf {
+        self.job.dir(self.out)
+    }
+
+    /// The stages this job has still to run, as its folder says.
+    pub fn pending_stages(&self) -> Result<usize> {
+        let state = read_state(&self.dir().join("state.json"))?;
+        let rounds = stage_rounds(self.cfg);
+        Ok(if state.finished { 0 } else { rounds.iter().filter(|&&r| r > state.round).count() })
+    }
+}
+
+/// Every job of the experiment `cfg` in `out`, methods in the config's order, then repetitions:
+/// the order of its results.
+pub fn experiment_jobs<'a>(cfg: &'a Config, out: &'a Path) -> Vec<ExperimentJob<'a>> {
+    let e = &cfg.experiment;
+    e.methods
+        .iter()
+        .flat_map(|&method| (0..e.repetitions).map(move |repetition| Job { method, repetition }))
+        .map(|job| ExperimentJob { cfg, out, job })
+        .collect()
+}
+
+/// The rows of every job of the experiment `cfg` in `out`, in [`experiment_jobs`] order, and
+/// the folders of the jobs that have not finished (whose rows so far are included).
+pub fn experiment_rows(cfg: &Config, out: &Path) -> Result<(Vec<StageRow>, Vec<PathBuf>)> {
+    let (mut rows, mut unfinished) = (Vec::new(), Vec::new());
+    for job in experiment_jobs(cfg, out) {
+        let mut state = read_state(&job.dir().join("state.json"))?;
+        if !state.finished {
+            unfinished.push(job.dir());
+        }
+        rows.append(&mut state.rows);
+    }
+    Ok((rows, unfinished))
 }
 
 /// A repetition of a method while it runs: what it has finished and what it acts with.
 struct Repetition<'a> {
     cfg: &'a Config,
-    /// Which of the [`Series`] it belongs to.
-    series: usize,
     job: Job,
     dir: PathBuf,
     state: JobState,
@@ -136,15 +173,12 @@ struct Repetition<'a> {
 }
 
 impl<'a> Repetition<'a> {
-    /// Repetition `repetition` of `series` as its folder left it (nothing finished in a new
-    /// folder).
-    fn resume(series: (usize, Series<'a>), repetition: usize, device: &Device) -> Result<Self> {
-        let (index, Series { cfg, method, out }) = series;
-        let job = Job { method, repetition };
-        let dir = job.dir(out);
+    /// The job as its folder left it (nothing finished in a new folder).
+    fn resume(job: ExperimentJob<'a>, device: &Device) -> Result<Self> {
+        let (cfg, dir, job) = (job.cfg, job.dir(), job.job);
         let state = read_state(&dir.join("state.json"))?;
         let (builder, current) = if state.finished { Default::default() } else { restore(&dir, &state, device)? };
-        Ok(Self { cfg, series: index, job, dir, state, builder, current, env: SlotCarEnv::new(&cfg.env) })
+        Ok(Self { cfg, job, dir, state, builder, current, env: SlotCarEnv::new(&cfg.env) })
     }
 
     /// Whether the stage at `round` is this repetition's and still to do.
@@ -185,29 +219,20 @@ impl<'a> Repetition<'a> {
     }
 }
 
-/// Runs (or resumes) every repetition of every series (the methods of one or several
-/// experiments), stage by stage, training encoders on `device`; calls `on_stage` for every
-/// stage a repetition finishes now. Returns each series' rows, in order.
+/// Runs (or resumes) `jobs` (methods and repetitions of one or several experiments), stage by
+/// stage, training encoders on `device`; calls `on_stage` for every stage a job finishes now.
+/// The rows are in each job's `state.json` (see [`experiment_rows`]).
 ///
-/// All repetitions go through the stage rounds together. At each, the due repetitions collect
-/// their episodes and learn their policies in parallel, and their encoders train as
-/// populations (`mtlrp_model::train_restarts_together`): one per encoder shape and training
-/// settings, so the repetitions of a method, the MT-LRP variants of Fig. 7 and the points of a
-/// loss-weight sweep each share a graph. A member's result does not depend on what it trains
-/// with, so a resumed run, whose repetitions may stand at different stages, gives the same
-/// bits as an uninterrupted one.
-pub fn run_series(
-    series: &[Series],
-    device: &Device,
-    on_stage: &(dyn Fn(&StageRow) + Sync),
-) -> Result<Vec<Vec<StageRow>>> {
-    let mut reps = Vec::new();
-    for (index, s) in series.iter().enumerate() {
-        for repetition in 0..s.cfg.experiment.repetitions {
-            reps.push(Repetition::resume((index, *s), repetition, device)?);
-        }
-    }
-    let rounds: BTreeSet<usize> = series.iter().flat_map(|s| stage_rounds(s.cfg)).collect();
+/// All jobs go through the stage rounds together. At each, the due ones collect their episodes
+/// and learn their policies in parallel, and their encoders train as populations
+/// (`mtlrp_model::train_restarts_together`): one per encoder shape and training settings, so
+/// the repetitions of a method, the MT-LRP variants of Fig. 7 and the points of a loss-weight
+/// sweep each share a graph. A member's result does not depend on what it trains with, so a
+/// resumed run, whose jobs may stand at different stages, and a shard, which has only some of
+/// the jobs, give the same bits as an uninterrupted run of all of them.
+pub fn run_jobs(jobs: &[ExperimentJob], device: &Device, on_stage: &(dyn Fn(&StageRow) + Sync)) -> Result<()> {
+    let mut reps = jobs.iter().map(|&job| Repetition::resume(job, device)).collect::<Result<Vec<_>>>()?;
+    let rounds: BTreeSet<usize> = jobs.iter().flat_map(|j| stage_rounds(j.cfg)).collect();
     for round in rounds {
         let mut due: Vec<&mut Repetition> = reps.iter_mut().filter(|r| r.is_due(round)).collect();
         if due.is_empty() {
@@ -226,15 +251,7 @@ pub fn run_series(
             })
             .collect::<Result<Vec<()>>>()?;
     }
-    let mut rows = vec![Vec::new(); series.len()];
-    for mut rep in reps {
-        if !rep.state.finished {
-            rep.state.finished = true;
-            write_json(&rep.dir.join("state.json"), &rep.state)?;
-        }
-        rows[rep.series].append(&mut rep.state.rows);
-    }
-    Ok(rows)
+    Ok(())
 }
 
 /// Trains the encoders of the due repetitions that have one (MT-LRP, LRP) on their `data`,

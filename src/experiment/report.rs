@@ -20,17 +20,17 @@ fn checkpoints(summary: &Summary) -> (usize, usize) {
 }
 
 /// `report.md` for the `outcomes` of every figure config and the inspected encoders'
-/// `figures`; `scale` describes the run's scale in words.
+/// `figures`; `scale` describes the run's scale in words, `wall_time` how long it took.
 pub fn render_report(
     scale: &str,
     out: &Path,
     outcomes: &[(&str, Config, Outcome)],
     figures: &[(String, PathBuf)],
-    seconds: f64,
+    wall_time: &str,
 ) -> String {
     let mut md = String::new();
     writeln!(md, "# mtlrp: reproduction of Raffin et al., multi-task state representation learning\n").unwrap();
-    writeln!(md, "Scale: {scale}. Wall time: {seconds:.0} s. Output folder: `{}`.\n", out.display()).unwrap();
+    writeln!(md, "Scale: {scale}. Wall time: {wall_time}. Output folder: `{}`.\n", out.display()).unwrap();
     writeln!(md, "## Claims\n").unwrap();
     md.push_str(&claims_table(outcomes));
     writeln!(md, "\n## Results at small and full data\n").unwrap();

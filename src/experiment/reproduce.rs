@@ -1,19 +1,22 @@
 //! `mtlrp reproduce`: every experiment of the paper from the configs embedded in the binary,
 //! Fig. 4 and Fig. 6 from an encoder of the Fig. 3 runs, and `report.md` (see [`super::report`])
-//! with the paper's claims beside what was measured.
+//! with the paper's claims beside what was measured. `--shard K/N` runs a share of the jobs of
+//! all figures (see [`super::shard`]) and `--merge` gathers them into the same files.
 
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use burn::tensor::Device;
 use mtlrp_model::Backend;
 
-use super::job::collected_data;
+use super::job::{collected_data, experiment_rows, ExperimentJob};
 use super::report::render_report;
-use super::run_experiment;
+use super::shard::{missing_jobs_error, Shard};
+use super::{claim_output_folders, claimed_run, merge_experiment, run_dealt, shard_jobs};
 use crate::config::Config;
-use crate::error::Result;
-use crate::io::write_text;
+use crate::error::{Error, Result};
+use crate::io::{read_json, write_json, write_new_text, write_text};
 use crate::representation::inspect::inspect;
 use crate::representation::learned::LearnedEncoder;
 
@@ -26,7 +29,8 @@ pub const FIGURES: [(&str, &str); 4] = [
 ];
 
 /// How much of the protocol to run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Scale {
     /// The paper's protocol (10 repetitions, 40 episodes per task, relearning every round).
     Full,
@@ -60,35 +64,177 @@ pub fn figure_config(name: &str, text: &str, scale: Scale) -> Result<Config> {
     Ok(cfg)
 }
 
+/// `reproduce.json`: the scale of the reproduction in a folder, written by its first shard.
+#[derive(Debug, Serialize, Deserialize, PartialEq)]
+struct ReproduceClaim {
+    scale: Scale,
+}
+
+/// `shards/shard-K-of-N.json`: what a shard ran, for the merged report's wall time.
+#[derive(Debug, Serialize, Deserialize)]
+struct ShardRecord {
+    shard: String,
+    jobs: usize,
+    seconds: f64,
+}
+
 /// Runs everything into `out`, training encoders on `backend`, and writes `out/report.md`;
-/// returns its path.
+/// returns its path. It is [`reproduce_shard`] of the whole run, then the merge.
 pub fn reproduce(scale: Scale, out: &Path, threads: Option<usize>, backend: Backend) -> Result<PathBuf> {
     let started = Instant::now();
+    reproduce_shard(scale, out, threads, backend, Shard::ALL)?;
+    merge(out, false, Some(started.elapsed().as_secs_f64()))
+}
+
+/// Runs (or resumes) `shard`'s share of the jobs of every figure into `out`, one figure after
+/// another, on `backend`; returns how many jobs were this shard's. Every shard must be given
+/// the same scale (the first one to start records it).
+pub fn reproduce_shard(
+    scale: Scale,
+    out: &Path,
+    threads: Option<usize>,
+    backend: Backend,
+    shard: Shard,
+) -> Result<usize> {
+    let started = Instant::now();
+    claim_scale(out, scale)?;
+    let figures = figure_configs(scale, threads)?;
+    let dirs: Vec<PathBuf> = figures.iter().map(|(name, _)| out.join(name)).collect();
+    let experiments: Vec<(&Config, &Path)> = figures.iter().zip(&dirs).map(|((_, c), d)| (c, d.as_path())).collect();
+    claim_output_folders(&experiments, backend)?;
+    let mine = shard_jobs(&experiments, shard);
+    for ((name, cfg), dir) in figures.iter().zip(&dirs) {
+        let jobs: Vec<ExperimentJob> = mine.iter().filter(|j| j.out == dir.as_path()).copied().collect();
+        if jobs.is_empty() {
+            continue;
+        }
+        let mut title = format!("{name}: {}", cfg.experiment.title);
+        if !shard.is_all() {
+            title += &format!(" (shard {shard}: {} jobs)", jobs.len());
+        }
+        eprintln!("{title}");
+        run_dealt(&jobs, name, cfg.experiment.threads, backend)?;
+    }
+    if !shard.is_all() {
+        let record =
+            ShardRecord { shard: shard.to_string(), jobs: mine.len(), seconds: started.elapsed().as_secs_f64() };
+        write_json(&out.join("shards").join(format!("shard-{}-of-{}.json", shard.index, shard.count)), &record)?;
+    }
+    Ok(mine.len())
+}
+
+/// Gathers the shards of the reproduction in `out` into every figure's results, Fig. 4 and 6
+/// and `report.md` (returns its path), as a run on one machine writes them. Jobs that have not
+/// finished are an error naming them, unless `partial`.
+pub fn merge_reproduction(out: &Path, partial: bool) -> Result<PathBuf> {
+    merge(out, partial, None)
+}
+
+/// The merge; `seconds` is the wall time of a run on one machine (none: a merge of shards,
+/// whose records give the wall time).
+fn merge(out: &Path, partial: bool, seconds: Option<f64>) -> Result<PathBuf> {
+    let claim_path = out.join("reproduce.json");
+    if !claim_path.exists() {
+        return Err(Error::input(
+            format!("folder {}", out.display()),
+            "it holds no reproduction (no reproduce.json): run `mtlrp reproduce --shard K/N --out DIR` first",
+        ));
+    }
+    let scale = read_json::<ReproduceClaim>(&claim_path)?.scale;
+    let mut runs = Vec::new();
+    let mut unfinished = Vec::new();
+    for (name, _) in FIGURES {
+        let dir = out.join(name);
+        let (cfg, backend) = claimed_run(&dir)?;
+        unfinished.extend(experiment_rows(&cfg, &dir)?.1);
+        runs.push((name, cfg, backend, dir));
+    }
+    if !unfinished.is_empty() && !partial {
+        return Err(missing_jobs_error(format!("reproduction {}", out.display()), &unfinished));
+    }
     let mut outcomes = Vec::new();
+    for (name, cfg, _, dir) in &runs {
+        let outcome = merge_experiment(cfg, dir, partial, seconds.unwrap_or(0.0))?;
+        outcomes.push((*name, cfg.clone(), outcome));
+    }
+    let (_, static_cfg, backend, static_dir) = &runs[0];
+    let figures = inspect_encoders(out, static_cfg, static_dir, &unfinished, &backend.open()?)?;
+    let wall = match seconds {
+        Some(s) => format!("{s:.0} s"),
+        None => shards_wall_time(out)?,
+    };
+    let report = render_report(scale.describe(), out, &outcomes, &figures, &wall);
+    let path = out.join("report.md");
+    write_text(&path, &report)?;
+    Ok(path)
+}
+
+/// Records `scale` in `out/reproduce.json`, or checks that the folder holds a reproduction of
+/// the same scale.
+fn claim_scale(out: &Path, scale: Scale) -> Result<()> {
+    let path = out.join("reproduce.json");
+    let claim = ReproduceClaim { scale };
+    if write_new_text(&path, &(serde_json::to_string_pretty(&claim).expect("claims serialise") + "\n"))? {
+        return Ok(());
+    }
+    let existing: ReproduceClaim = read_json(&path)?;
+    if existing == claim {
+        return Ok(());
+    }
+    Err(Error::input(
+        format!("output folder {}", out.display()),
+        format!("it holds a reproduction at scale {:?}; choose another output folder or delete it", existing.scale),
+    ))
+}
+
+/// "N shards, the longest X s, Y s in all", from the shards' records.
+fn shards_wall_time(out: &Path) -> Result<String> {
+    let dir = out.join("shards");
+    if !dir.exists() {
+        return Ok("not recorded (no shard records in this folder)".into());
+    }
+    let mut seconds = Vec::new();
+    for entry in std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))?.flatten() {
+        let path = entry.path();
+        if path.extension().is_some_and(|e| e == "json") {
+            seconds.push(read_json::<ShardRecord>(&path)?.seconds);
+        }
+    }
+    let longest = seconds.iter().copied().fold(0.0, f64::max);
+    let total: f64 = seconds.iter().sum();
+    Ok(format!("{} shards, the longest {longest:.0} s, {total:.0} s in all", seconds.len()))
+}
+
+/// The figure configs at `scale`, with `threads` worker threads if given.
+fn figure_configs(scale: Scale, threads: Option<usize>) -> Result<Vec<(&'static str, Config)>> {
+    let mut figures = Vec::new();
     for (name, text) in FIGURES {
         let mut cfg = figure_config(name, text, scale)?;
         if let Some(t) = threads {
             cfg.experiment.threads = t;
             cfg.validate(Path::new(&format!("<embedded configs/{name}.toml> with {t} threads")))?;
         }
-        eprintln!("{name}: {}", cfg.experiment.title);
-        let outcome = run_experiment(&cfg, &out.join(name), backend)?;
-        outcomes.push((name, cfg, outcome));
+        figures.push((name, cfg));
     }
-    let static_run = &outcomes[0];
-    let figures = inspect_encoders(out, &static_run.1, &backend.open()?)?;
-    let report = render_report(scale.describe(), out, &outcomes, &figures, started.elapsed().as_secs_f64());
-    let path = out.join("report.md");
-    write_text(&path, &report)?;
-    Ok(path)
+    Ok(figures)
 }
 
-/// Fig. 4 and Fig. 6 of repetition 0's final MT-LRP and LRP-4 encoders of the static run.
-fn inspect_encoders(out: &Path, cfg: &Config, device: &Device) -> Result<Vec<(String, PathBuf)>> {
+/// Fig. 4 and Fig. 6 of repetition 0's final MT-LRP and LRP-4 encoders of the static run
+/// (in `dir`), of those that are not `unfinished`.
+fn inspect_encoders(
+    out: &Path,
+    cfg: &Config,
+    dir: &Path,
+    unfinished: &[PathBuf],
+    device: &Device,
+) -> Result<Vec<(String, PathBuf)>> {
     let last = cfg.experiment.episodes_per_task;
     let mut figures = Vec::new();
     for method in ["mtlrp", "lrp-4"] {
-        let job = out.join("fig3-static/jobs").join(method).join("rep00");
+        let job = dir.join("jobs").join(method).join("rep00");
+        if unfinished.contains(&job) {
+            continue;
+        }
         let encoder = LearnedEncoder::load(&job.join(format!("agent-r{last}/encoder")), device)?;
         let data = collected_data(&job)?;
         let dir = out.join(format!("inspect-{method}"));

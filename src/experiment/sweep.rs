@@ -24,9 +24,10 @@ use std::path::{Path, PathBuf};
 
 use super::results::Summary;
 use super::run_experiments;
+pub use super::shard::Shard;
 use crate::config::Config;
 use crate::error::{Error, Result};
-use crate::io::{read_json, write_json, write_text};
+use crate::io::{read_json, write_new_text, write_text};
 use crate::plot::{line_chart, Labels, Series};
 use mtlrp_model::Backend;
 
@@ -54,24 +55,6 @@ pub struct SweepPoint {
 pub struct Sweep {
     pub keys: Vec<String>,
     pub points: Vec<SweepPoint>,
-}
-
-/// `K/N`: run the points whose index ≡ K (mod N).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Shard {
-    pub index: usize,
-    pub count: usize,
-}
-
-impl std::str::FromStr for Shard {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        let parsed = s.split_once('/').and_then(|(k, n)| Some((k.trim().parse().ok()?, n.trim().parse().ok()?)));
-        match parsed {
-            Some((index, count)) if count >= 1 && index < count => Ok(Shard { index, count }),
-            _ => Err(format!("expected K/N with 0 ≤ K < N (e.g. 0/4), found {s:?}")),
-        }
-    }
 }
 
 fn sweep_error(path: &Path, message: impl Into<String>) -> Error {
@@ -152,8 +135,8 @@ fn set_dotted(table: &mut toml::Table, key: &str, value: toml::Value) -> std::re
 /// settings train as one population, as the repetitions of one point do, and each point's
 /// results are those it gets alone.
 pub fn run_sweep(sweep: &Sweep, out: &Path, shard: Option<Shard>, backend: Backend) -> Result<Vec<PathBuf>> {
-    let shard = shard.unwrap_or(Shard { index: 0, count: 1 });
-    write_json(&out.join("sweep-points.json"), &sweep.index())?;
+    let shard = shard.unwrap_or(Shard::ALL);
+    claim_sweep_folder(sweep, out)?;
     let mine: Vec<&SweepPoint> = sweep.points.iter().filter(|p| p.index % shard.count == shard.index).collect();
     let dirs: Vec<PathBuf> = mine.iter().map(|p| out.join("points").join(&p.name)).collect();
     let mut pending = Vec::new();
@@ -170,6 +153,24 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, shard: Option<Shard>, backend: Backe
         run_experiments(&pending, first.experiment.threads, backend)?;
     }
     Ok(dirs)
+}
+
+/// Records the sweep's points in `out/sweep-points.json`, or checks that the folder holds the
+/// same sweep (shards start at once on a shared folder: one writes it, the others check it).
+fn claim_sweep_folder(sweep: &Sweep, out: &Path) -> Result<()> {
+    let path = out.join("sweep-points.json");
+    let index = serde_json::to_value(sweep.index()).expect("sweeps serialise");
+    if write_new_text(&path, &(serde_json::to_string_pretty(&index).expect("JSON serialises") + "\n"))? {
+        return Ok(());
+    }
+    let existing: serde_json::Value = read_json(&path)?;
+    if existing == index {
+        return Ok(());
+    }
+    Err(Error::input(
+        format!("output folder {}", out.display()),
+        format!("it holds another sweep ({} differs); choose another output folder or delete it", path.display()),
+    ))
 }
 
 /// `DIR/sweep-points.json`: the keys and points of the sweep run in DIR (the same for every
@@ -319,12 +320,5 @@ mod tests {
         assert_eq!(names[0], "p000_a=1_b=x");
         assert_eq!(names[1], "p001_a=1_b=y");
         assert_eq!(names[5], "p005_a=2_b=z");
-    }
-
-    #[test]
-    fn shards_parse() {
-        assert_eq!("1/4".parse::<Shard>().unwrap(), Shard { index: 1, count: 4 });
-        assert!("4/4".parse::<Shard>().is_err());
-        assert!("x".parse::<Shard>().is_err());
     }
 }
