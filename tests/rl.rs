@@ -47,3 +47,118 @@ fn policies_saved_and_reloaded_act_identically() {
     let b = evaluate(&cfg.env, &mut Agent { encoder: &encoder, policies: &reloaded }, 3, 9);
     assert_eq!(a.per_task, b.per_task);
 }
+
+/// A robot's recorded data of width 300 (not the simulator's 768): 4 actions, two tasks, each
+/// a blob moving along a line, one of them with a bright band.
+fn own_robot_data(path: &std::path::Path) {
+    let (n, width) = (600, 300);
+    let mut obs = ndarray::Array2::<f32>::zeros((n, width));
+    let mut rng = <rand::rngs::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(5);
+    let actions: ndarray::Array1<i64> = (0..n).map(|_| rand::RngExt::random_range(&mut rng, 0..4)).collect();
+    let mut position = 0usize;
+    for r in 0..n {
+        position = (position + actions[r] as usize) % (width - 40);
+        let task = (r / 50) % 2;
+        for c in position..position + 8 {
+            obs[[r, c]] = 1.0;
+        }
+        if task == 1 {
+            obs.slice_mut(ndarray::s![r, width - 30..]).fill(0.5);
+        }
+    }
+    let rewards = actions.mapv(|a| a as f32 * 0.1);
+    let starts = (0..n).map(|r| r % 50 == 0).collect();
+    common::write_dataset(path, obs, actions, rewards, starts);
+}
+
+#[test]
+fn policies_learnt_from_another_robots_data_act_on_it_after_their_folder_moved() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("own.npz");
+    own_robot_data(&data);
+    let (ckpt, rl) = (dir.path().join("ckpt"), dir.path().join("rl"));
+    common::mtlrp_ok(&["train", "--data", p(&data), "--out", p(&ckpt), "--epochs", "2"]);
+
+    // In the simulator the encoder cannot read a frame: refused before any episode, with the way out.
+    let refused =
+        common::mtlrp().args(["rl", "--data", p(&data), "--encoder", p(&ckpt), "--out", p(&rl)]).output().unwrap();
+    assert_eq!(refused.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        stderr.contains("width 300") && stderr.contains("renders width 768") && stderr.contains("--no-eval"),
+        "{stderr}"
+    );
+
+    let args = ["rl", "--data", p(&data), "--encoder", p(&ckpt), "--out", p(&rl), "--no-eval", "--actions", "4"];
+    common::mtlrp_ok(&args);
+    let learn: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(rl.join("learn.json")).unwrap()).unwrap();
+    assert_eq!(learn["n_actions"], 4);
+    assert_eq!(learn["transitions"].as_u64().unwrap() + 12, 600, "one transition fewer per episode");
+    assert!(!rl.join("eval.json").exists());
+
+    // The agent and its checkpoint move together: agent.json names the checkpoint relative to itself.
+    let moved = dir.path().join("elsewhere");
+    std::fs::create_dir(&moved).unwrap();
+    std::fs::rename(&rl, moved.join("rl")).unwrap();
+    std::fs::rename(&ckpt, moved.join("ckpt")).unwrap();
+    let actions = dir.path().join("actions.npz");
+    let agent = moved.join("rl/agent.json");
+    common::mtlrp_ok(&["act", "--agent", p(&agent), "--data", p(&data), "--out", p(&actions)]);
+
+    let mut npz = ndarray_npy::NpzReader::new(std::fs::File::open(&actions).unwrap()).unwrap();
+    let acted: ndarray::Array1<i64> = npz.by_name("actions").unwrap();
+    let q: ndarray::Array2<f32> = npz.by_name("q_values").unwrap();
+    let gates: ndarray::Array1<i64> = npz.by_name("gates").unwrap();
+    let states: ndarray::Array2<f32> = npz.by_name("states").unwrap();
+    assert_eq!((acted.len(), q.dim(), states.nrows()), (600, (600, 4), 600));
+    // The same decisions as the agent's policies on the encoder's own states.
+    let saved = mtlrp::rl::saved::load_agent(&agent).unwrap();
+    let encoder =
+        mtlrp::representation::learned::LearnedEncoder::load(&moved.join("ckpt"), &mtlrp_model::ndarray_device())
+            .unwrap();
+    let dataset = mtlrp::dataset::Dataset::read_npz(&data).unwrap();
+    let encoded = encoder.encode(EncoderInput::of_dataset(&dataset)).unwrap();
+    assert_eq!(states, encoded.states);
+    for r in 0..600 {
+        let gate = encoded.gates[r];
+        assert_eq!(gates[r], gate as i64);
+        match &saved.policies.per_gate[gate] {
+            Some(policy) => {
+                let row = encoded.states.slice(ndarray::s![r..r + 1, ..]);
+                assert_eq!(acted[r], policy.greedy(row)[0] as i64, "row {r}");
+                let expected = policy.q_values(row.as_slice().unwrap());
+                assert_eq!(q.row(r).to_vec(), expected, "row {r}");
+            }
+            None => assert_eq!(acted[r], -1, "row {r}: no policy for gate {gate}"),
+        }
+    }
+}
+
+#[test]
+fn an_encoder_is_not_evaluated_in_a_scenario_it_was_not_trained_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = load_config("two-cars-static.toml");
+    let data = dir.path().join("static.npz");
+    random_data(&cfg.env, 1.0, 3, 4).write_npz(&data).unwrap();
+    let ckpt = dir.path().join("ckpt");
+    let config = common::config_path("two-cars-static.toml");
+    common::mtlrp_ok(&["train", "--config", p(&config), "--data", p(&data), "--out", p(&ckpt), "--epochs", "1"]);
+    let dynamic = common::config_path("two-cars-dynamic.toml");
+    let out = dir.path().join("rl");
+    let run = |config: &std::path::Path| {
+        common::mtlrp()
+            .args(["rl", "--config", p(config), "--data", p(&data), "--encoder", p(&ckpt), "--out", p(&out)])
+            .output()
+            .unwrap()
+    };
+    let refused = run(&dynamic);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("trained on another scenario"));
+    assert!(run(&config).status.success(), "its own scenario is evaluated");
+    assert!(out.join("eval.json").exists());
+}
+
+fn p(path: &std::path::Path) -> &str {
+    path.to_str().unwrap()
+}

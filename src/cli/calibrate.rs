@@ -1,17 +1,16 @@
 //! `mtlrp calibrate`: what the random agent, every constant velocity and the oracle earn.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use super::say;
-use mtlrp::config::Config;
+use super::{say, ConfigArg};
 use mtlrp::sim::calibrate::{calibrate, Calibration};
 use mtlrp::sim::rollout::EpisodeSummary;
 use mtlrp::Error;
 
 #[derive(clap::Args)]
 pub struct Args {
-    #[arg(long)]
-    config: PathBuf,
+    #[command(flatten)]
+    config: ConfigArg,
     /// Rounds of one episode per task for each policy.
     #[arg(long, default_value_t = 250, value_parser = clap::value_parser!(u64).range(1..))]
     rounds: u64,
@@ -23,12 +22,12 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), Error> {
-    let cfg = Config::load(&args.config)?;
+    let (cfg, source) = args.config.load()?;
     let result = calibrate(&cfg.env, args.rounds as usize, args.seed);
     if args.json {
         say!("{}", serde_json::to_string_pretty(&result).expect("calibration serialises"));
     } else {
-        print_table(&args.config, &result);
+        print_table(&source, &result);
     }
     Ok(())
 }

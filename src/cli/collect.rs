@@ -2,17 +2,15 @@
 
 use std::path::PathBuf;
 
-use super::{say, Overrides};
-use mtlrp::config::Config;
+use super::{say, ConfigArg, Overrides};
 use mtlrp::sim::collect::collect;
 use mtlrp::sim::policy::RandomPolicy;
 use mtlrp::Error;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Scenario config (TOML).
-    #[arg(long)]
-    config: PathBuf,
+    #[command(flatten)]
+    config: ConfigArg,
     /// Episodes per task (default: the config's collect.episodes_per_task).
     #[arg(long)]
     episodes_per_task: Option<usize>,
@@ -24,10 +22,10 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), Error> {
-    let mut cfg = Config::load(&args.config)?;
+    let (mut cfg, source) = args.config.load()?;
     let mut overrides = Overrides::default();
     overrides.set("--episodes-per-task", &mut cfg.collect.episodes_per_task, args.episodes_per_task);
-    overrides.validate(&cfg, &args.config)?;
+    overrides.validate(&cfg, &source)?;
     let episodes = cfg.collect.episodes_per_task;
     let bar = mtlrp::progress::bar((episodes * cfg.env.n_cars) as u64, "collecting", "episodes");
     let policy = RandomPolicy { n_actions: cfg.env.velocities.len() };

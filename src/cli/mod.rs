@@ -2,6 +2,7 @@
 //! (a file each), dispatched from [`main`]. Commands parse, call the library and print; they
 //! hold no logic of their own beyond applying command-line overrides to a config.
 
+mod act;
 mod bench;
 mod calibrate;
 mod collect;
@@ -69,8 +70,11 @@ enum Command {
     Loss(loss::Args),
     /// Fig. 4 (states), Fig. 6 (weights) and gates.json for a checkpoint on a dataset.
     Inspect(inspect::Args),
-    /// Learn kNN-TD policies on a representation of a dataset and evaluate them greedily.
+    /// Learn kNN-TD policies on a representation of a dataset; evaluate them greedily in the
+    /// simulator, or (--no-eval) keep them for recorded data of any robot.
     Rl(rl::Args),
+    /// Apply a saved agent to recorded observations: greedy actions, Q-values, detected tasks.
+    Act(act::Args),
     /// Run the learning-curve protocol (§5.1) for every method of a config; resumable.
     Experiment(experiment::Args),
     /// Run a grid of config overrides (a sweep file), or merge the finished points of one.
@@ -95,6 +99,7 @@ pub fn main() -> ExitCode {
         Command::Loss(args) => loss::run(args),
         Command::Inspect(args) => inspect::run(args),
         Command::Rl(args) => rl::run(args),
+        Command::Act(args) => act::run(args),
         Command::Experiment(args) => experiment::run(args),
         Command::Sweep(args) => sweep::run(args),
         Command::Reproduce(args) => reproduce::run(args),
@@ -121,6 +126,26 @@ pub struct BackendArg {
 impl BackendArg {
     pub fn open(self) -> Result<burn::tensor::Device, Error> {
         Ok(self.name.open()?)
+    }
+}
+
+/// `--config C`, optional: a config file, whose missing keys keep their defaults; without one,
+/// every default (the two-car static scenario of `configs/two-cars-static.toml`).
+#[derive(clap::Args)]
+pub struct ConfigArg {
+    /// Config (TOML); keys it leaves out keep their defaults (default: every default, the
+    /// two-car static scenario).
+    #[arg(long, value_name = "C")]
+    pub config: Option<PathBuf>,
+}
+
+impl ConfigArg {
+    /// The config, and the name to give it in messages.
+    pub fn load(&self) -> Result<(Config, PathBuf), Error> {
+        match &self.config {
+            Some(path) => Ok((Config::load(path)?, path.clone())),
+            None => Ok((Config::default(), PathBuf::from("<defaults>"))),
+        }
     }
 }
 

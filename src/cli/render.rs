@@ -2,15 +2,14 @@
 
 use std::path::PathBuf;
 
-use super::say;
-use mtlrp::config::Config;
+use super::{say, ConfigArg};
 use mtlrp::sim::frames::render_frames;
 use mtlrp::Error;
 
 #[derive(clap::Args)]
 pub struct Args {
-    #[arg(long)]
-    config: PathBuf,
+    #[command(flatten)]
+    config: ConfigArg,
     #[arg(long, default_value_t = 1)]
     seed: u64,
     #[arg(long)]
@@ -18,7 +17,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), Error> {
-    let cfg = Config::load(&args.config)?;
+    let (cfg, _) = args.config.load()?;
     for path in render_frames(&cfg.env, args.seed, &args.out)? {
         say!("wrote {}", path.display());
     }

@@ -1,19 +1,20 @@
-//! `mtlrp rl`: kNN-TD policies on a representation of a dataset, evaluated greedily.
+//! `mtlrp rl`: kNN-TD policies on a representation of a dataset, evaluated greedily in the
+//! simulator, or (`--no-eval`) learnt only, from recorded data of any robot.
 
 use std::path::{Path, PathBuf};
 
-use super::{say, Overrides};
+use super::{say, ConfigArg, Overrides};
 use mtlrp::config::{Config, Method};
 use mtlrp::dataset::Dataset;
 use mtlrp::representation::learned::LearnedEncoder;
-use mtlrp::rl::learn::{run_baseline, run_learned, RlReport};
+use mtlrp::rl::learn::{run_baseline, run_learned, Evaluate, RlOutcome};
 use mtlrp::Error;
 use mtlrp_model::Backend;
 
 #[derive(clap::Args)]
 pub struct Args {
-    #[arg(long)]
-    config: PathBuf,
+    #[command(flatten)]
+    config: ConfigArg,
     /// Dataset (.npz) to learn from.
     #[arg(long)]
     data: PathBuf,
@@ -25,11 +26,19 @@ pub struct Args {
     #[arg(long, value_name = "METHOD")]
     baseline: Option<String>,
     /// Greedy test episodes per task (default: the config's rl.test_episodes_per_task).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "no_eval")]
     test_episodes: Option<usize>,
+    /// Learn the policies only, with no evaluation in the simulator: writes agent.json and
+    /// learn.json. For data of another robot or scenario; `mtlrp act` then applies the agent.
+    #[arg(long)]
+    no_eval: bool,
+    /// With --no-eval: the number of actions (default: the config's env.velocities).
+    #[arg(long, requires = "no_eval")]
+    actions: Option<usize>,
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Output folder: eval.json, agent.json, velocity-along-lap.png (2-D states).
+    /// Output folder: eval.json (learn.json with --no-eval), agent.json, velocity-along-lap.png
+    /// (2-D states, in the simulator).
     #[arg(long)]
     out: PathBuf,
     /// Burn backend the encoder checkpoint runs on (see `train --help`).
@@ -38,16 +47,27 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), Error> {
-    let mut cfg = Config::load(&args.config)?;
+    let (mut cfg, source) = args.config.load()?;
     let mut overrides = Overrides::default();
     overrides.set("--test-episodes", &mut cfg.rl.test_episodes_per_task, args.test_episodes);
-    overrides.validate(&cfg, &args.config)?;
+    overrides.validate(&cfg, &source)?;
+    let evaluate = match (args.no_eval, args.actions) {
+        (false, _) => Evaluate::InSimulator,
+        (true, Some(0)) => {
+            return Err(Error::Argument { arg: "--actions".into(), message: "expected at least 1 action".into() })
+        }
+        (true, actions) => Evaluate::No { n_actions: actions.unwrap_or(cfg.env.velocities.len()) },
+    };
+    let n_actions = match evaluate {
+        Evaluate::No { n_actions } => n_actions,
+        Evaluate::InSimulator => cfg.env.velocities.len(),
+    };
     let dataset = Dataset::read_npz(&args.data)?;
-    let report = match (&args.encoder, &args.baseline) {
+    let (outcome, written) = match (&args.encoder, &args.baseline) {
         (Some(path), _) => {
-            dataset.require_actions_below(&args.data, cfg.env.velocities.len())?;
+            dataset.require_actions_below(&args.data, n_actions)?;
             let encoder = LearnedEncoder::load(path, &args.backend.open()?)?;
-            run_learned(&encoder, &dataset, &cfg.env, &cfg.rl, args.seed, &args.out)?
+            run_learned(&encoder, &dataset, &cfg.env, &cfg.rl, args.seed, &args.out, evaluate)?
         }
         (None, Some(name)) => {
             let method = baseline(name, &cfg)?;
@@ -55,13 +75,13 @@ pub fn run(args: Args) -> Result<(), Error> {
                 dataset.require_ground_truth(&args.data, "--baseline true-position")?;
             }
             if method.learns() {
-                dataset.require_actions_below(&args.data, cfg.env.velocities.len())?;
+                dataset.require_actions_below(&args.data, n_actions)?;
             }
-            run_baseline(method, &dataset, &cfg.env, &cfg.rl, args.seed, &args.out)?
+            run_baseline(method, &dataset, &cfg.env, &cfg.rl, args.seed, &args.out, evaluate)?
         }
         (None, None) => unreachable!("clap requires --encoder or --baseline"),
     };
-    print_report(&report, &args.out);
+    print_outcome(&outcome, &written);
     Ok(())
 }
 
@@ -79,16 +99,29 @@ fn baseline(name: &str, cfg: &Config) -> Result<Method, Error> {
     Ok(method)
 }
 
-fn print_report(r: &RlReport, out: &Path) {
-    let e = &r.evaluation;
+fn print_outcome(outcome: &RlOutcome, written: &Path) {
+    if let RlOutcome::Evaluated(r) = outcome {
+        let e = &r.evaluation;
+        say!(
+            "{}: mean test reward {:.2} ± {:.2} over {} episodes (per task: {})  crash rate {:.4}",
+            r.learning.method,
+            e.overall.mean_reward,
+            e.overall.sem_reward,
+            e.overall.episodes,
+            e.per_task.iter().map(|m| format!("{m:.2}")).collect::<Vec<_>>().join(", "),
+            e.overall.crash_rate
+        );
+    }
+    let l = outcome.learning();
     say!(
-        "{}: mean test reward {:.2} ± {:.2} over {} episodes (per task: {})  crash rate {:.4}",
-        r.method,
-        e.overall.mean_reward,
-        e.overall.sem_reward,
-        e.overall.episodes,
-        e.per_task.iter().map(|m| format!("{m:.2}")).collect::<Vec<_>>().join(", "),
-        e.overall.crash_rate
+        "{}: {} policies of {} actions from {} transitions (per gate: {:?}); encode {:.3} s, learn {:.3} s; wrote {}",
+        l.method,
+        l.prototypes_per_policy.len(),
+        l.n_actions,
+        l.transitions,
+        l.transitions_per_gate,
+        l.encode_seconds,
+        l.learn_seconds,
+        written.display()
     );
-    say!("encode {:.3} s, learn {:.3} s; wrote {}", r.encode_seconds, r.learn_seconds, out.join("eval.json").display());
 }

@@ -2,8 +2,8 @@
 
 use std::path::PathBuf;
 
-use super::{say, BackendArg, Overrides};
-use mtlrp::config::{Config, EncoderKind};
+use super::{say, BackendArg, ConfigArg, Overrides};
+use mtlrp::config::EncoderKind;
 use mtlrp::dataset::Dataset;
 use mtlrp::progress::EpochBar;
 use mtlrp::representation::checkpoint;
@@ -12,8 +12,8 @@ use mtlrp::Error;
 
 #[derive(clap::Args)]
 pub struct Args {
-    #[arg(long)]
-    config: PathBuf,
+    #[command(flatten)]
+    config: ConfigArg,
     /// Dataset (.npz) to learn from.
     #[arg(long)]
     data: PathBuf,
@@ -36,11 +36,11 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), Error> {
-    let mut cfg = Config::load(&args.config)?;
+    let (mut cfg, source) = args.config.load()?;
     let mut overrides = Overrides::default();
     overrides.set("--epochs", &mut cfg.train.epochs, args.epochs);
     overrides.set("--method", &mut cfg.model.method, args.method);
-    overrides.validate(&cfg, &args.config)?;
+    overrides.validate(&cfg, &source)?;
     let kind = cfg.model.method;
     checkpoint::check_output(&args.out, args.force)?;
     let dataset = Dataset::read_npz(&args.data)?;

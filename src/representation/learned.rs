@@ -69,6 +69,10 @@ impl StateEncoder for LearnedEncoder {
         self.checkpoint.meta.n_gates
     }
 
+    fn n_inputs(&self) -> Option<usize> {
+        Some(self.encoder().n_inputs())
+    }
+
     fn encode(&self, input: EncoderInput) -> Result<Encoded> {
         let (states, gates) = self.states_and_gates(input)?;
         Ok(Encoded { gates: argmax_rows(&gates), states })

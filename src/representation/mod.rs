@@ -55,6 +55,8 @@ pub trait StateEncoder: Send {
     fn n_gates(&self) -> usize {
         1
     }
+    /// The observation width it reads, where it reads pixels (not the true position).
+    fn n_inputs(&self) -> Option<usize>;
     fn encode(&self, input: EncoderInput) -> Result<Encoded>;
 }
 
@@ -77,6 +79,10 @@ impl StateEncoder for RawPixels {
         self.n_inputs
     }
 
+    fn n_inputs(&self) -> Option<usize> {
+        Some(self.n_inputs)
+    }
+
     fn encode(&self, input: EncoderInput) -> Result<Encoded> {
         Ok(ungated(input.pixels.to_owned()))
     }
@@ -92,6 +98,10 @@ impl StateEncoder for TruePosition {
 
     fn state_dim(&self) -> usize {
         2
+    }
+
+    fn n_inputs(&self) -> Option<usize> {
+        None
     }
 
     fn encode(&self, input: EncoderInput) -> Result<Encoded> {
@@ -123,6 +133,10 @@ impl StateEncoder for PcaEncoder {
 
     fn state_dim(&self) -> usize {
         self.pca.components.nrows()
+    }
+
+    fn n_inputs(&self) -> Option<usize> {
+        Some(self.pca.components.ncols())
     }
 
     fn encode(&self, input: EncoderInput) -> Result<Encoded> {

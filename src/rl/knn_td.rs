@@ -93,6 +93,16 @@ impl KnnQ {
         (0..self.q.ncols()).map(|a| idx.iter().zip(w).map(|(&i, &p)| p * self.q[[i as usize, a]]).sum()).collect()
     }
 
+    /// Q(s, ·) of each row of `states`: [n, actions].
+    pub fn q_values_of(&self, states: ArrayView2<f32>) -> Array2<f32> {
+        let near = k_nearest(states, self.prototypes.view(), self.k, self.scale);
+        let mut out = Array2::zeros((states.nrows(), self.q.ncols()));
+        for (t, mut row) in out.rows_mut().into_iter().enumerate() {
+            row.assign(&ndarray::Array1::from(q_at(&self.q, &near, t)));
+        }
+        out
+    }
+
     /// The greedy action of each row of `states` (ties: the slower action).
     pub fn greedy(&self, states: ArrayView2<f32>) -> Vec<usize> {
         let near = k_nearest(states, self.prototypes.view(), self.k, self.scale);

@@ -1,6 +1,7 @@
 //! The RL stage: kNN-TD policies on the states of any encoder, one policy per gate unit, and
 //! their greedy evaluation in the simulator.
 
+pub mod act;
 pub mod bench;
 pub mod knn_td;
 pub mod learn;

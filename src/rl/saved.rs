@@ -3,10 +3,10 @@
 
 use burn::tensor::Device;
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::{Component, Path, PathBuf};
 
 use super::TaskPolicies;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::io::read_json;
 use crate::representation::learned::LearnedEncoder;
 use crate::representation::pca::Pca;
@@ -48,7 +48,52 @@ pub struct SavedAgent {
     pub policies: TaskPolicies,
 }
 
+/// `target` relative to the folder `base` (both taken as absolute paths from the working
+/// directory): what `agent.json` in `base` records of its checkpoint, so that the agent's folder
+/// and its checkpoint can move together. Where no relative path exists (another drive on
+/// Windows), the absolute path.
+pub fn relative_path(base: &Path, target: &Path) -> Result<PathBuf> {
+    // Lexically: `a/../b` is `b` (as the shell's `cd` takes it, not through symbolic links).
+    let absolute = |p: &Path| -> Result<PathBuf> {
+        let mut clean = PathBuf::new();
+        for part in std::path::absolute(p).map_err(|e| Error::io(p, e))?.components() {
+            match part {
+                Component::ParentDir => _ = clean.pop(),
+                Component::CurDir => {}
+                other => clean.push(other),
+            }
+        }
+        Ok(clean)
+    };
+    let (base, target) = (absolute(base)?, absolute(target)?);
+    let (b, t): (Vec<Component>, Vec<Component>) = (base.components().collect(), target.components().collect());
+    if b.first() != t.first() {
+        return Ok(target);
+    }
+    let common = b.iter().zip(&t).take_while(|(x, y)| x == y).count();
+    let mut relative: PathBuf = b[common..].iter().map(|_| Component::ParentDir).collect();
+    relative.extend(&t[common..]);
+    Ok(relative)
+}
+
 /// Loads `agent.json`.
 pub fn load_agent(path: &Path) -> Result<SavedAgent> {
     read_json(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn relative_paths_climb_out_of_the_base_and_into_the_target() {
+        let rel = |base: &str, target: &str| relative_path(Path::new(base), Path::new(target)).unwrap();
+        assert_eq!(rel("/runs/rl", "/runs/ckpt"), PathBuf::from("../ckpt"));
+        assert_eq!(rel("/runs/rl", "/runs/rl/encoder"), PathBuf::from("encoder"));
+        assert_eq!(rel("/a/b/c", "/x/y"), PathBuf::from("../../../x/y"));
+        assert_eq!(rel("/runs/rl", "/runs/rl"), PathBuf::from(""));
+        assert_eq!(rel("/runs/./rl/../agents", "/runs/ckpt"), PathBuf::from("../ckpt"));
+        let cwd = std::env::current_dir().unwrap();
+        assert_eq!(rel("out", "ckpt"), PathBuf::from("../ckpt"), "relative paths from {}", cwd.display());
+    }
 }
