@@ -4,6 +4,7 @@ mod cli;
 
 fn main() -> std::process::ExitCode {
     single_threaded_gemm();
+    quiet_vulkan_loader();
     cli::main()
 }
 
@@ -16,5 +17,27 @@ fn main() -> std::process::ExitCode {
 fn single_threaded_gemm() {
     if std::env::var_os("MATMUL_NUM_THREADS").is_none() {
         std::env::set_var("MATMUL_NUM_THREADS", "1");
+    }
+}
+
+/// Gives the Vulkan loader an empty private runtime folder where the session has none (a
+/// cluster job, CI, ssh without a login session): it looks there for a Wayland display and,
+/// without XDG_RUNTIME_DIR, prints "error: XDG_RUNTIME_DIR is invalid or not set" on every
+/// successful wgpu run. Set before any thread starts, like the above.
+fn quiet_vulkan_loader() {
+    if !cfg!(feature = "wgpu") || std::env::var_os("XDG_RUNTIME_DIR").is_some() {
+        return;
+    }
+    let user = std::env::var("USER").unwrap_or_default();
+    let dir = std::env::temp_dir().join(format!("mtlrp-runtime-{user}"));
+    #[cfg(unix)]
+    let created = {
+        use std::os::unix::fs::DirBuilderExt;
+        std::fs::DirBuilder::new().mode(0o700).create(&dir).is_ok() || dir.is_dir()
+    };
+    #[cfg(not(unix))]
+    let created = false;
+    if created {
+        std::env::set_var("XDG_RUNTIME_DIR", &dir);
     }
 }

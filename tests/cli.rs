@@ -3,7 +3,7 @@
 mod common;
 use common::{config_path, mtlrp};
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[test]
 fn collect_writes_8000_rows_for_two_tasks_and_prints_a_summary() {
@@ -80,4 +80,31 @@ fn a_missing_config_is_a_clear_error() {
     let out = mtlrp().args(["collect", "--config", "/nonexistent/c.toml", "--out", "/tmp/x"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/c.toml"));
+}
+
+#[test]
+fn mtlrp_config_prints_a_scenario_that_parses_back_to_it() {
+    for name in ["two-cars-static", "two-cars-dynamic", "three-cars-static"] {
+        let out = mtlrp().args(["config", "--scenario", name]).output().unwrap();
+        assert!(out.status.success());
+        let text = String::from_utf8(out.stdout).unwrap();
+        let printed = mtlrp::config::Config::parse(&text, Path::new("printed.toml")).unwrap();
+        assert_eq!(printed, common::load_config(&format!("{name}.toml")), "{name}");
+        assert!(text.contains("# steps per episode (at least 2)\nepisode_steps = 100\n"), "{text}");
+    }
+    let unknown = mtlrp().args(["config", "--scenario", "four-cars"]).output().unwrap();
+    assert_eq!(unknown.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&unknown.stderr).contains("two-cars-dynamic"));
+}
+
+#[test]
+fn the_readme_key_table_is_what_mtlrp_config_markdown_prints() {
+    let out = mtlrp().args(["config", "--markdown"]).output().unwrap();
+    let table = String::from_utf8(out.stdout).unwrap();
+    assert!(table.lines().count() > 60, "{table}");
+    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    assert!(
+        readme.contains(table.trim_end()),
+        "README.md's key table differs from `mtlrp config --markdown`: paste that output into the README"
+    );
 }

@@ -2,7 +2,7 @@
 //! ablation shows the paper's pattern, and checkpoints reload bit for bit in another process.
 
 mod common;
-use common::{config_path, load_config, mtlrp, mtlrp_ok, random_data};
+use common::{load_config, mtlrp, mtlrp_ok, random_data};
 
 use mtlrp::config::{Config, EncoderKind};
 use mtlrp::dataset::Dataset;
@@ -136,43 +136,38 @@ fn bad_checkpoints_are_refused_with_exit_code_2() {
     }
 }
 
-/// A checkpoint trained with `--backend flex` encodes alike in new processes on flex and on
-/// ndarray.
-#[cfg(feature = "flex")]
+/// A checkpoint trained for two epochs on every other backend built (flex, wgpu) encodes
+/// alike in new processes on that backend and on ndarray.
+#[cfg(any(feature = "flex", feature = "wgpu"))]
 #[test]
-fn a_checkpoint_trained_on_flex_loads_on_ndarray() {
+fn a_checkpoint_trained_on_another_backend_loads_on_ndarray() {
     let cfg = load_config("two-cars-static.toml");
     let data = random_rounds(&cfg, 3);
     let dir = tempfile::tempdir().unwrap();
-    let (data_path, ckpt) = (dir.path().join("d.npz"), dir.path().join("ckpt"));
+    let (data_path, config) = (dir.path().join("d.npz"), dir.path().join("small.toml"));
     data.write_npz(&data_path).unwrap();
-    let (data_arg, ckpt_arg) = (data_path.to_str().unwrap(), ckpt.to_str().unwrap());
-    let config = config_path("two-cars-static.toml");
-    mtlrp_ok(&[
-        "train",
-        "--config",
-        config.to_str().unwrap(),
-        "--data",
-        data_arg,
-        "--out",
-        ckpt_arg,
-        "--epochs",
-        "2",
-        "--backend",
-        "flex",
-    ]);
-    let states = |backend: &str| -> Vec<f32> {
-        let out = dir.path().join(format!("{backend}.npz"));
-        let out_arg = out.to_str().unwrap();
-        mtlrp_ok(&["encode", "--encoder", ckpt_arg, "--data", data_arg, "--out", out_arg, "--backend", backend]);
-        let mut npz = ndarray_npy::NpzReader::new(std::fs::File::open(&out).unwrap()).unwrap();
-        let states: ndarray::Array2<f32> = npz.by_name("states").unwrap();
-        states.into_raw_vec_and_offset().0
-    };
-    let (flex, ndarray) = (states("flex"), states("ndarray"));
-    let diff: f64 = flex.iter().zip(&ndarray).map(|(a, b)| (*a as f64 - *b as f64).powi(2)).sum::<f64>().sqrt();
-    let norm: f64 = flex.iter().map(|a| (*a as f64).powi(2)).sum::<f64>().sqrt();
-    assert!(norm > 0.0 && diff / norm <= 1e-4, "flex vs ndarray states: relative difference {}", diff / norm);
+    // Two epochs exactly: no step budget, one restart (wgpu may run on a CPU device in CI).
+    std::fs::write(&config, "[train]\nmin_steps = 0\nrestarts = 1\n").unwrap();
+    let (data_arg, config_arg) = (data_path.to_str().unwrap(), config.to_str().unwrap());
+    for backend in common::other_backends().into_iter().map(|b| b.name()) {
+        let ckpt = dir.path().join(format!("ckpt-{backend}"));
+        let ckpt_arg = ckpt.to_str().unwrap();
+        let train = ["train", "--config", config_arg, "--data", data_arg, "--out", ckpt_arg, "--epochs", "2"];
+        mtlrp_ok(&[&train[..], &["--backend", backend]].concat());
+        let states = |on: &str| -> Vec<f32> {
+            let out = dir.path().join(format!("{backend}-on-{on}.npz"));
+            let out_arg = out.to_str().unwrap();
+            mtlrp_ok(&["encode", "--encoder", ckpt_arg, "--data", data_arg, "--out", out_arg, "--backend", on]);
+            let mut npz = ndarray_npy::NpzReader::new(std::fs::File::open(&out).unwrap()).unwrap();
+            let states: ndarray::Array2<f32> = npz.by_name("states").unwrap();
+            states.into_raw_vec_and_offset().0
+        };
+        let (own, ndarray) = (states(backend), states("ndarray"));
+        let diff: f64 = own.iter().zip(&ndarray).map(|(a, b)| (*a as f64 - *b as f64).powi(2)).sum::<f64>().sqrt();
+        let norm: f64 = own.iter().map(|a| (*a as f64).powi(2)).sum::<f64>().sqrt();
+        eprintln!("trained on {backend}: states on {backend} vs ndarray, relative difference {:.2e}", diff / norm);
+        assert!(norm > 0.0 && diff / norm <= 1e-4, "{backend} vs ndarray states: relative difference {}", diff / norm);
+    }
 }
 
 /// Fig. 6 draws φ's weights on the pixels: `inspect` writes it for a linear φ_pre (G · W₁ᵀ)

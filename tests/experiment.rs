@@ -94,6 +94,27 @@ fn an_experiment_split_over_two_concurrent_shards_merges_into_the_one_machine_re
     }
 }
 
+#[test]
+fn two_experiments_started_at_once_on_one_folder_give_one_run_and_one_refusal() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("fast.toml");
+    let fast = "[experiment]\nmethods = [\"random\", \"true-position\"]\nrepetitions = 3\nepisodes_per_task = 4\nretrain_every = 1\n";
+    std::fs::write(&config, fast).unwrap();
+    for trial in 0..8 {
+        let out = dir.path().join(format!("out{trial}"));
+        let start = || experiment(&config, &out, 1).stderr(std::process::Stdio::piped()).spawn().unwrap();
+        let (a, b) = (start(), start());
+        let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
+        let mut codes = [a.status.code(), b.status.code()];
+        codes.sort();
+        assert_eq!(codes, [Some(0), Some(2)], "trial {trial}: one run and one refusal");
+        let refused = if a.status.success() { &b } else { &a };
+        let stderr = String::from_utf8_lossy(&refused.stderr);
+        assert!(stderr.contains("another process is running it"), "trial {trial}: {stderr}");
+        assert_eq!(read(&out.join("results.csv")).lines().count(), 1 + 2 * 3 * 4, "trial {trial}");
+    }
+}
+
 /// The message of an experiment run that must be refused as bad input (exit code 2).
 fn refusal(config: &Path, out: &Path) -> String {
     let result = experiment(config, out, 2).stderr(std::process::Stdio::piped()).output().unwrap();

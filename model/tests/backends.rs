@@ -1,6 +1,8 @@
-//! The same computations on ndarray and on flex: forward pass, every loss term, one training
-//! step, and a record saved on one backend loaded on the other. Built with `--features flex`.
-#![cfg(feature = "flex")]
+//! The same computations on ndarray and on every other backend built (flex, wgpu): forward
+//! pass, every loss term, one training step, a population's training, and a record saved on one
+//! backend loaded on the other. Built with `--features flex` and/or `--features wgpu` (CI runs
+//! wgpu on lavapipe, Mesa's Vulkan device on the CPU: the cases are kept small for it).
+#![cfg(any(feature = "flex", feature = "wgpu"))]
 
 use burn::module::Module;
 use burn::tensor::Device;
@@ -19,12 +21,12 @@ fn relative_difference(a: &[f32], b: &[f32]) -> f64 {
     (diff / norm.max(1e-30)).sqrt()
 }
 
-fn assert_close(a: &[f32], b: &[f32], what: &str) {
+fn assert_close(a: &[f32], b: &[f32], what: &str, other: Backend) {
     let r = relative_difference(a, b);
     let max = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
     // Printed for the record (`--nocapture`): the figures of the backend comparison.
-    eprintln!("{what}: relative difference {r:.2e}, max absolute difference {max:.2e}");
-    assert!(r <= 1e-4, "{what}: ndarray vs flex relative difference {r:e}");
+    eprintln!("{other}: {what}: relative difference {r:.2e}, max absolute difference {max:.2e}");
+    assert!(r <= 1e-4, "{what}: ndarray vs {other} relative difference {r:e}");
 }
 
 fn configs() -> [EncoderConfig; 2] {
@@ -34,14 +36,35 @@ fn configs() -> [EncoderConfig; 2] {
     ]
 }
 
-fn devices() -> [Device; 2] {
-    [Backend::Ndarray.device().unwrap(), Backend::Flex.device().unwrap()]
+/// Every backend built besides ndarray, each compared with ndarray. A GPU backend that cannot
+/// start (no Vulkan driver) is left out with a note, unless `MTLRP_REQUIRE_GPU_BACKENDS` is set,
+/// as CI sets it: there it must run.
+fn others() -> Vec<Backend> {
+    let required = std::env::var_os("MTLRP_REQUIRE_GPU_BACKENDS").is_some();
+    Backend::built()
+        .into_iter()
+        .filter(|&b| b != Backend::Ndarray)
+        .filter(|&b| match b.open() {
+            Ok(_) => true,
+            Err(e) if !required && matches!(b, Backend::Wgpu | Backend::Cuda) => {
+                eprintln!("note: {b} left out of the comparison: {e}");
+                false
+            }
+            Err(e) => panic!("{e}"),
+        })
+        .collect()
 }
 
-/// One fresh encoder per backend, from the same seed and statistics.
-fn encoders(config: &EncoderConfig, data: &SyntheticData, autodiff: bool) -> Vec<Encoder> {
+/// The devices of ndarray and `other`.
+fn devices(other: Backend) -> [Device; 2] {
+    let open = |b: Backend| b.open().unwrap_or_else(|e| panic!("{e}"));
+    [open(Backend::Ndarray), open(other)]
+}
+
+/// One fresh encoder on ndarray and one on `other`, from the same seed and statistics.
+fn encoders(config: &EncoderConfig, data: &SyntheticData, autodiff: bool, other: Backend) -> Vec<Encoder> {
     let stats = data.transitions().fit_normalization(&(0..data.rows.len()).collect::<Vec<_>>());
-    devices().into_iter().map(|d| config.init(&stats, 7, &if autodiff { d.autodiff() } else { d })).collect()
+    devices(other).into_iter().map(|d| config.init(&stats, 7, &if autodiff { d.autodiff() } else { d })).collect()
 }
 
 fn fused(encoder: &Encoder) -> Vec<f32> {
@@ -51,13 +74,13 @@ fn fused(encoder: &Encoder) -> Vec<f32> {
 #[test]
 fn forward_pass_agrees() {
     let data = SyntheticData::new(2, 40, 48, 1);
-    for config in configs() {
-        let e = encoders(&config, &data, false);
+    for (other, config) in others().into_iter().flat_map(|b| configs().map(|c| (b, c))) {
+        let e = encoders(&config, &data, false, other);
         assert_eq!(fused(&e[0]), fused(&e[1]), "initial weights come from our own generator");
         let (s0, g0) = e[0].encode(&data.observations, 32);
         let (s1, g1) = e[1].encode(&data.observations, 32);
-        assert_close(&s0, &s1, "states");
-        assert_close(&g0, &g1, "gates");
+        assert_close(&s0, &s1, "states", other);
+        assert_close(&g0, &g1, "gates", other);
     }
 }
 
@@ -66,8 +89,8 @@ fn every_loss_term_agrees() {
     let data = SyntheticData::new(2, 50, 48, 2);
     let transitions = data.transitions();
     let indices: Vec<usize> = (0..100).collect();
-    for config in configs() {
-        let values: Vec<Vec<f32>> = encoders(&config, &data, false)
+    for (other, config) in others().into_iter().flat_map(|b| configs().map(|c| (b, c))) {
+        let values: Vec<Vec<f32>> = encoders(&config, &data, false, other)
             .iter()
             .map(|e| {
                 let device = e.normalization.mean.val().device();
@@ -78,7 +101,7 @@ fn every_loss_term_agrees() {
             .collect();
         let names = TERM_NAMES.iter().chain(&["total"]);
         for (name, (a, b)) in names.zip(values[0].iter().zip(&values[1])) {
-            assert_close(&[*a], &[*b], name);
+            assert_close(&[*a], &[*b], name, other);
         }
     }
 }
@@ -88,8 +111,8 @@ fn one_training_step_agrees() {
     // 100 transitions and B = 100: one epoch is exactly one Adam step.
     let data = SyntheticData::new(2, 50, 48, 3);
     let train_config = TrainConfig::new().with_epochs(1).with_validation_fraction(0.0);
-    for config in configs() {
-        let trained: Vec<Encoder> = encoders(&config, &data, true)
+    for (other, config) in others().into_iter().flat_map(|b| configs().map(|c| (b, c))) {
+        let trained: Vec<Encoder> = encoders(&config, &data, true, other)
             .into_iter()
             .map(|e| train(e, &data.transitions(), &LossConfig::new(), &train_config, &mut Silent).unwrap())
             .map(|t| {
@@ -97,10 +120,10 @@ fn one_training_step_agrees() {
                 t.encoder
             })
             .collect();
-        let before = fused(&encoders(&config, &data, false)[0]);
+        let before = fused(&encoders(&config, &data, false, other)[0]);
         let (w0, w1) = (fused(&trained[0]), fused(&trained[1]));
         assert!(relative_difference(&before, &w0) > 1e-3, "the step changed the weights");
-        assert_close(&w0, &w1, "weights after one step");
+        assert_close(&w0, &w1, "weights after one step", other);
     }
 }
 
@@ -108,16 +131,17 @@ fn one_training_step_agrees() {
 fn a_record_saved_on_one_backend_loads_on_the_other() {
     let data = SyntheticData::new(2, 40, 48, 4);
     let dir = tempfile::tempdir().unwrap();
-    for config in configs() {
-        let e = encoders(&config, &data, false);
-        for (saved, other) in [(0, 1), (1, 0)] {
+    for (other, config) in others().into_iter().flat_map(|b| configs().map(|c| (b, c))) {
+        let e = encoders(&config, &data, false, other);
+        for (saved, loaded_on) in [(0, 1), (1, 0)] {
             e[saved].save(dir.path()).unwrap();
-            let loaded = config.load(dir.path(), &devices()[other]).unwrap();
+            let loaded = config.load(dir.path(), &devices(other)[loaded_on]).unwrap();
             assert_eq!(fused(&loaded), fused(&e[saved]), "the record's weights, bit for bit");
             assert_close(
                 &loaded.encode(&data.observations, 16).0,
                 &e[saved].encode(&data.observations, 16).0,
                 "states",
+                other,
             );
         }
     }
@@ -127,8 +151,8 @@ fn a_record_saved_on_one_backend_loads_on_the_other() {
 fn a_population_trains_alike_on_both_backends() {
     let data: Vec<SyntheticData> = (0..2).map(|g| SyntheticData::new(4, 30, 48, 20 + g)).collect();
     let train = TrainConfig::new().with_batch_size(40).with_epochs(2).with_validation_fraction(0.0);
-    for config in configs() {
-        let runs: Vec<Vec<f32>> = devices()
+    for (other, config) in others().into_iter().flat_map(|b| configs().map(|c| (b, c))) {
+        let runs: Vec<Vec<f32>> = devices(other)
             .iter()
             .map(|device| {
                 let groups: Vec<mtlrp_model::Group> = data
@@ -146,6 +170,6 @@ fn a_population_trains_alike_on_both_backends() {
                 trained.iter().flat_map(|t| fused(&t.as_ref().unwrap().encoder)).collect()
             })
             .collect();
-        assert_close(&runs[0], &runs[1], "population weights after 2 epochs");
+        assert_close(&runs[0], &runs[1], "population weights after 2 epochs", other);
     }
 }

@@ -6,6 +6,7 @@ mod act;
 mod bench;
 mod calibrate;
 mod collect;
+mod config;
 mod encode;
 mod experiment;
 mod export;
@@ -52,6 +53,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Print the complete config as commented TOML: every key, its value, range and meaning.
+    Config(config::Args),
     /// Collect experience with a uniformly random policy and write DIR/dataset.npz.
     Collect(collect::Args),
     /// Report what the random agent, every constant velocity and the oracle earn.
@@ -91,6 +94,7 @@ enum Command {
 /// and its exit code (2: bad input, 1: a failure while running).
 pub fn main() -> ExitCode {
     let result = match Cli::parse().command {
+        Command::Config(args) => config::run(args),
         Command::Collect(args) => collect::run(args),
         Command::Calibrate(args) => calibrate::run(args),
         Command::Train(args) => train::run(args),

@@ -7,6 +7,7 @@
 mod collect;
 mod env;
 mod experiment;
+pub mod keys;
 mod loss;
 mod method;
 mod model;
@@ -55,24 +56,42 @@ impl Config {
     }
 
     pub fn validate(&self, path: &Path) -> Result<(), Error> {
-        let check = Checker { path };
-        self.env.validate(&check)?;
-        self.collect.validate(&check)?;
-        self.model.validate(&check)?;
-        self.loss.validate(&check)?;
-        self.train.validate(&check)?;
-        self.rl.validate(&check)?;
-        self.experiment.validate(&check)
+        self.validate_with(&Checker { path, seen: None })
+    }
+
+    /// What validation requires of each key it checks (`"an integer from 1 to 4"`), as it
+    /// checks this config: the ranges `mtlrp config` prints, which therefore cannot drift from
+    /// the checks. Keys checked per entry appear per entry (`env.track.corners[0].radius`).
+    pub fn ranges(&self) -> std::collections::BTreeMap<String, String> {
+        let seen = std::cell::RefCell::new(std::collections::BTreeMap::new());
+        // A config that fails a check stops there: the ranges of a valid one are complete.
+        let _ = self.validate_with(&Checker { path: Path::new("<ranges>"), seen: Some(&seen) });
+        seen.into_inner()
+    }
+
+    fn validate_with(&self, check: &Checker) -> Result<(), Error> {
+        self.env.validate(check)?;
+        self.collect.validate(check)?;
+        self.model.validate(check)?;
+        self.loss.validate(check)?;
+        self.train.validate(check)?;
+        self.rl.validate(check)?;
+        self.experiment.validate(check)
     }
 }
 
-/// Builds range errors that name the file and the key.
+/// Builds range errors that name the file and the key; records what each key must be, where
+/// asked to (see [`Config::ranges`]).
 struct Checker<'a> {
     path: &'a Path,
+    seen: Option<&'a std::cell::RefCell<std::collections::BTreeMap<String, String>>>,
 }
 
 impl Checker<'_> {
     fn require(&self, ok: bool, key: &str, expected: &str, found: impl std::fmt::Debug) -> Result<(), Error> {
+        if let Some(seen) = self.seen {
+            seen.borrow_mut().insert(key.to_string(), expected.to_string());
+        }
         if ok {
             return Ok(());
         }

@@ -39,7 +39,8 @@ impl Default for TrainSection {
             lr: d.learning_rate,
             batch_size: d.batch_size,
             validation_fraction: d.validation_fraction,
-            adam_epsilon: d.adam_epsilon as f64,
+            // 1e-8 as written, not the f32 widened (9.99999993922529e-9): the same f32 for Adam.
+            adam_epsilon: d.adam_epsilon.to_string().parse().expect("a float's own text parses"),
         }
     }
 }

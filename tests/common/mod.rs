@@ -50,3 +50,22 @@ pub fn write_dataset(path: &Path, obs: Array2<f32>, actions: Array1<i64>, reward
         .write_npz(path)
         .unwrap();
 }
+
+/// Every backend built besides ndarray. A GPU backend that cannot start (no Vulkan driver) is
+/// left out with a note, unless `MTLRP_REQUIRE_GPU_BACKENDS` is set, as CI sets it.
+pub fn other_backends() -> Vec<mtlrp_model::Backend> {
+    use mtlrp_model::Backend;
+    let required = std::env::var_os("MTLRP_REQUIRE_GPU_BACKENDS").is_some();
+    Backend::built()
+        .into_iter()
+        .filter(|&b| b != Backend::Ndarray)
+        .filter(|&b| match b.open() {
+            Ok(_) => true,
+            Err(e) if !required && matches!(b, Backend::Wgpu | Backend::Cuda) => {
+                eprintln!("note: {b} left out: {e}");
+                false
+            }
+            Err(e) => panic!("{e}"),
+        })
+        .collect()
+}
