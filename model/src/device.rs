@@ -147,6 +147,25 @@ impl FromStr for Backend {
     }
 }
 
+/// The built backends besides ndarray that the agreement tests compare with it (both crates'
+/// suites use this). A GPU backend that cannot start here (no driver) is left out with a note on
+/// stderr, unless the environment sets `MTLRP_REQUIRE_GPU_BACKENDS`, as CI does where a device
+/// must be there: then its error is returned.
+pub fn backends_to_compare() -> Result<Vec<Backend>, BackendError> {
+    let required = std::env::var_os("MTLRP_REQUIRE_GPU_BACKENDS").is_some();
+    let mut backends = Vec::new();
+    for backend in Backend::built().into_iter().filter(|&b| b != Backend::Ndarray) {
+        match backend.open() {
+            Ok(_) => backends.push(backend),
+            Err(e) if !required && matches!(backend, Backend::Wgpu | Backend::Cuda) => {
+                eprintln!("note: {backend} left out of the comparison with ndarray: {e}");
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(backends)
+}
+
 /// The plain ndarray CPU device (no autodiff): for inference and loading checkpoints.
 pub fn ndarray_device() -> Device {
     Backend::Ndarray.device().expect("ndarray is always built")

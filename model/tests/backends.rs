@@ -36,23 +36,9 @@ fn configs() -> [EncoderConfig; 2] {
     ]
 }
 
-/// Every backend built besides ndarray, each compared with ndarray. A GPU backend that cannot
-/// start (no Vulkan driver) is left out with a note, unless `MTLRP_REQUIRE_GPU_BACKENDS` is set,
-/// as CI sets it: there it must run.
+/// Every backend built besides ndarray that starts here, each compared with ndarray.
 fn others() -> Vec<Backend> {
-    let required = std::env::var_os("MTLRP_REQUIRE_GPU_BACKENDS").is_some();
-    Backend::built()
-        .into_iter()
-        .filter(|&b| b != Backend::Ndarray)
-        .filter(|&b| match b.open() {
-            Ok(_) => true,
-            Err(e) if !required && matches!(b, Backend::Wgpu | Backend::Cuda) => {
-                eprintln!("note: {b} left out of the comparison: {e}");
-                false
-            }
-            Err(e) => panic!("{e}"),
-        })
-        .collect()
+    mtlrp_model::device::backends_to_compare().unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// The devices of ndarray and `other`.

@@ -51,21 +51,8 @@ pub fn write_dataset(path: &Path, obs: Array2<f32>, actions: Array1<i64>, reward
         .unwrap();
 }
 
-/// Every backend built besides ndarray. A GPU backend that cannot start (no Vulkan driver) is
-/// left out with a note, unless `MTLRP_REQUIRE_GPU_BACKENDS` is set, as CI sets it.
+/// Every backend built besides ndarray that starts here (see
+/// `mtlrp_model::device::backends_to_compare`).
 pub fn other_backends() -> Vec<mtlrp_model::Backend> {
-    use mtlrp_model::Backend;
-    let required = std::env::var_os("MTLRP_REQUIRE_GPU_BACKENDS").is_some();
-    Backend::built()
-        .into_iter()
-        .filter(|&b| b != Backend::Ndarray)
-        .filter(|&b| match b.open() {
-            Ok(_) => true,
-            Err(e) if !required && matches!(b, Backend::Wgpu | Backend::Cuda) => {
-                eprintln!("note: {b} left out: {e}");
-                false
-            }
-            Err(e) => panic!("{e}"),
-        })
-        .collect()
+    mtlrp_model::device::backends_to_compare().unwrap_or_else(|e| panic!("{e}"))
 }
