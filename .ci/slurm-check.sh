@@ -6,7 +6,8 @@
 # the release binary that the test run built.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-BIN=$PWD/target/release/mtlrp
+BIN=${CARGO_TARGET_DIR:-$PWD/target}/release/mtlrp
+[[ -x $BIN ]] || { echo "no release binary at $BIN: run the tests (cargo test --release) first"; exit 1; }
 started=$SECONDS
 
 if ! command -v slurmctld >/dev/null || ! command -v munged >/dev/null; then
