@@ -275,7 +275,6 @@ pub fn run_baseline(
 /// `agent.json` into `out`; `agent.json` names the checkpoint relative to `out`, so that the
 /// two can move together. An evaluation in the simulator of `env` needs the scenario the
 /// encoder was trained on.
-#[allow(clippy::too_many_arguments)]
 pub fn run_learned(
     encoder: &LearnedEncoder,
     data: &Dataset,
