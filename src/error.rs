@@ -43,6 +43,10 @@ pub enum Error {
 
     #[error("{0}")]
     Backend(#[from] mtlrp_model::BackendError),
+
+    /// Stopped on request (Ctrl-C) with what was done kept; the message says how to go on.
+    #[error("{0}")]
+    Stopped(String),
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;
@@ -60,9 +64,11 @@ impl Error {
         Error::Dataset { path: path.to_path_buf(), array: array.to_string(), message: message.into() }
     }
 
-    /// 2 for input the user must fix, 1 for a failure at run time.
+    /// 2 for input the user must fix, 1 for a failure at run time, 130 (the shell's code for
+    /// an interrupt) for a stop on request.
     pub fn exit_code(&self) -> i32 {
         match self {
+            Error::Stopped(_) => 130,
             Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => 2,
             Error::Io { .. } | Error::Write { .. } | Error::Training(_) => 1,
             Error::Backend(mtlrp_model::BackendError::Unavailable { .. }) => 1,

@@ -280,3 +280,56 @@ fn train_refuses_to_overwrite_what_is_not_its_own() {
         .collect();
     assert!(hidden.is_empty(), "nothing left behind: {hidden:?}");
 }
+
+/// `train` stopped by Ctrl-C (SIGINT) keeps the checkpoint of its last finished epoch, and
+/// `--resume` continues it to the weights, losses and log of a training never stopped.
+#[test]
+fn a_training_stopped_with_ctrl_c_resumes_to_the_weights_of_an_uninterrupted_one() {
+    let cfg = load_config("two-cars-static.toml");
+    let dir = tempfile::tempdir().unwrap();
+    let (data_path, config) = (dir.path().join("d.npz"), dir.path().join("c.toml"));
+    random_rounds(&cfg, 3).write_npz(&data_path).unwrap();
+    // Long enough (several seconds here) that the signal lands mid-training.
+    std::fs::write(&config, "[train]\nepochs = 150\nmin_steps = 0\nrestarts = 2\n").unwrap();
+    let args = |out: &Path| -> Vec<String> {
+        let (c, d, o) = (config.to_str().unwrap(), data_path.to_str().unwrap(), out.to_str().unwrap());
+        ["train", "--config", c, "--data", d, "--out", o].map(String::from).to_vec()
+    };
+    let (whole, stopped) = (dir.path().join("whole"), dir.path().join("stopped"));
+    mtlrp_ok(&args(&whole).iter().map(String::as_str).collect::<Vec<_>>());
+
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_mtlrp")).args(args(&stopped)).spawn().unwrap();
+    while !stopped.join("meta.json").exists() {
+        assert!(child.try_wait().unwrap().is_none(), "train ended before writing its first epoch");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let interrupt = std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(interrupt.success());
+    assert_eq!(child.wait().unwrap().code(), Some(130), "a stop on request exits 130");
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(stopped.join("meta.json")).unwrap()).unwrap();
+    let done = meta["epochs"].as_u64().unwrap();
+    assert!(meta["unfinished"]["planned_epochs"] == 150 && (1..150).contains(&done), "{meta}");
+    assert!(stopped.join("resume").is_dir());
+    // Without --resume the stopped training is not overwritten.
+    let refused = mtlrp().args(args(&stopped)).output().unwrap();
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("--resume"));
+
+    mtlrp_ok(&[args(&stopped), vec!["--resume".into()]].concat().iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(!stopped.join("resume").exists(), "a finished checkpoint keeps no resume state");
+    let load = |p: &Path| mtlrp::representation::checkpoint::load(p, &ndarray_device()).unwrap();
+    let (a, b) = (load(&whole), load(&stopped));
+    let weights = |c: &mtlrp::representation::checkpoint::Checkpoint| {
+        c.encoder.fused_weights().into_data().try_to_vec::<f32>().unwrap()
+    };
+    assert_eq!(weights(&a), weights(&b), "resumed after epoch {done}: the same weights, bit for bit");
+    assert_eq!(a.meta.restart_final_losses, b.meta.restart_final_losses);
+    assert_eq!((a.meta.epochs, a.meta.steps, a.meta.restart), (b.meta.epochs, b.meta.steps, b.meta.restart));
+    // The logs agree in every column but the seconds.
+    let without_seconds = |p: &Path| -> Vec<String> {
+        let log = std::fs::read_to_string(p.join("train_log.csv")).unwrap();
+        log.lines().map(|l| l.split(',').enumerate().filter(|(i, _)| *i != 3).map(|(_, v)| v).collect()).collect()
+    };
+    assert_eq!(without_seconds(&whole), without_seconds(&stopped));
+}

@@ -20,7 +20,8 @@
 //! - populations: [`population`] (R encoders' parameters stacked, in G batch groups of K
 //!   members), [`population_batch`], [`population_loss`] (Eq. 3 for every member at once, its
 //!   first-layer gradient behind the same seam as [`first_layer`]) and [`population_train`]
-//!   (the training loop for all of them);
+//!   (the training loop for all of them), with [`snapshot`] (the state after an epoch, to stop
+//!   and resume from);
 //! - [`restarts`]: K initialisations on the same batches, the lowest final loss kept — for one
 //!   training or many (repetitions), trained as populations;
 //! - [`metrics`]: how well χ detects the (hidden) tasks; [`bench`](mod@bench): seconds per
@@ -50,6 +51,7 @@ pub mod population_loss;
 pub mod population_train;
 pub mod priors;
 pub mod restarts;
+pub mod snapshot;
 pub mod task_coherence;
 pub mod train;
 
@@ -63,8 +65,10 @@ pub use metrics::{gate_metrics, GateMetrics};
 pub use normalization::{NormStats, Normalization};
 pub use output::EncoderOutput;
 pub use population::Population;
-pub use population_train::{train_population, Group, Member};
+pub use population_train::{resume_population, train_population, Group, Member};
 pub use restarts::{
-    restart_seed, train_new, train_restart, train_restarts, train_restarts_together, Restarts, Training,
+    restart_seed, resume_restarts, train_new, train_restart, train_restarts, train_restarts_together, Restarts,
+    Training,
 };
+pub use snapshot::Snapshot;
 pub use train::{train, EpochRecord, Silent, Split, TrainConfig, TrainError, TrainObserver, TrainPlan, Trained};

@@ -169,6 +169,19 @@ impl Population {
     }
 }
 
+impl Population {
+    /// The same parameters (ids included, which optimiser state is keyed by) as new leaves of
+    /// the autodiff graph. A population loaded from a record onto an autodiff device needs
+    /// this: trained as loaded, its first backward pass panics ("graph tape has already been
+    /// consumed", burn-autodiff 0.22.1).
+    pub(crate) fn into_new_leaves(self) -> Self {
+        fn fresh<const D: usize>(p: Param<Tensor<D>>) -> Param<Tensor<D>> {
+            Param::initialized(p.id, p.val().detach().require_grad())
+        }
+        Self { first: fresh(self.first), gate_bias: self.gate_bias.map(fresh) }
+    }
+}
+
 /// A trainable parameter of `value`'s numbers, a new leaf whatever graph `value` came from.
 fn leaf<const D: usize>(value: Tensor<D>) -> Param<Tensor<D>> {
     Param::from_tensor(value.detach())

@@ -14,10 +14,11 @@
 //! epochs), all members the same shape and ε of ‖Δs‖; a member whose loss stops being finite
 //! fails on its own ([`TrainError::NonFinite`]) while the others train on.
 
+use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use burn::module::Module;
-use burn::optim::AdamConfig;
+use burn::optim::{AdamConfig, ModuleOptimizer};
 use burn::tensor::{Device, Tensor};
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
@@ -30,6 +31,7 @@ use crate::normalization::NormStats;
 use crate::population::Population;
 use crate::population_batch::{GroupRows, PopulationBatch};
 use crate::population_loss::{evaluate, loss_and_grads, MemberWeights};
+use crate::snapshot::{Progress, Snapshot};
 use crate::train::{
     check_data, fold_prefetched, EpochRecord, Split, TrainConfig, TrainError, TrainObserver, TrainPlan, Trained,
     FINAL_LOSS_SEED, SHUFFLE_SEED,
@@ -65,13 +67,40 @@ struct Prepared {
 /// Trains every member of `groups` as one population on `device` (autodiff is added), with
 /// the optimiser and minibatch settings of `train_config` (its seed is unused: each group has
 /// its own). Returns one result per member, member r = g·K + k. `Err` when the population
-/// cannot be formed: an unsupported shape, bad data, unequal groups or members' ε.
+/// cannot be formed: an unsupported shape, bad data, unequal groups or members' ε; or when
+/// the observer stopped it ([`TrainError::Stopped`]).
 pub fn train_population(
     config: &EncoderConfig,
     groups: &[Group],
     train_config: &TrainConfig,
     device: &Device,
     observer: &mut dyn TrainObserver,
+) -> Result<Vec<Result<Trained, TrainError>>, TrainError> {
+    run(config, groups, train_config, device, observer, None)
+}
+
+/// [`train_population`] continued from `snapshot`, a snapshot of that same training (same
+/// groups, members and settings) after some finished epochs: the result is the one an
+/// uninterrupted training gives, bit for bit.
+pub fn resume_population(
+    config: &EncoderConfig,
+    groups: &[Group],
+    train_config: &TrainConfig,
+    device: &Device,
+    observer: &mut dyn TrainObserver,
+    snapshot: Snapshot,
+) -> Result<Vec<Result<Trained, TrainError>>, TrainError> {
+    run(config, groups, train_config, device, observer, Some(snapshot))
+}
+
+/// The training loop of [`train_population`], from scratch or from a snapshot.
+fn run(
+    config: &EncoderConfig,
+    groups: &[Group],
+    train_config: &TrainConfig,
+    device: &Device,
+    observer: &mut dyn TrainObserver,
+    resume: Option<Snapshot>,
 ) -> Result<Vec<Result<Trained, TrainError>>, TrainError> {
     let prepared = prepare(config, groups, train_config)?;
     let plan = TrainPlan::new(&prepared[0].split, train_config);
@@ -81,40 +110,52 @@ pub fn train_population(
     let members: Vec<&Member> = groups.iter().flat_map(|g| &g.members).collect();
     let k = groups[0].members.len();
     let stats_of = |r: usize| &prepared[r / k].stats;
-    let seeds: Vec<u64> = members.iter().map(|m| m.init_seed).collect();
-    let mut model = Population::init(config, &seeds, &device).expect("a supported shape");
     let losses: Vec<LossConfig> = members.iter().map(|m| m.loss.clone()).collect();
     let weights = MemberWeights::new(&losses, config.n_gates(), &device)
         .ok_or_else(|| TrainError::InvalidData("the members' loss.norm_epsilon differ".into()))?;
     let eval_weights = MemberWeights::new(&losses, config.n_gates(), &inner).expect("checked above");
+    let adam = AdamConfig::new().with_epsilon(train_config.adam_epsilon).init();
+    let mut state = match resume {
+        None => State::new(config, &members, adam, plan.epochs, &device),
+        Some(snapshot) => State::resumed(snapshot, &prepared, members.len(), adam, plan.epochs, &device)?,
+    };
     observer.on_start(&plan);
 
-    let mut optim = AdamConfig::new().with_epsilon(train_config.adam_epsilon).init();
     let mut rngs: Vec<StdRng> = groups.iter().map(|g| StdRng::seed_from_u64(g.seed ^ SHUFFLE_SEED)).collect();
     let mut orders: Vec<Vec<usize>> = prepared.iter().map(|p| p.split.train.clone()).collect();
-    let mut histories: Vec<Vec<EpochRecord>> = vec![Vec::with_capacity(plan.epochs); members.len()];
-    let mut failed: Vec<Option<TrainError>> = (0..members.len()).map(|_| None).collect();
-    for epoch in 1..=plan.epochs {
+    let shuffle = |orders: &mut [Vec<usize>], rngs: &mut [StdRng]| {
+        orders.iter_mut().zip(rngs).for_each(|(order, rng)| order.shuffle(rng))
+    };
+    // The minibatch orders of the finished epochs, replayed: they follow from the seeds.
+    (0..state.epoch).for_each(|_| shuffle(&mut orders, &mut rngs));
+    for epoch in state.epoch + 1..=plan.epochs {
         let start = Instant::now();
-        let last_good = model.clone();
-        orders.iter_mut().zip(&mut rngs).for_each(|(order, rng)| order.shuffle(rng));
+        let last_good = state.model.clone();
+        shuffle(&mut orders, &mut rngs);
         let mut sum = Sum::default();
         let gather = |j: usize| {
             let rows = group_rows(groups, &prepared, |g| &orders[g][j * b..(j + 1) * b]);
             PopulationBatch::gather(&rows, &device)
         };
+        let (optim, model) = (&mut state.optim, state.model);
+        let signal = observer.stop_signal();
+        let stop = || signal.is_some_and(|s| s.load(Ordering::Relaxed));
         // On a rayon worker thread burn-ndarray's matmuls run inline (see `crate::train`).
-        model = rayon::scope(|_| {
-            fold_prefetched(plan.steps_per_epoch, gather, model, |model, batch| {
+        let finished;
+        (state.model, finished) = rayon::scope(|_| {
+            fold_prefetched(plan.steps_per_epoch, gather, model, stop, |model, batch| {
                 let (loss, grads) = loss_and_grads(&model, &batch, &weights);
                 sum.add(loss.terms, loss.totals);
                 optim.step(train_config.learning_rate, model, grads)
             })
         });
+        if !finished {
+            return Err(TrainError::Stopped { epochs: epoch - 1 });
+        }
         let train_values = sum.means(members.len());
         let validation = (plan.n_validation > 0).then(|| {
             let indices: Vec<&[usize]> = prepared.iter().map(|p| p.split.validation.as_slice()).collect();
-            evaluate_all(&model, groups, &prepared, &indices, b, &eval_weights)
+            evaluate_all(&state.model, groups, &prepared, &indices, b, &eval_weights)
         });
         let seconds = start.elapsed().as_secs_f64();
         let epoch_of = |r: usize, train: LossValues| EpochRecord {
@@ -125,32 +166,133 @@ pub fn train_population(
             seconds,
         };
         for (r, values) in train_values.into_iter().enumerate() {
-            if failed[r].is_some() {
+            if state.failed[r].is_some() {
                 continue; // a failed member's numbers are not read again
             }
             if values.is_finite() {
-                histories[r].push(epoch_of(r, values));
+                state.histories[r].push(epoch_of(r, values));
             } else {
                 let last_good = Box::new(last_good.member(r, stats_of(r)));
-                failed[r] = Some(TrainError::NonFinite { epoch, values, last_good, history: histories[r].clone() });
+                let history = state.histories[r].clone();
+                state.failed[r] = Some(TrainError::NonFinite { epoch, values, last_good, history });
             }
         }
+        state.epoch = epoch;
         // The progress shown is the best member's.
-        let this_epoch = histories.iter().filter_map(|h| h.last().filter(|l| l.epoch == epoch));
+        let this_epoch = state.histories.iter().filter_map(|h| h.last().filter(|l| l.epoch == epoch));
         if let Some(best) = this_epoch.min_by(|a, b| a.train.total.total_cmp(&b.train.total)) {
             observer.on_epoch(best);
         }
+        if observer.wants_snapshots() {
+            observer.on_snapshot(state.snapshot(&prepared));
+        }
     }
-    let final_losses = final_losses(&model, groups, &prepared, b, &eval_weights);
-    Ok(failed
+    let final_losses = final_losses(&state.model, groups, &prepared, b, &eval_weights);
+    Ok(state
+        .failed
         .into_iter()
-        .zip(histories)
+        .zip(state.histories)
         .enumerate()
         .map(|(r, (failure, history))| match failure {
             Some(e) => Err(e),
-            None => Ok(Trained { encoder: model.member(r, stats_of(r)), history, final_loss: final_losses[r] }),
+            None => Ok(Trained { encoder: state.model.member(r, stats_of(r)), history, final_loss: final_losses[r] }),
         })
         .collect())
+}
+
+/// What the loop carries from epoch to epoch.
+struct State {
+    /// Epochs finished.
+    epoch: usize,
+    model: Population,
+    optim: ModuleOptimizer,
+    histories: Vec<Vec<EpochRecord>>,
+    failed: Vec<Option<TrainError>>,
+}
+
+impl State {
+    fn new(
+        config: &EncoderConfig,
+        members: &[&Member],
+        optim: ModuleOptimizer,
+        epochs: usize,
+        device: &Device,
+    ) -> Self {
+        let seeds: Vec<u64> = members.iter().map(|m| m.init_seed).collect();
+        Self {
+            epoch: 0,
+            model: Population::init(config, &seeds, device).expect("a supported shape"),
+            optim,
+            histories: vec![Vec::with_capacity(epochs); members.len()],
+            failed: (0..members.len()).map(|_| None).collect(),
+        }
+    }
+
+    /// The state of `snapshot`, checked against the training it is to continue.
+    fn resumed(
+        snapshot: Snapshot,
+        prepared: &[Prepared],
+        n_members: usize,
+        optim: ModuleOptimizer,
+        epochs: usize,
+        device: &Device,
+    ) -> Result<Self, TrainError> {
+        let mismatch = |what: &str| Err(TrainError::InvalidData(format!("the snapshot to resume from {what}")));
+        let (r, groups) = (snapshot.len(), snapshot.progress.stds.len());
+        if groups != prepared.len() || r != n_members || snapshot.population.len() != r {
+            return mismatch(&format!("has {groups} groups and {r} members, this training other numbers"));
+        }
+        if snapshot.epoch() > epochs {
+            return mismatch(&format!("has {} epochs finished, this training has {epochs}", snapshot.epoch()));
+        }
+        if (0..groups).any(|g| snapshot.stats(g) != prepared[g].stats) {
+            return mismatch("was trained on other data (its input normalisation differs)");
+        }
+        let Snapshot { population, optimizer, progress } = snapshot;
+        let failed = progress
+            .failed
+            .iter()
+            .enumerate()
+            .map(|(m, failure)| {
+                failure.map(|(epoch, values)| TrainError::NonFinite {
+                    epoch,
+                    values,
+                    // The weights before the failure are not kept: these are the snapshot's.
+                    last_good: Box::new(population.member(m, &prepared[m / (r / groups)].stats)),
+                    history: progress.histories[m].clone(),
+                })
+            })
+            .collect();
+        Ok(Self {
+            epoch: progress.epoch,
+            model: population.to_device(device).into_new_leaves(),
+            optim: optim.load_record(optimizer),
+            histories: progress.histories,
+            failed,
+        })
+    }
+
+    fn snapshot(&self, prepared: &[Prepared]) -> Snapshot {
+        let failed = self
+            .failed
+            .iter()
+            .map(|f| match f {
+                Some(TrainError::NonFinite { epoch, values, .. }) => Some((*epoch, *values)),
+                _ => None,
+            })
+            .collect();
+        Snapshot {
+            population: self.model.clone(),
+            optimizer: self.optim.to_record(),
+            progress: Progress {
+                epoch: self.epoch,
+                histories: self.histories.clone(),
+                failed,
+                means: prepared.iter().map(|p| p.stats.mean.clone()).collect(),
+                stds: prepared.iter().map(|p| p.stats.std).collect(),
+            },
+        }
+    }
 }
 
 /// Every member's loss over its group's training split in minibatches of `b` cut from one

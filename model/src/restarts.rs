@@ -10,7 +10,8 @@ use crate::batch::Transitions;
 use crate::encoder::EncoderConfig;
 use crate::loss::LossConfig;
 use crate::population::Population;
-use crate::population_train::{train_population, Group, Member};
+use crate::population_train::{resume_population, train_population, Group, Member};
+use crate::snapshot::Snapshot;
 use crate::train::{check_data, train, Split, TrainConfig, TrainError, TrainObserver, Trained};
 
 /// The kept training and what every restart reached.
@@ -131,22 +132,39 @@ pub fn train_restarts_together(
     }
     let mut results: Vec<Option<Result<Restarts, TrainError>>> = (0..trainings.len()).map(|_| None).collect();
     for indices in by_split_size(trainings, train_config) {
-        let groups: Vec<Group> = indices
-            .iter()
-            .map(|&i| {
-                let t = &trainings[i];
-                let members = (0..restarts)
-                    .map(|r| Member { init_seed: restart_seed(t.seed, r), loss: t.loss.clone() })
-                    .collect();
-                Group { data: t.data, seed: t.seed, members }
-            })
-            .collect();
+        let groups: Vec<Group> = indices.iter().map(|&i| group_of(&trainings[i], restarts)).collect();
         let mut members = train_population(config, &groups, train_config, device, observer)?.into_iter();
         for i in indices {
             results[i] = Some(bad_data_for_all(keep_best(members.by_ref().take(restarts).collect()))?);
         }
     }
     Ok(results.into_iter().map(|r| r.expect("every training is in a population")).collect())
+}
+
+/// [`train_restarts`] continued from `snapshot`, a [`Snapshot`] of that same training (same
+/// data, seed, loss, settings and restarts) taken after a finished epoch: the kept encoder is
+/// the one of an uninterrupted training, bit for bit. Only shapes that train as a population
+/// ([`Population::supports`]) have snapshots.
+pub fn resume_restarts(
+    config: &EncoderConfig,
+    training: &Training,
+    train_config: &TrainConfig,
+    restarts: usize,
+    device: &Device,
+    observer: &mut dyn TrainObserver,
+    snapshot: Snapshot,
+) -> Result<Restarts, TrainError> {
+    let group = group_of(training, restarts.max(1));
+    let members = resume_population(config, &[group], train_config, device, observer, snapshot)?;
+    keep_best(members)
+}
+
+/// The group of `restarts` members that trains `training`'s restarts in a population.
+fn group_of<'a>(training: &Training<'a>, restarts: usize) -> Group<'a> {
+    let members = (0..restarts)
+        .map(|r| Member { init_seed: restart_seed(training.seed, r), loss: training.loss.clone() })
+        .collect();
+    Group { data: training.data, seed: training.seed, members }
 }
 
 /// The trainings' indices, grouped by their split's sizes, in order of first appearance.
@@ -163,17 +181,18 @@ fn by_split_size(trainings: &[Training], train_config: &TrainConfig) -> Vec<Vec<
     sizes.into_iter().map(|(_, indices)| indices).collect()
 }
 
-/// Bad data as the error of the whole call (it is bad for every training); any other
-/// result as the training's own.
+/// Bad data (bad for every training) and a stop (of every training) as the error of the whole
+/// call; any other result as the training's own.
 fn bad_data_for_all(result: Result<Restarts, TrainError>) -> Result<Result<Restarts, TrainError>, TrainError> {
     match result {
-        Err(e @ TrainError::InvalidData(_)) => Err(e),
+        Err(e @ (TrainError::InvalidData(_) | TrainError::Stopped { .. })) => Err(e),
         other => Ok(other),
     }
 }
 
 /// The restart with the lowest final loss among `results` (ties keep the earlier one); the
-/// first error if every restart failed. Bad data is returned as it is: it is bad for all.
+/// first error if every restart failed. Bad data and a stop are returned as they are: they
+/// concern all.
 fn keep_best(results: Vec<Result<Trained, TrainError>>) -> Result<Restarts, TrainError> {
     let mut kept: Option<(usize, Trained)> = None;
     let (mut final_losses, mut histories, mut first_error) = (Vec::new(), Vec::new(), None);
@@ -187,7 +206,7 @@ fn keep_best(results: Vec<Result<Trained, TrainError>>) -> Result<Restarts, Trai
                     kept = Some((r, trained));
                 }
             }
-            Err(e @ TrainError::InvalidData(_)) => return Err(e),
+            Err(e @ (TrainError::InvalidData(_) | TrainError::Stopped { .. })) => return Err(e),
             Err(e) => {
                 final_losses.push(f64::NAN);
                 if let TrainError::NonFinite { history, .. } = &e {

@@ -14,6 +14,7 @@
 //! uses fixed batches of B in data order, so its values are comparable across epochs.
 
 use std::collections::BTreeSet;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use burn::config::Config;
@@ -107,12 +108,25 @@ impl TrainPlan {
     }
 }
 
-/// Progress reports (the CLI draws a progress bar from them). Both methods default to no-ops.
+/// Progress reports (the CLI draws a progress bar from them), a way to stop, and the state to
+/// resume from. Every method defaults to doing nothing.
 pub trait TrainObserver {
     /// Called once, before the first epoch.
     fn on_start(&mut self, _plan: &TrainPlan) {}
     /// Called after every epoch.
     fn on_epoch(&mut self, _record: &EpochRecord) {}
+    /// A flag read after every Adam step: once it is set, the training ends there with
+    /// [`TrainError::Stopped`] (the unfinished epoch is dropped). A signal handler sets it.
+    fn stop_signal(&self) -> Option<&AtomicBool> {
+        None
+    }
+    /// Whether [`Self::on_snapshot`] is wanted: a snapshot copies Adam's state to the host.
+    fn wants_snapshots(&self) -> bool {
+        false
+    }
+    /// After every finished epoch of a population's training (when [`Self::wants_snapshots`]):
+    /// the state that [`crate::restarts::resume_restarts`] continues from.
+    fn on_snapshot(&mut self, _snapshot: crate::snapshot::Snapshot) {}
 }
 
 /// An observer that ignores everything.
@@ -151,6 +165,12 @@ pub enum TrainError {
         /// Records of the epochs that completed.
         history: Vec<EpochRecord>,
     },
+    /// [`TrainObserver::stop_requested`] said so.
+    #[error("stopped on request after {epochs} finished epochs")]
+    Stopped {
+        /// Epochs finished before the stop.
+        epochs: usize,
+    },
 }
 
 /// Train `encoder` on `data`, on the encoder's own device (with autodiff added); its
@@ -184,13 +204,19 @@ pub fn train(
         // On a rayon worker thread, burn-ndarray's many small `rayon::scope`s (one per matmul)
         // run inline instead of each handing a job to the pool and waiting for it (see
         // model/PERFORMANCE.md, "The gather thread").
-        model = rayon::scope(|_| {
-            fold_batches(data, &order, b, &stats, &device, model, |model, batch| {
+        let signal = observer.stop_signal();
+        let stop = || signal.is_some_and(|s| s.load(Ordering::Relaxed));
+        let finished;
+        (model, finished) = rayon::scope(|_| {
+            fold_batches(data, &order, b, &stats, &device, model, stop, |model, batch| {
                 let (terms, grads) = first_layer::loss_and_grads(&model, &batch, loss);
                 sum.add(terms.vector, terms.total);
                 optim.step(train_config.learning_rate, model, grads)
             })
         });
+        if !finished {
+            return Err(TrainError::Stopped { epochs: epoch - 1 });
+        }
         let train_values = sum.mean();
         if !train_values.is_finite() {
             return Err(TrainError::NonFinite { epoch, values: train_values, last_good: Box::new(last_good), history });
@@ -254,6 +280,7 @@ pub(crate) fn check_data(data: &Transitions, n_inputs: usize) -> Result<(), Trai
 
 /// Folds `step` over the minibatches `order.chunks_exact(b)`, in order, gathered by
 /// [`fold_prefetched`].
+#[allow(clippy::too_many_arguments)]
 fn fold_batches(
     data: &Transitions,
     order: &[usize],
@@ -261,31 +288,40 @@ fn fold_batches(
     stats: &crate::normalization::NormStats,
     device: &Device,
     model: Encoder,
+    stop: impl Fn() -> bool,
     step: impl FnMut(Encoder, Batch) -> Encoder,
-) -> Encoder {
+) -> (Encoder, bool) {
     let gather = |j: usize| Batch::gather(data, &order[j * b..(j + 1) * b], stats, device);
-    fold_prefetched(order.len() / b, gather, model, step)
+    fold_prefetched(order.len() / b, gather, model, stop, step)
 }
 
-/// Folds `step` over the batches `gather(0..n)`, in order. They are gathered (copied,
+/// Folds `step` over the batches `gather(0..n)`, in order, and says whether it got through
+/// all of them: `stop` is asked after every step. The batches are gathered (copied,
 /// normalised, masks built) on a second thread, one batch ahead of the step that uses them,
 /// so that the step does not wait for them (model/PERFORMANCE.md, "The gather thread").
 pub(crate) fn fold_prefetched<B: Send, M>(
     n: usize,
     gather: impl Fn(usize) -> B + Send,
-    model: M,
-    step: impl FnMut(M, B) -> M,
-) -> M {
+    mut model: M,
+    stop: impl Fn() -> bool,
+    mut step: impl FnMut(M, B) -> M,
+) -> (M, bool) {
     std::thread::scope(|scope| {
         let (sender, batches) = std::sync::mpsc::sync_channel(1);
         scope.spawn(move || {
             for j in 0..n {
                 if sender.send(gather(j)).is_err() {
-                    return;
+                    return; // the fold stopped
                 }
             }
         });
-        batches.into_iter().fold(model, step)
+        for batch in batches {
+            model = step(model, batch);
+            if stop() {
+                return (model, false);
+            }
+        }
+        (model, true)
     })
 }
 

@@ -281,3 +281,64 @@ fn trainings_of_other_sizes_train_apart_and_give_what_each_gives_alone() {
         assert_eq!(weights_of(&result.best.encoder), weights_of(&alone.best.encoder));
     }
 }
+
+/// Collects the snapshots of a training and, with `stop_after = Some(e)`, stops it in the
+/// epoch after epoch e, as a signal handler would.
+struct Stopper {
+    stop_after: Option<usize>,
+    signal: std::sync::atomic::AtomicBool,
+    snapshots: Vec<mtlrp_model::Snapshot>,
+}
+
+impl mtlrp_model::TrainObserver for Stopper {
+    fn stop_signal(&self) -> Option<&std::sync::atomic::AtomicBool> {
+        Some(&self.signal)
+    }
+    fn wants_snapshots(&self) -> bool {
+        true
+    }
+    fn on_snapshot(&mut self, snapshot: mtlrp_model::Snapshot) {
+        if Some(snapshot.epoch()) == self.stop_after {
+            self.signal.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+        self.snapshots.push(snapshot);
+    }
+}
+
+#[test]
+fn a_stopped_training_resumes_to_the_bits_of_an_uninterrupted_one() {
+    use mtlrp_model::{resume_restarts, train_restarts, Snapshot, TrainError, Training};
+    let data = SyntheticData::new(4, 30, 48, 5);
+    let train_config = short_training().with_epochs(5).with_seed(3);
+    let training = Training { data: data.transitions(), seed: 3, loss: LossConfig::new() };
+    let device = ndarray_device();
+    for config in [gated(), lrp()] {
+        let stopper = |stop_after| Stopper { stop_after, signal: false.into(), snapshots: Vec::new() };
+        let mut whole = stopper(None);
+        let uninterrupted =
+            train_restarts(&config, &training.data, &training.loss, &train_config, 2, &device, &mut whole);
+        let uninterrupted = uninterrupted.unwrap();
+        assert_eq!(whole.snapshots.len(), 5, "one snapshot per epoch");
+
+        let mut stopped = stopper(Some(2));
+        let err = train_restarts(&config, &training.data, &training.loss, &train_config, 2, &device, &mut stopped);
+        assert!(matches!(err, Err(TrainError::Stopped { epochs: 2 })), "{err:?}");
+        // Through the files, as `mtlrp train --resume` reads them.
+        let dir = tempfile::tempdir().unwrap();
+        stopped.snapshots.pop().unwrap().save(dir.path()).unwrap();
+        let snapshot = Snapshot::load(dir.path(), &config, &device).unwrap();
+        assert_eq!((snapshot.epoch(), snapshot.len()), (2, 2));
+        let resumed = resume_restarts(&config, &training, &train_config, 2, &device, &mut Silent, snapshot).unwrap();
+
+        assert_eq!(weights_of(&resumed.best.encoder), weights_of(&uninterrupted.best.encoder), "{config:?}");
+        assert_eq!(resumed.final_losses, uninterrupted.final_losses);
+        let curves = |h: &[Vec<mtlrp_model::EpochRecord>]| {
+            h.iter().map(|h| h.iter().map(|r| (r.epoch, r.train, r.validation)).collect::<Vec<_>>()).collect::<Vec<_>>()
+        };
+        assert_eq!(curves(&resumed.histories), curves(&uninterrupted.histories));
+        // A snapshot's member is an ordinary encoder: after the last epoch, the kept one.
+        let last = whole.snapshots[4].member(uninterrupted.chosen);
+        assert_eq!(weights_of(&last), weights_of(&uninterrupted.best.encoder));
+        assert_eq!(last.normalization.stats(), uninterrupted.best.encoder.normalization.stats());
+    }
+}

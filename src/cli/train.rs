@@ -5,9 +5,9 @@ use std::path::PathBuf;
 use super::{say, BackendArg, ConfigArg, Overrides};
 use mtlrp::config::EncoderKind;
 use mtlrp::dataset::Dataset;
-use mtlrp::progress::EpochBar;
 use mtlrp::representation::checkpoint;
-use mtlrp::representation::training::{meta_for, save_trained, train_encoder};
+use mtlrp::representation::resumable::{train_into, Outcome, STOP};
+use mtlrp::representation::training::{meta_for, EncoderTraining};
 use mtlrp::Error;
 
 #[derive(clap::Args)]
@@ -28,9 +28,15 @@ pub struct Args {
     epochs: Option<usize>,
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Replace the checkpoint already in --out (a folder with other files is never replaced).
-    #[arg(long)]
+    /// Replace the checkpoint (or stopped training) already in --out; a folder with other
+    /// files is never replaced.
+    #[arg(long, conflicts_with = "resume")]
     force: bool,
+    /// Continue the training stopped in --out (Ctrl-C, or a kill after the first epochs), to the
+    /// result an uninterrupted one gives; with a finished one there, do nothing; with nothing
+    /// there, start. The config, data, method and seed must be those it was started with.
+    #[arg(long)]
+    resume: bool,
     #[command(flatten)]
     backend: BackendArg,
 }
@@ -42,13 +48,21 @@ pub fn run(args: Args) -> Result<(), Error> {
     overrides.set("--method", &mut cfg.model.method, args.method);
     overrides.validate(&cfg, &source)?;
     let kind = cfg.model.method;
-    checkpoint::check_output(&args.out, args.force)?;
+    if !args.resume {
+        checkpoint::check_output(&args.out, args.force)?; // before reading data: fail fast
+    }
     let dataset = Dataset::read_npz(&args.data)?;
-    let mut bar = EpochBar::new();
-    let trained = train_encoder(&cfg, kind, &dataset, args.seed, &args.backend.open()?, &mut bar)?;
-    bar.0.finish_and_clear();
+    let device = args.backend.open()?;
+    stop_on_ctrl_c();
+    let input = EncoderTraining { cfg: &cfg, data: &dataset, seed: args.seed };
+    let trained = match train_into(input, kind, &device, &args.out, args.resume, args.force)? {
+        Outcome::Trained(trained) => *trained,
+        Outcome::AlreadyFinished => {
+            say!("{} holds this training finished already: nothing to resume", args.out.display());
+            return Ok(());
+        }
+    };
     let meta = meta_for(&trained, kind, &dataset, args.seed);
-    save_trained(&args.out, &trained, &meta, &cfg)?;
     let last = trained.best.history.last().expect("at least one epoch");
     let seconds: f64 = trained.best.history.iter().map(|r| r.seconds).sum();
     say!(
@@ -59,11 +73,26 @@ pub fn run(args: Args) -> Result<(), Error> {
         meta.final_loss
     );
     if meta.restart_final_losses.len() > 1 {
-        let losses: Vec<String> = meta.restart_final_losses.iter().map(|l| format!("{l:.4}")).collect();
+        let losses: Vec<String> =
+            meta.restart_final_losses.iter().map(|l| l.map_or("non-finite".into(), |l| format!("{l:.4}"))).collect();
         say!("restarts' final losses {}; kept restart {}", losses.join(", "), meta.restart);
     }
     if let Some(v) = &last.validation {
         say!("validation loss {:.4}", v.total);
     }
     Ok(())
+}
+
+/// Ctrl-C once: stop after the current Adam step, keeping the last finished epoch. Twice: quit
+/// at once (what the last write left stays; a write in progress is never half-visible).
+fn stop_on_ctrl_c() {
+    let handler = || {
+        if STOP.swap(true, std::sync::atomic::Ordering::Relaxed) {
+            std::process::exit(130);
+        }
+        eprintln!("\nstopping after the current step (Ctrl-C again quits at once)");
+    };
+    if let Err(e) = ctrlc::set_handler(handler) {
+        eprintln!("note: Ctrl-C will not stop training cleanly: {e}");
+    }
 }

@@ -42,13 +42,28 @@ pub struct Meta {
     /// The kept encoder's loss over its training data in fixed minibatches.
     #[serde(default)]
     pub final_loss: f64,
-    /// Which restart was kept, and every restart's final loss (see `train.restarts`).
+    /// Which restart was kept, and every restart's final loss (see `train.restarts`); `null`
+    /// for a restart whose loss stopped being finite.
     #[serde(default)]
     pub restart: usize,
     #[serde(default)]
-    pub restart_final_losses: Vec<f64>,
+    pub restart_final_losses: Vec<Option<f64>>,
     pub seed: u64,
     pub mtlrp_version: String,
+    /// Present while the training is not finished: the checkpoint of its last finished epoch,
+    /// which `mtlrp train --resume` continues (see [`crate::representation::resumable`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub unfinished: Option<Unfinished>,
+}
+
+/// The state of a training that was stopped (or is running).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Unfinished {
+    /// The epochs the whole training runs (`epochs` above counts those finished).
+    pub planned_epochs: usize,
+    /// What `final_loss` and `restart_final_losses` hold meanwhile.
+    pub note: String,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -142,8 +157,11 @@ pub fn save_with(
 
 /// The files a checkpoint folder holds (the record, its metadata, the training's log and curve,
 /// an export): nothing else is ever replaced or deleted with it.
-const CHECKPOINT_FILES: [&str; 6] =
-    [RECORD_FILE, "meta.json", "config.json", "train_log.csv", "loss.png", "encoder.safetensors"];
+const CHECKPOINT_FILES: [&str; 7] =
+    [RECORD_FILE, "meta.json", "config.json", "train_log.csv", "loss.png", "encoder.safetensors", RESUME_DIR];
+
+/// The folder inside a checkpoint of an unfinished training that holds what `--resume` needs.
+pub const RESUME_DIR: &str = "resume";
 
 /// `Ok` when a checkpoint may be written to `dir`: it does not exist, or it is a checkpoint
 /// folder (only [`CHECKPOINT_FILES`]) and `replace` allows replacing it. Anything else — a file,
@@ -160,6 +178,13 @@ pub fn check_output(dir: &Path, replace: bool) -> Result<()> {
         return Err(Error::input(
             what(),
             format!("holds {other:?}, which is not a checkpoint's file; choose an empty or new folder"),
+        ));
+    }
+    if names.iter().any(|n| n == RESUME_DIR) && !replace {
+        return Err(Error::input(
+            what(),
+            "holds a stopped training: `--resume` continues it (with the same config, data and seed), \
+             --force starts over",
         ));
     }
     if !names.is_empty() && !replace {

@@ -1,7 +1,8 @@
 //! The representation layer: one trait for "observation → state", behind which the RL stage
 //! sees every representation — learned encoders from checkpoints (MT-LRP, LRP), PCA, raw
 //! pixels and the true position — and everything about learned encoders: training them
-//! ([`training`], through the model crate), their checkpoints ([`checkpoint`]), their loss on a
+//! ([`training`], through the model crate; [`resumable`]: `mtlrp train`, which can be stopped
+//! and resumed), their checkpoints ([`checkpoint`]), their loss on a
 //! dataset ([`loss_report`]), what they learned ([`inspect`]: Fig. 4, Fig. 6, gate metrics),
 //! the states they write ([`states`]) and how fast they train ([`bench`]).
 
@@ -12,6 +13,7 @@ pub mod learned;
 pub mod loss_report;
 pub mod pca;
 pub mod position_fit;
+pub mod resumable;
 pub mod states;
 pub mod train_log;
 pub mod training;

@@ -4,7 +4,10 @@
 use std::path::Path;
 
 use burn::tensor::Device;
-use mtlrp_model::{train_restarts_together, Restarts, TrainError, TrainObserver, Training, Transitions};
+use mtlrp_model::{
+    resume_restarts, train_restarts_together, Encoder, EpochRecord, Restarts, Snapshot, TrainError, TrainObserver,
+    Training, Transitions,
+};
 
 use super::checkpoint::{self, DatasetMeta, Meta, NormalizationMeta, FORMAT_VERSION};
 use super::train_log::{log_csv, loss_curve};
@@ -37,6 +40,23 @@ pub fn train_encoder(
 ) -> Result<Restarts> {
     let mut trained = train_encoders(kind, &[EncoderTraining { cfg, data, seed }], device, observer)?;
     trained.pop().expect("one result per dataset")
+}
+
+/// [`train_encoder`] continued from `snapshot`, a snapshot of that same training (see
+/// [`crate::representation::resumable`]).
+pub fn resume_encoder(
+    input: EncoderTraining,
+    kind: EncoderKind,
+    device: &Device,
+    observer: &mut dyn TrainObserver,
+    snapshot: Snapshot,
+) -> Result<Restarts> {
+    let EncoderTraining { cfg, data, seed } = input;
+    let arrays = data.transition_arrays();
+    let training = Training { data: transitions(&arrays, data), seed, loss: cfg.loss.to_model() };
+    let encoder_cfg = cfg.model.encoder(kind, data.observation_len());
+    let (train, restarts) = (cfg.train.to_model(seed), cfg.train.restarts);
+    resume_restarts(&encoder_cfg, &training, &train, restarts, device, observer, snapshot).map_err(training_error)
 }
 
 /// One training of [`train_encoders`]: its config (whose `[loss]` it trains with), data and seed.
@@ -81,13 +101,35 @@ pub fn train_encoders(
 fn training_error(e: TrainError) -> Error {
     match e {
         TrainError::InvalidData(message) => Error::input("the training data", message),
+        TrainError::Stopped { epochs } => Error::Stopped(format!("stopped after {epochs} finished epochs")),
         other => Error::Training(other.to_string()),
     }
 }
 
 /// Metadata of an encoder trained on `data` from `seed`.
 pub fn meta_for(trained: &Restarts, kind: EncoderKind, data: &Dataset, seed: u64) -> Meta {
-    let e = &trained.best.encoder;
+    let losses = trained.final_losses.iter().map(|l| l.is_finite().then_some(*l)).collect();
+    let kept = Kept { encoder: &trained.best.encoder, history: &trained.best.history, restart: trained.chosen };
+    meta_of(kept, trained.best.final_loss.total, losses, kind, data, seed)
+}
+
+/// The encoder a checkpoint holds: which restart, and its epochs.
+pub struct Kept<'a> {
+    pub encoder: &'a Encoder,
+    pub history: &'a [EpochRecord],
+    pub restart: usize,
+}
+
+/// The metadata of `kept`, whose loss is `final_loss`, among restarts that reached `losses`.
+pub fn meta_of(
+    kept: Kept,
+    final_loss: f64,
+    losses: Vec<Option<f64>>,
+    kind: EncoderKind,
+    data: &Dataset,
+    seed: u64,
+) -> Meta {
+    let e = kept.encoder;
     Meta {
         format_version: FORMAT_VERSION,
         method: kind,
@@ -104,13 +146,14 @@ pub fn meta_for(trained: &Restarts, kind: EncoderKind, data: &Dataset, seed: u64
             global_std: e.normalization.stats().std,
         },
         dataset: DatasetMeta::of(data),
-        epochs: trained.best.history.len(),
-        steps: trained.best.history.iter().map(|r| r.steps).sum(),
-        final_loss: trained.best.final_loss.total,
-        restart: trained.chosen,
-        restart_final_losses: trained.final_losses.clone(),
+        epochs: kept.history.len(),
+        steps: kept.history.iter().map(|r| r.steps).sum(),
+        final_loss,
+        restart: kept.restart,
+        restart_final_losses: losses,
         seed,
         mtlrp_version: env!("CARGO_PKG_VERSION").into(),
+        unfinished: None,
     }
 }
 
