@@ -227,9 +227,23 @@ fn loss_on_the_training_data_is_the_recorded_final_loss() {
     let out = mtlrp().args(["loss", "--encoder", k, "--data", d]).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let total = report["total"].as_f64().unwrap();
+    let total = report["weighted_total"].as_f64().unwrap();
     assert!((total - recorded).abs() <= 1e-5 * recorded.abs(), "loss {total} against meta.json's {recorded}");
     assert_eq!(report["seed"], 7);
+    // Weighted and unweighted terms named as such: ω · term each, summing to the total.
+    let term = |kind: &str, name: &str| report[kind][name].as_f64().unwrap();
+    let mut sum = 0.0;
+    for name in mtlrp_model::TERM_NAMES {
+        let weighted = term("weights", name) * term("unweighted", name);
+        assert!((term("weighted", name) - weighted).abs() <= 1e-12 * weighted.abs().max(1.0), "{name}");
+        sum += weighted;
+    }
+    assert!((sum - total).abs() <= 1e-5 * total.abs(), "Σ ω·term {sum} against the weighted total {total}");
+    assert_eq!(term("weights", "l1"), 0.001, "the L1 weight, on Σ|φ| (unweighted l1 ≫ 1)");
+    let log = std::fs::read_to_string(ckpt.join("train_log.csv")).unwrap();
+    let header: Vec<&str> = log.lines().next().unwrap().split(',').collect();
+    assert!(header.contains(&"train_l1_unweighted") && header.contains(&"train_total_weighted"), "{header:?}");
+    assert!(header.contains(&"validation_total_weighted"), "{header:?}");
 }
 
 /// `train --out` never loses the user's files: an existing checkpoint is replaced only with

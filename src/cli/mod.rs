@@ -67,9 +67,10 @@ enum Command {
     Export(export::Args),
     /// Every loss term of a checkpoint on a dataset, as JSON.
     ///
-    /// Unweighted terms and the weighted total, over minibatches of train.batch_size from the
-    /// shuffle the training's final loss used: on the encoder's own training data, with nothing
-    /// held out, the total is meta.json's final_loss.
+    /// `unweighted` terms, their `weights`, the `weighted` terms and the `weighted_total` (what
+    /// training minimises), over minibatches of train.batch_size from the shuffle the
+    /// training's final loss used: on the encoder's own training data, with nothing held out,
+    /// the weighted total is meta.json's final_loss.
     Loss(loss::Args),
     /// Fig. 4 (states), Fig. 6 (weights) and gates.json for a checkpoint on a dataset.
     Inspect(inspect::Args),

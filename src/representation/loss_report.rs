@@ -1,5 +1,6 @@
 //! `mtlrp loss`: every term of an encoder's loss on a dataset.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use burn::module::Module;
@@ -20,9 +21,14 @@ pub struct LossReport {
     /// The seed of the batches' shuffle (the training's, from the checkpoint).
     pub seed: u64,
     /// Mean over the batches of each term, unweighted (`l1` is Σ |φ's weights|).
-    pub terms: std::collections::BTreeMap<String, f64>,
-    /// Mean over the batches of the weighted total: Σ ω·term + the L1 weight × `l1`.
-    pub total: f64,
+    pub unweighted: BTreeMap<String, f64>,
+    /// The weight ω of each term in the total (0 for a term that does not train: task
+    /// coherence switched off, or for LRP).
+    pub weights: BTreeMap<String, f64>,
+    /// ω · term, each.
+    pub weighted: BTreeMap<String, f64>,
+    /// Mean over the batches of the weighted total Σ ω · term (Eq. 3): what training minimises.
+    pub weighted_total: f64,
 }
 
 /// Evaluates the loss of `encoder` on every transition of `data`, in minibatches of
@@ -47,14 +53,18 @@ pub fn evaluate_loss(
     }
     let b = cfg.train.batch_size;
     let indices: Vec<usize> = (0..transitions.len()).collect();
-    let values = final_loss(&encoder.valid(), &transitions, &indices, b, &cfg.loss.to_model(), seed);
-    let terms = TERM_NAMES.iter().zip(values.as_array()).map(|(n, v)| (n.to_string(), v)).collect();
+    let loss = cfg.loss.to_model();
+    let values = final_loss(&encoder.valid(), &transitions, &indices, b, &loss, seed);
+    let (terms, weights) = (values.as_array(), loss.weights(encoder.n_gates()));
+    let by_name = |v: &dyn Fn(usize) -> f64| (0..TERM_NAMES.len()).map(|i| (TERM_NAMES[i].to_string(), v(i))).collect();
     Ok(LossReport {
         transitions: transitions.len(),
         batches: transitions.len().div_ceil(b),
         batch_size: b,
         seed,
-        terms,
-        total: values.total,
+        unweighted: by_name(&|i| terms[i]),
+        weights: by_name(&|i| weights[i]),
+        weighted: by_name(&|i| weights[i] * terms[i]),
+        weighted_total: values.total,
     })
 }

@@ -8,10 +8,11 @@ use mtlrp_model::{EpochRecord, TERM_NAMES};
 use crate::error::Result;
 use crate::plot::{line_chart, Labels, Series};
 
-/// One row per restart and epoch: every training term, then every validation term.
+/// One row per restart and epoch: every training term (unweighted) and the weighted total that
+/// training minimises, then the same on the validation split.
 pub fn log_csv(histories: &[Vec<EpochRecord>]) -> String {
-    let mut names: Vec<String> = TERM_NAMES.iter().map(|n| n.to_string()).collect();
-    names.push("total".into());
+    let mut names: Vec<String> = TERM_NAMES.iter().map(|n| format!("{n}_unweighted")).collect();
+    names.push("total_weighted".into());
     let mut out = String::from("restart,epoch,steps,seconds");
     for prefix in ["train", "validation"] {
         for n in &names {
