@@ -46,11 +46,60 @@ pub struct Series {
     pub band: Option<Vec<f64>>,
 }
 
-/// Axis labels and title.
+/// Axis labels and title, and a note under the chart (what it leaves out, say).
 pub struct Labels<'a> {
     pub title: &'a str,
     pub x: &'a str,
     pub y: &'a str,
+    pub note: Option<&'a str>,
+}
+
+impl<'a> Labels<'a> {
+    /// Labels without a note.
+    pub fn new(title: &'a str, x: &'a str, y: &'a str) -> Self {
+        Self { title, x, y, note: None }
+    }
+}
+
+/// An axis tick's text: integers without a decimal point ("400", not "400.0"), other values
+/// to four significant digits without trailing zeros ("2.1", not
+/// "2.1000000000000001").
+pub fn tick_label(v: f64) -> String {
+    if !v.is_finite() {
+        return v.to_string();
+    }
+    if v == v.round() && v.abs() < 1e15 {
+        return format!("{}", v as i64);
+    }
+    let decimals = (3 - v.abs().log10().floor() as i32).clamp(0, 12) as usize;
+    let text = format!("{v:.decimals$}");
+    let text = text.trim_end_matches('0').trim_end_matches('.');
+    if text == "-0" {
+        "0".into()
+    } else {
+        text.into()
+    }
+}
+
+fn tick(v: &f64) -> String {
+    tick_label(*v)
+}
+
+/// Lines with this many points or fewer get a marker at each point, so that a line through a
+/// few measured values shows where they are.
+const MARKED_POINTS: usize = 25;
+
+/// Writes `labels.note`, if any, in small type at the bottom left of `root`.
+fn draw_note(
+    root: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
+    labels: &Labels,
+) -> std::result::Result<(), String> {
+    if let Some(note) = labels.note {
+        let (_, height) = root.dim_in_pixel();
+        root.draw_text(note, &("sans-serif", 13).into_font().color(&BLACK.mix(0.7)), (12, height as i32 - 18))
+            .map_err(e)?;
+    }
+    Ok(())
 }
 
 /// Draws `draw` into an in-memory bitmap of `size` and writes it to `path` as a PNG.
@@ -105,7 +154,7 @@ fn chart_builder<'a, 'b, DB: DrawingBackend>(
     title: &str,
 ) -> ChartBuilder<'a, 'b, DB> {
     let mut builder = ChartBuilder::on(root);
-    builder.caption(title, ("sans-serif", 22)).margin(12).x_label_area_size(40).y_label_area_size(60);
+    builder.caption(title, ("sans-serif", 22)).margin(12).margin_bottom(24).x_label_area_size(40).y_label_area_size(60);
     builder
 }
 
@@ -131,7 +180,9 @@ pub fn line_chart(path: &Path, labels: &Labels, series: &[Series]) -> Result<()>
     }));
     render(path, (WIDTH, HEIGHT), |root| {
         let mut chart = chart_builder(&root, labels.title).build_cartesian_2d(xs, ys).map_err(e)?;
-        chart.configure_mesh().x_desc(labels.x).y_desc(labels.y).draw().map_err(e)?;
+        let mut mesh = chart.configure_mesh();
+        mesh.x_desc(labels.x).y_desc(labels.y).x_label_formatter(&tick).y_label_formatter(&tick);
+        mesh.draw().map_err(e)?;
         for (i, s) in series.iter().enumerate() {
             let c = colour(i);
             if let Some(band) = &s.band {
@@ -146,11 +197,14 @@ pub fn line_chart(path: &Path, labels: &Labels, series: &[Series]) -> Result<()>
                 .map_err(e)?
                 .label(&s.name)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+            if s.points.len() <= MARKED_POINTS {
+                chart.draw_series(s.points.iter().map(|&p| Circle::new(p, 3, c.filled()))).map_err(e)?;
+            }
         }
         if series.len() > 1 || series.iter().any(|s| !s.name.is_empty()) {
             chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(e)?;
         }
-        Ok(())
+        draw_note(&root, labels)
     })
 }
 
@@ -193,7 +247,7 @@ pub fn scatter_grid(
     let side = 520;
     render(path, (cols as u32 * side, rows as u32 * side), |root| {
         for (area, panel) in root.split_evenly((rows, cols)).iter().zip(panels) {
-            let labels = Labels { title: &panel.title, x, y };
+            let labels = Labels::new(&panel.title, x, y);
             draw_scatter(area, &labels, &panel.points, colour_names, marker_names)?;
         }
         Ok(())
@@ -210,7 +264,9 @@ fn draw_scatter(
     let xs = padded(points.iter().map(|p| p.x));
     let ys = padded(points.iter().map(|p| p.y));
     let mut chart = chart_builder(root, labels.title).build_cartesian_2d(xs, ys).map_err(e)?;
-    chart.configure_mesh().x_desc(labels.x).y_desc(labels.y).draw().map_err(e)?;
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(labels.x).y_desc(labels.y).x_label_formatter(&tick).y_label_formatter(&tick);
+    mesh.draw().map_err(e)?;
     for p in points {
         let c = colour(p.colour).mix(0.6).filled();
         let at = (p.x, p.y);
@@ -264,6 +320,7 @@ pub fn bar_chart(path: &Path, labels: &Labels, bars: &[(String, f64, f64)]) -> R
             .configure_mesh()
             .disable_x_mesh()
             .x_label_formatter(&name)
+            .y_label_formatter(&tick)
             .y_desc(labels.y)
             .x_desc(labels.x)
             .draw()
@@ -277,6 +334,32 @@ pub fn bar_chart(path: &Path, labels: &Labels, bars: &[(String, f64, f64)]) -> R
             let whisker = vec![(SegmentValue::CenterOf(i), mean - sem), (SegmentValue::CenterOf(i), mean + sem)];
             chart.draw_series(std::iter::once(PathElement::new(whisker, BLACK.stroke_width(2)))).map_err(e)?;
         }
-        Ok(())
+        draw_note(&root, labels)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tick_label;
+
+    #[test]
+    fn ticks_print_integers_as_integers_and_round_the_rest() {
+        let cases = [
+            (400.0, "400"),
+            (1.0, "1"),
+            (0.0, "0"),
+            (-85.0, "-85"),
+            (8000.0, "8000"),
+            (1.1 + 1.0, "2.1"), // 2.1000000000000001
+            (0.25, "0.25"),
+            (0.15000000596046448, "0.15"),
+            (-0.0001, "-0.0001"),
+            (1234.5678, "1235"),
+            (0.012345, "0.01235"),
+            (-1e-13, "0"),
+        ];
+        for (v, want) in cases {
+            assert_eq!(tick_label(v), want, "{v}");
+        }
+    }
 }

@@ -38,6 +38,16 @@ fn render_writes_readable_pngs() {
         let img = image::open(dir.path().join(name)).unwrap();
         assert!(img.width() as usize >= min_width, "{name}: width {}", img.width());
         assert!(img.height() as usize >= 3 * 16, "{name}: one row per task");
+        // Task titles in the left margin (64 px), step titles in the top one (22 px): dark text
+        // on white.
+        let img = img.to_rgb8();
+        let dark = |xs: std::ops::Range<u32>, ys: std::ops::Range<u32>| {
+            xs.flat_map(|x| ys.clone().map(move |y| (x, y))).filter(|&(x, y)| img.get_pixel(x, y)[0] < 100).count()
+        };
+        let task_rows = (0..3)
+            .filter(|t| dark(0..60, 22 + t * (img.height() - 22) / 3..22 + (t + 1) * (img.height() - 22) / 3) > 20);
+        assert_eq!(task_rows.count(), 3, "{name}: a title beside each task's row");
+        assert!(dark(64..200, 0..20) > 20, "{name}: step titles above the columns");
     }
 }
 

@@ -11,7 +11,8 @@
 //! Minibatches: each epoch shuffles the training transitions (seeded) and cuts
 //! `floor(n / B)` full batches; the < B left over sit out that epoch (a different few each
 //! epoch). With fewer than B transitions an epoch is one batch of all of them. Validation
-//! uses fixed batches of B in data order, so its values are comparable across epochs.
+//! uses fixed batches of B cut from one seeded shuffle, so its values are comparable across
+//! epochs and with the training loss.
 
 use std::collections::BTreeSet;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -33,6 +34,8 @@ use crate::loss::{loss_terms, to_f64, LossConfig, LossValues, N_TERMS};
 
 /// Mixed into the seed of the shuffles, so that they do not replay the split's draws.
 pub(crate) const SHUFFLE_SEED: u64 = 0x5eed_0fba_7c4e_5a11;
+/// Mixed into the seed of the validation batches' fixed order.
+pub(crate) const VALIDATION_SEED: u64 = 0x7a11_da7e_5eed_0b17;
 /// Mixed into the seed of the final loss's batches.
 pub(crate) const FINAL_LOSS_SEED: u64 = 0xf1a1_1055_0b5e_55ed;
 
@@ -381,7 +384,9 @@ impl Sum {
 pub struct Split {
     /// Indices of training transitions, in data order.
     pub train: Vec<usize>,
-    /// Indices of validation transitions, in data order.
+    /// Indices of validation transitions, in one fixed shuffle of the seed: validation batches
+    /// in data order would each hold about one episode, where task separation has no pairs,
+    /// and its loss would not be comparable with the training loss.
     pub validation: Vec<usize>,
 }
 
@@ -393,7 +398,9 @@ impl Split {
         let n_val = wanted.min(episodes.len().saturating_sub(1));
         episodes.shuffle(&mut StdRng::seed_from_u64(config.seed));
         let held_out: BTreeSet<i64> = episodes[..n_val].iter().copied().collect();
-        let (validation, train) = (0..data.len()).partition(|&i| held_out.contains(&data.episodes[i]));
+        let (mut validation, train): (Vec<usize>, Vec<usize>) =
+            (0..data.len()).partition(|&i| held_out.contains(&data.episodes[i]));
+        validation.shuffle(&mut StdRng::seed_from_u64(config.seed ^ VALIDATION_SEED));
         Self { train, validation }
     }
 }

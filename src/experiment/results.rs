@@ -160,8 +160,9 @@ pub fn timings_csv(rows: &[StageRow]) -> String {
 }
 
 /// The learning curves (mean ± s.e. bands over d), like the paper's Fig. 3 and Fig. 5. The
-/// random agent is left out, as in the paper (its −85 would squash every other curve); its
-/// figures are in `results.csv` and `summary.json`.
+/// random agent is left out, as in the paper (its −85 would squash every other curve), and the
+/// note under the chart says so, with its reward; its figures are in `results.csv` and
+/// `summary.json`.
 pub fn learning_curves(path: &Path, summary: &Summary) -> Result<()> {
     let series: Vec<Series> = summary
         .methods
@@ -173,7 +174,16 @@ pub fn learning_curves(path: &Path, summary: &Summary) -> Result<()> {
             band: Some(points.iter().map(|p| p.reward_sem).collect()),
         })
         .collect();
-    let labels = Labels { title: &summary.title, x: "training samples d", y: "mean reward per test episode" };
+    let note = summary.curve("random").and_then(|c| c.last()).map(|p| {
+        format!(
+            "left out: the random agent, mean reward {:.2} ± {:.2} (results.csv, summary.json)",
+            p.reward, p.reward_sem
+        )
+    });
+    let labels = Labels {
+        note: note.as_deref(),
+        ..Labels::new(&summary.title, "training samples d", "mean reward per test episode")
+    };
     line_chart(path, &labels, &series)
 }
 
@@ -184,6 +194,6 @@ pub fn final_bars(path: &Path, summary: &Summary) -> Result<()> {
         .iter()
         .filter_map(|(m, points)| points.last().map(|p| (m.clone(), p.reward, p.reward_sem)))
         .collect();
-    let labels = Labels { title: &summary.title, x: "method", y: "mean reward per test episode" };
+    let labels = Labels::new(&summary.title, "method", "mean reward per test episode");
     bar_chart(path, &labels, &bars)
 }

@@ -266,8 +266,9 @@ pub fn merge_sweep(out: &Path, partial: bool) -> Result<(Vec<PathBuf>, usize)> {
     Ok((written, finished.len()))
 }
 
-/// Final reward against the values of one swept key (points with the same value averaged),
-/// one line per method. Non-numeric values are placed at their index.
+/// Final reward against the values of one swept key: one line per method and combination of
+/// the other swept keys' values (nothing is averaged over them), a marker at each point.
+/// Non-numeric values are placed at their index, named in the note under the chart.
 fn key_figure(path: &Path, key: &str, k: usize, finished: &[(&PointIndex, Summary)]) -> Result<()> {
     let mut values: Vec<toml::Value> = Vec::new();
     for (p, _) in finished {
@@ -275,41 +276,68 @@ fn key_figure(path: &Path, key: &str, k: usize, finished: &[(&PointIndex, Summar
             values.push(p.values[k].1.clone());
         }
     }
-    let x_of = |v: &toml::Value| {
-        v.as_float()
-            .or(v.as_integer().map(|i| i as f64))
-            .unwrap_or_else(|| values.iter().position(|u| u == v).unwrap_or(0) as f64)
-    };
+    let numeric = |v: &toml::Value| v.as_float().or(v.as_integer().map(|i| i as f64));
+    let x_of = |v: &toml::Value| numeric(v).unwrap_or_else(|| values.iter().position(|u| u == v).unwrap_or(0) as f64);
     let methods: Vec<String> =
         finished.first().map(|(_, s)| s.methods.iter().map(|(m, _)| m.clone()).collect()).unwrap_or_default();
-    let series: Vec<Series> = methods
+    let series: Vec<Series> = other_keys(k, finished)
         .iter()
-        .map(|m| {
-            let mut points: Vec<(f64, f64)> = values
+        .flat_map(|others| methods.iter().map(move |m| (m, others)))
+        .filter_map(|(m, others)| {
+            let mut points: Vec<(f64, f64)> = finished
                 .iter()
-                .filter_map(|v| {
-                    let rewards: Vec<f64> = finished
-                        .iter()
-                        .filter(|(p, _)| &p.values[k].1 == v)
-                        .filter_map(|(_, s)| s.curve(m).and_then(|c| c.last()).map(|p| p.reward))
-                        .collect();
-                    (!rewards.is_empty()).then(|| (x_of(v), rewards.iter().sum::<f64>() / rewards.len() as f64))
-                })
+                .filter(|(p, _)| &other_values(p, k) == others)
+                .filter_map(|(p, s)| s.curve(m).and_then(|c| c.last()).map(|last| (x_of(&p.values[k].1), last.reward)))
                 .collect();
             points.sort_by(|a, b| a.0.total_cmp(&b.0));
-            Series { name: m.clone(), points, band: None }
+            let name = if others.is_empty() { m.clone() } else { format!("{m}, {}", others.join(", ")) };
+            (!points.is_empty()).then_some(Series { name, points, band: None })
         })
         .collect();
-    line_chart(
-        path,
-        &Labels { title: &format!("sweep over {key}"), x: key, y: "final mean reward per test episode" },
-        &series,
-    )
+    let positions: Vec<String> =
+        values.iter().enumerate().filter(|(_, v)| numeric(v).is_none()).map(|(i, v)| format!("{i} = {v}")).collect();
+    let note = (!positions.is_empty()).then(|| format!("{key} at positions {}", positions.join(", ")));
+    let title = format!("sweep over {key}");
+    let labels = Labels { note: note.as_deref(), ..Labels::new(&title, key, "final mean reward per test episode") };
+    line_chart(path, &labels, &series)
+}
+
+/// The values of every swept key but the `k`th, as `key=value`.
+fn other_values(point: &PointIndex, k: usize) -> Vec<String> {
+    point.values.iter().enumerate().filter(|(i, _)| *i != k).map(|(_, (key, v))| format!("{key}={v}")).collect()
+}
+
+/// The distinct [`other_values`] of the finished points, in order of appearance.
+fn other_keys(k: usize, finished: &[(&PointIndex, Summary)]) -> Vec<Vec<String>> {
+    let mut all: Vec<Vec<String>> = Vec::new();
+    for (p, _) in finished {
+        let others = other_values(p, k);
+        if !all.contains(&others) {
+            all.push(others);
+        }
+    }
+    all
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_keys_figure_has_a_line_per_value_of_the_other_keys() {
+        let point = |index: usize, a: i64, b: &str| PointIndex {
+            index,
+            name: format!("p{index}"),
+            values: vec![("a".into(), toml::Value::Integer(a)), ("b".into(), toml::Value::from(b))],
+        };
+        let points = [point(0, 1, "x"), point(1, 1, "y"), point(2, 2, "x"), point(3, 2, "y")];
+        assert_eq!(other_values(&points[1], 0), ["b=\"y\""]);
+        assert_eq!(other_values(&points[1], 1), ["a=1"]);
+        let finished: Vec<(&PointIndex, Summary)> =
+            points.iter().map(|p| (p, Summary { title: String::new(), methods: Vec::new() })).collect();
+        assert_eq!(other_keys(0, &finished), [vec!["b=\"x\"".to_string()], vec!["b=\"y\"".to_string()]]);
+        assert_eq!(other_keys(1, &finished), [vec!["a=1".to_string()], vec!["a=2".to_string()]]);
+    }
 
     #[test]
     fn combinations_enumerate_the_grid_last_key_fastest() {

@@ -162,6 +162,7 @@ fn weights_image((w, [blocks, m, n]): (Vec<f32>, [usize; 3]), n_inputs: usize) -
             labels.push((format!("|w| ≤ {scale:.3}"), (4, row_y + 2)));
             for c in 0..3 {
                 let (x0, y0) = (c * cell + 2, b * (m * cell + gap) + i * cell + 2);
+                frame(&mut img, (x0 - 1, y0 - 1), side * zoom + 2);
                 for y in 0..side * zoom {
                     for x in 0..side * zoom {
                         let v = block[i * n + ((y / zoom) * side + x / zoom) * 3 + c] / scale;
@@ -174,6 +175,19 @@ fn weights_image((w, [blocks, m, n]): (Vec<f32>, [usize; 3]), n_inputs: usize) -
     Ok((img, labels))
 }
 
+/// The colour of the frame around each cell of Fig. 6, which marks its edge where the
+/// weights there are near zero (white).
+const FRAME: Rgb<u8> = Rgb([110, 110, 110]);
+
+/// A one-pixel [`FRAME`] square of outer side `side` with its top left corner at `(x0, y0)`.
+fn frame(img: &mut RgbImage, (x0, y0): (usize, usize), side: usize) {
+    for t in 0..side {
+        for (x, y) in [(x0 + t, y0), (x0 + t, y0 + side - 1), (x0, y0 + t), (x0 + side - 1, y0 + t)] {
+            img.put_pixel(x as u32, y as u32, FRAME);
+        }
+    }
+}
+
 /// Blue (−1) – white (0) – red (+1).
 fn diverging(v: f32) -> Rgb<u8> {
     let v = v.clamp(-1.0, 1.0);
@@ -182,5 +196,26 @@ fn diverging(v: f32) -> Rgb<u8> {
         Rgb([255, fade(v), fade(v)])
     } else {
         Rgb([fade(-v), fade(-v), 255])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Zero weights draw white cells; each cell has its frame, so its edge shows.
+    #[test]
+    fn every_cell_of_fig6_has_a_frame() {
+        let (m, n) = (2, 768);
+        let (img, _) = weights_image((vec![0.0; m * n], [1, m, n]), n).unwrap();
+        let cell = 16 * 8 + 4;
+        for (c, i) in [(0, 0), (1, 0), (2, 1)] {
+            let (x0, y0) = ((c * cell + 1) as u32, (i * cell + 1) as u32);
+            let inside = 16 * 8 + 1;
+            for (x, y) in [(x0, y0), (x0 + inside, y0), (x0, y0 + inside), (x0 + inside, y0 + inside), (x0 + 60, y0)] {
+                assert_eq!(*img.get_pixel(x, y), FRAME, "cell ({c}, {i}) at ({x}, {y})");
+            }
+            assert_eq!(*img.get_pixel(x0 + 60, y0 + 60), Rgb([255, 255, 255]), "zero weight is white");
+        }
     }
 }

@@ -62,5 +62,5 @@ pub fn loss_curve(path: &Path, histories: &[Vec<EpochRecord>], kept: usize) -> R
             band: None,
         });
     }
-    line_chart(path, &Labels { title: "MT-LRP training", x: "epoch", y: "weighted loss" }, &series)
+    line_chart(path, &Labels::new("MT-LRP training", "epoch", "weighted loss"), &series)
 }

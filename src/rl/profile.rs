@@ -20,11 +20,8 @@ pub fn write_velocity_profile(path: &Path, agent: &Agent, env_cfg: &EnvConfig) -
         let points = profile.rows().into_iter().map(|r| (r[0], r[1])).collect();
         series.push(Series { name: format!("task {task}"), points, band: None });
     }
-    let labels = Labels {
-        title: &format!("greedy velocity along the lap: {}", agent.encoder.name()),
-        x: "lap progress of the controlled car",
-        y: "commanded velocity",
-    };
+    let title = format!("greedy velocity along the lap: {}", agent.encoder.name());
+    let labels = Labels::new(&title, "lap progress of the controlled car", "commanded velocity");
     line_chart(path, &labels, &series)
 }
 

@@ -8,7 +8,7 @@ use super::env::SlotCarEnv;
 use super::policy::{Observation, Policy, RandomPolicy};
 use crate::config::EnvConfig;
 use crate::error::Result;
-use crate::io::write_png;
+use crate::plot::annotated_image;
 use crate::stats::derive_seed;
 
 /// Steps between the frames shown per task, and between the strip's frames.
@@ -61,13 +61,36 @@ pub fn render_frames(cfg: &EnvConfig, seed: u64, dir: &Path) -> Result<Vec<PathB
             env.step(action);
         }
     }
+    let strip_steps: Vec<usize> = (0..strip_len).map(|c| c * STRIP_EVERY).collect();
+    let figures = [
+        ("frames.png", &low, tile, &FRAME_STEPS[..]),
+        ("frames-high.png", &high, hi + 4, &FRAME_STEPS[..]),
+        ("strip.png", &strip, size * thumb + 2, &strip_steps[..]),
+    ];
     let mut written = Vec::new();
-    for (name, img) in [("frames.png", &low), ("frames-high.png", &high), ("strip.png", &strip)] {
+    for (name, img, pitch, steps) in figures {
         let path = dir.join(name);
-        write_png(&path, img)?;
+        std::fs::create_dir_all(dir).map_err(|e| crate::error::Error::io(dir, e))?;
+        annotated_image(&path, img, (LEFT, TOP), &labels(tasks, pitch, steps))?;
         written.push(path);
     }
     Ok(written)
+}
+
+/// Margins for the row titles (left) and column titles (top), in pixels.
+const LEFT: u32 = 64;
+const TOP: u32 = 22;
+
+/// "task k" beside each row and "step s" (the episode's step) above each column of tiles
+/// `pitch` pixels apart.
+fn labels(tasks: usize, pitch: usize, steps: &[usize]) -> Vec<(String, (i32, i32))> {
+    let (left, top) = (LEFT as i32, TOP as i32);
+    let columns = steps.iter().enumerate().map(|(c, s)| {
+        let text = if c == 0 { format!("step {s}") } else { s.to_string() };
+        (text, (left + (c * pitch) as i32 + 2, 3))
+    });
+    let rows = (0..tasks).map(|t| (format!("task {t}"), (6, top + (t * pitch + pitch / 2) as i32 - 8)));
+    columns.chain(rows).collect()
 }
 
 /// Copies an `s × s` RGB float image into `dst` at (x0, y0), each pixel as a `zoom²` block.
