@@ -40,3 +40,23 @@ impl TrainObserver for EpochBar {
         self.0.inc(1);
     }
 }
+
+/// `n` and `noun`, in the plural unless `n` is 1: "1 epoch", "40 epochs" ("policy": "policies").
+pub fn count(n: usize, noun: &str) -> String {
+    match (n, noun.strip_suffix('y')) {
+        (1, _) => format!("1 {noun}"),
+        (_, Some(stem)) => format!("{n} {stem}ies"),
+        _ => format!("{n} {noun}s"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn one_is_singular_and_everything_else_plural() {
+        assert_eq!(super::count(1, "epoch"), "1 epoch");
+        assert_eq!(super::count(0, "epoch"), "0 epochs");
+        assert_eq!(super::count(40, "step"), "40 steps");
+        assert_eq!((super::count(1, "policy"), super::count(2, "policy")), ("1 policy".into(), "2 policies".into()));
+    }
+}

@@ -118,3 +118,41 @@ fn the_readme_key_table_is_what_mtlrp_config_markdown_prints() {
         "README.md's key table differs from `mtlrp config --markdown`: paste that output into the README"
     );
 }
+
+/// `rl` without a representation names both ways of giving one.
+#[test]
+fn rl_without_a_representation_names_encoder_and_baseline() {
+    let out = mtlrp().args(["rl", "--data", "d.npz", "--out", "o"]).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--encoder") && stderr.contains("--baseline"), "{stderr}");
+}
+
+/// `completions`, `train --json` and `rl --json`: what scripts read.
+#[test]
+fn completions_and_json_output_for_scripts() {
+    let out = mtlrp().args(["completions", "bash"]).output().unwrap();
+    let script = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && script.contains("reproduce") && script.contains("--resume"), "{script:.300}");
+
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    mtlrp().args(["collect", "--episodes-per-task", "2", "--out", &p("data")]).assert().success();
+    std::fs::write(p("c.toml"), "[train]\nepochs = 2\nmin_steps = 0\nrestarts = 1\n").unwrap();
+    let data = p("data/dataset.npz");
+    let json = |args: &[&str]| -> serde_json::Value {
+        let out = mtlrp().args(args).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice(&out.stdout).expect("stdout is one JSON document")
+    };
+    let meta = json(&["train", "--config", &p("c.toml"), "--data", &data, "--out", &p("ckpt"), "--json"]);
+    assert_eq!((meta["epochs"].as_u64(), meta["method"].as_str()), (Some(2), Some("mtlrp")));
+    let on_disk: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p("ckpt/meta.json")).unwrap()).unwrap();
+    assert_eq!(meta, on_disk);
+    let eval = json(&["rl", "--data", &data, "--baseline", "pca", "--test-episodes", "1", "--out", &p("rl"), "--json"]);
+    let on_disk: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p("rl/eval.json")).unwrap()).unwrap();
+    assert_eq!(eval, on_disk);
+    assert!(eval.to_string().contains("mean_reward"), "{eval}");
+}

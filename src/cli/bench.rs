@@ -19,6 +19,8 @@ pub struct Args {
 #[derive(Subcommand)]
 enum What {
     /// Seconds per MT-LRP training epoch (8 000 transitions, B = 100, T = 5, M = 2, N = 768).
+    #[command(after_help = "Examples:\n  mtlrp bench train --backend all --epochs 6\n  \
+                            mtlrp bench train --population 8 --shared")]
     Train {
         /// Real data instead of synthetic.
         #[arg(long)]
@@ -38,6 +40,7 @@ enum What {
         shared: bool,
     },
     /// Seconds to learn a policy from 8 000 random transitions for M = 2, 20 and 768.
+    #[command(after_help = "Example:\n  mtlrp bench rl --repeats 3")]
     Rl {
         /// Scenario and [rl] settings (default: the built-in two-car static scenario).
         #[arg(long)]

@@ -8,12 +8,16 @@ use mtlrp::sim::rollout::EpisodeSummary;
 use mtlrp::Error;
 
 #[derive(clap::Args)]
+#[command(
+    after_help = "Examples:\n  mtlrp calibrate --rounds 100 --seed 7\n  mtlrp calibrate --config configs/three-cars-static.toml --json"
+)]
 pub struct Args {
     #[command(flatten)]
     config: ConfigArg,
     /// Rounds of one episode per task for each policy.
     #[arg(long, default_value_t = 250, value_parser = clap::value_parser!(u64).range(1..))]
     rounds: u64,
+    /// Seeds the episodes' starts and the random agent.
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Print JSON instead of a table.

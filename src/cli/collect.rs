@@ -8,12 +8,16 @@ use mtlrp::sim::policy::RandomPolicy;
 use mtlrp::Error;
 
 #[derive(clap::Args)]
+#[command(
+    after_help = "Examples:\n  mtlrp collect --episodes-per-task 40 --out data            # data/dataset.npz, 8 000 rows\n  mtlrp collect --config configs/two-cars-dynamic.toml --seed 2 --out dyn-data"
+)]
 pub struct Args {
     #[command(flatten)]
     config: ConfigArg,
     /// Episodes per task (default: the config's collect.episodes_per_task).
     #[arg(long)]
     episodes_per_task: Option<usize>,
+    /// Seeds the episodes' starts and the random policy.
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Output folder.

@@ -8,6 +8,7 @@ use mtlrp::representation::EncoderInput;
 use mtlrp::Error;
 
 #[derive(clap::Args)]
+#[command(after_help = "Examples:\n  mtlrp encode --encoder ckpt --data data/dataset.npz --out states.npz")]
 pub struct Args {
     #[command(flatten)]
     input: EncoderOnData,

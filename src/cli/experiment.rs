@@ -10,7 +10,11 @@ use mtlrp::experiment::{claimed_run, merge_experiment, run_experiment, run_shard
 use mtlrp::Error;
 
 #[derive(clap::Args)]
+#[command(
+    after_help = "Examples:\n  mtlrp experiment --config configs/fig3-static.toml --out fig3\n  mtlrp experiment --config configs/fig3-static.toml --out fig3 --shard 1/4   # one of 4 machines\n  mtlrp experiment --merge fig3"
+)]
 pub struct Args {
+    /// Config (TOML) with the methods and the protocol ([experiment]); not with --merge.
     #[arg(long, required_unless_present = "merge")]
     config: Option<PathBuf>,
     /// Output folder: results.csv, summary.json, the figure, and jobs/ (resume state).

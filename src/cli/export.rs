@@ -7,7 +7,11 @@ use mtlrp::representation::checkpoint;
 use mtlrp::Error;
 
 #[derive(clap::Args)]
+#[command(
+    after_help = "Examples:\n  mtlrp export --encoder ckpt                 # ckpt/encoder.safetensors\n  mtlrp export --encoder ckpt --out encoder.safetensors"
+)]
 pub struct Args {
+    /// Checkpoint folder (written by `mtlrp train`).
     #[arg(long)]
     encoder: PathBuf,
     /// Output file (default: CKPT/encoder.safetensors).

@@ -7,9 +7,11 @@ use mtlrp::representation::inspect::inspect;
 use mtlrp::Error;
 
 #[derive(clap::Args)]
+#[command(after_help = "Examples:\n  mtlrp inspect --encoder ckpt --data data/dataset.npz --out inspect")]
 pub struct Args {
     #[command(flatten)]
     input: EncoderOnData,
+    /// Folder for fig4-states.png, fig6-weights.png (where φ is linear) and gates.json.
     #[arg(long)]
     out: PathBuf,
 }

@@ -6,6 +6,7 @@ use mtlrp::representation::loss_report::evaluate_loss;
 use mtlrp::Error;
 
 #[derive(clap::Args)]
+#[command(after_help = "Examples:\n  mtlrp loss --encoder ckpt --data data/dataset.npz")]
 pub struct Args {
     #[command(flatten)]
     input: EncoderOnData,

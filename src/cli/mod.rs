@@ -6,6 +6,7 @@ mod act;
 mod bench;
 mod calibrate;
 mod collect;
+mod completions;
 mod config;
 mod encode;
 mod experiment;
@@ -18,7 +19,7 @@ mod rl;
 mod sweep;
 mod train;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -89,6 +90,8 @@ enum Command {
     Bench(bench::Args),
     /// Write PNGs of observations (magnified), high-resolution frames and an episode strip.
     Render(render::Args),
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
+    Completions(completions::Args),
 }
 
 /// Parses the command line, runs the command, and turns an error into its message on stderr
@@ -110,6 +113,7 @@ pub fn main() -> ExitCode {
         Command::Reproduce(args) => reproduce::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Render(args) => render::run(args),
+        Command::Completions(args) => completions::run(args, Cli::command()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -157,8 +161,10 @@ impl ConfigArg {
 /// `--encoder CKPT --data D [--backend B]`: a checkpoint applied to a dataset.
 #[derive(clap::Args)]
 pub struct EncoderOnData {
+    /// Checkpoint folder (written by `mtlrp train`).
     #[arg(long)]
     pub encoder: PathBuf,
+    /// Dataset (.npz) in the layout of README "Files".
     #[arg(long)]
     pub data: PathBuf,
     #[command(flatten)]
@@ -193,5 +199,53 @@ impl Overrides {
             return Ok(());
         }
         cfg.validate(Path::new(&format!("{} with {}", path.display(), self.0.join(", "))))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Cli;
+    use clap::CommandFactory;
+
+    /// Every command and subcommand, with its path ("mtlrp bench train").
+    fn commands() -> Vec<(String, clap::Command)> {
+        fn walk(prefix: &str, cmd: &clap::Command, out: &mut Vec<(String, clap::Command)>) {
+            for sub in cmd.get_subcommands() {
+                let path = format!("{prefix} {}", sub.get_name());
+                out.push((path.clone(), sub.clone()));
+                walk(&path, sub, out);
+            }
+        }
+        let mut out = Vec::new();
+        walk("mtlrp", &Cli::command(), &mut out);
+        out
+    }
+
+    #[test]
+    fn every_option_has_help_text() {
+        let missing: Vec<String> = commands()
+            .iter()
+            .flat_map(|(path, cmd)| {
+                cmd.get_arguments()
+                    .filter(|a| a.get_help().is_none() && !["help", "version"].contains(&a.get_id().as_str()))
+                    .map(move |a| format!("{path} --{}", a.get_id()))
+            })
+            .collect();
+        assert!(missing.is_empty(), "options without help: {missing:?}");
+    }
+
+    /// Each command that runs something shows an example of itself in `--help`.
+    #[test]
+    fn every_command_shows_an_example() {
+        let missing: Vec<String> = commands()
+            .iter()
+            .filter(|(_, cmd)| !cmd.has_subcommands())
+            .filter(|(path, cmd)| {
+                let after = cmd.get_after_help().map(|h| h.to_string()).unwrap_or_default();
+                !(after.contains("Example") && after.contains(path.as_str()))
+            })
+            .map(|(path, _)| path.clone())
+            .collect();
+        assert!(missing.is_empty(), "commands without an example: {missing:?}");
     }
 }

@@ -7,11 +7,16 @@ use mtlrp::sim::frames::render_frames;
 use mtlrp::Error;
 
 #[derive(clap::Args)]
+#[command(
+    after_help = "Examples:\n  mtlrp render --out frames\n  mtlrp render --config configs/three-cars-static.toml --seed 3 --out frames-3"
+)]
 pub struct Args {
     #[command(flatten)]
     config: ConfigArg,
+    /// Seeds the episodes' starts and the random driver.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Folder for frames.png, frames-high.png and strip.png.
     #[arg(long)]
     out: PathBuf,
 }

@@ -9,6 +9,9 @@ use mtlrp::experiment::shard::Shard;
 use mtlrp::Error;
 
 #[derive(clap::Args)]
+#[command(
+    after_help = "Examples:\n  mtlrp reproduce --quick                  # artifacts/reproduce-quick, about 30 s\n  mtlrp reproduce --threads 2 --out artifacts/reproduce\n  mtlrp reproduce --shard 2/4 --out shared/run && mtlrp reproduce --merge shared/run"
+)]
 pub struct Args {
     /// 2 repetitions of 10 episodes per task instead of the paper's 10 of 40, and a small
     /// training budget: a smoke test of every figure (under a minute).

@@ -6,12 +6,17 @@ use std::path::{Path, PathBuf};
 use super::{say, ConfigArg, Overrides};
 use mtlrp::config::{Config, Method};
 use mtlrp::dataset::Dataset;
+use mtlrp::progress::count;
 use mtlrp::representation::learned::LearnedEncoder;
 use mtlrp::rl::learn::{run_baseline, run_learned, Evaluate, RlOutcome};
 use mtlrp::Error;
 use mtlrp_model::Backend;
 
 #[derive(clap::Args)]
+#[command(group = clap::ArgGroup::new("representation").args(["encoder", "baseline"]).required(true))]
+#[command(
+    after_help = "Examples:\n  mtlrp rl --data data/dataset.npz --encoder ckpt --out rl-mtlrp\n  mtlrp rl --data data/dataset.npz --baseline pca --out rl-pca\n  mtlrp rl --data my.npz --encoder my-ckpt --no-eval --actions 5 --out my-agent"
+)]
 pub struct Args {
     #[command(flatten)]
     config: ConfigArg,
@@ -19,7 +24,7 @@ pub struct Args {
     #[arg(long)]
     data: PathBuf,
     /// An encoder checkpoint (MT-LRP: one policy per gate unit).
-    #[arg(long, conflicts_with = "baseline", required_unless_present = "baseline")]
+    #[arg(long)]
     encoder: Option<PathBuf>,
     /// A method that needs no checkpoint: pca (M = the config's rl.pca_components), pca-M, raw,
     /// true-position (upper baseline), random (lower baseline) or oracle (the ceiling).
@@ -35,12 +40,16 @@ pub struct Args {
     /// With --no-eval: the number of actions (default: the config's env.velocities).
     #[arg(long, requires = "no_eval")]
     actions: Option<usize>,
+    /// Seeds the prototype sampling and the test episodes.
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Output folder: eval.json (learn.json with --no-eval), agent.json, velocity-along-lap.png
     /// (2-D states, in the simulator).
     #[arg(long)]
     out: PathBuf,
+    /// Print what eval.json (learn.json) holds, as JSON, instead of a summary.
+    #[arg(long)]
+    json: bool,
     /// Burn backend the encoder checkpoint runs on (see `train --help`).
     #[arg(long = "backend", value_name = "NAME", default_value_t = Backend::Ndarray, requires = "encoder")]
     backend: Backend,
@@ -81,7 +90,12 @@ pub fn run(args: Args) -> Result<(), Error> {
         }
         (None, None) => unreachable!("clap requires --encoder or --baseline"),
     };
-    print_outcome(&outcome, &written);
+    if args.json {
+        let text = std::fs::read_to_string(&written).map_err(|e| Error::io(&written, e))?;
+        say!("{}", text.trim_end());
+    } else {
+        print_outcome(&outcome, &written);
+    }
     Ok(())
 }
 
@@ -103,22 +117,22 @@ fn print_outcome(outcome: &RlOutcome, written: &Path) {
     if let RlOutcome::Evaluated(r) = outcome {
         let e = &r.evaluation;
         say!(
-            "{}: mean test reward {:.2} ± {:.2} over {} episodes (per task: {})  crash rate {:.4}",
+            "{}: mean test reward {:.2} ± {:.2} over {} episodes (per task: {}); crashes in {:.2} % of steps",
             r.learning.method,
             e.overall.mean_reward,
             e.overall.sem_reward,
             e.overall.episodes,
             e.per_task.iter().map(|m| format!("{m:.2}")).collect::<Vec<_>>().join(", "),
-            e.overall.crash_rate
+            100.0 * e.overall.crash_rate
         );
     }
     let l = outcome.learning();
     say!(
-        "{}: {} policies of {} actions from {} transitions (per gate: {:?}); encode {:.3} s, learn {:.3} s; wrote {}",
+        "{}: {} of {} from {} (per gate: {:?}); encode {:.3} s, learn {:.3} s; wrote {}",
         l.method,
-        l.prototypes_per_policy.len(),
-        l.n_actions,
-        l.transitions,
+        count(l.prototypes_per_policy.len(), "policy"),
+        count(l.n_actions, "action"),
+        count(l.transitions, "transition"),
         l.transitions_per_gate,
         l.encode_seconds,
         l.learn_seconds,

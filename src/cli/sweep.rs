@@ -7,6 +7,9 @@ use mtlrp::experiment::sweep::{merge_sweep, run_sweep, unfinished_points, Shard,
 use mtlrp::Error;
 
 #[derive(clap::Args)]
+#[command(
+    after_help = "Examples:\n  mtlrp sweep --config configs/sweeps/gates.toml --out sweep\n  mtlrp sweep --merge sweep --partial"
+)]
 pub struct Args {
     /// Sweep file (TOML: base, [set], [grid]); not needed with --merge.
     #[arg(long, required_unless_present = "merge")]

@@ -5,12 +5,16 @@ use std::path::PathBuf;
 use super::{say, BackendArg, ConfigArg, Overrides};
 use mtlrp::config::EncoderKind;
 use mtlrp::dataset::Dataset;
+use mtlrp::progress::count;
 use mtlrp::representation::checkpoint;
 use mtlrp::representation::resumable::{train_into, Outcome, STOP};
 use mtlrp::representation::training::{meta_for, EncoderTraining};
 use mtlrp::Error;
 
 #[derive(clap::Args)]
+#[command(
+    after_help = "Examples:\n  mtlrp train --data data/dataset.npz --out ckpt\n  mtlrp train --config my.toml --data my.npz --out my-ckpt --method lrp --seed 2\n  mtlrp train --data data/dataset.npz --out ckpt --resume     # after Ctrl-C"
+)]
 pub struct Args {
     #[command(flatten)]
     config: ConfigArg,
@@ -26,6 +30,7 @@ pub struct Args {
     /// Epochs (default: the config's train.epochs).
     #[arg(long)]
     epochs: Option<usize>,
+    /// Seeds the validation split, the minibatches and the initial weights.
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Replace the checkpoint (or stopped training) already in --out; a folder with other
@@ -37,6 +42,10 @@ pub struct Args {
     /// there, start. The config, data, method and seed must be those it was started with.
     #[arg(long)]
     resume: bool,
+    /// Print the checkpoint's meta.json (epochs, steps, losses, the kept restart) as JSON
+    /// instead of a summary.
+    #[arg(long)]
+    json: bool,
     #[command(flatten)]
     backend: BackendArg,
 }
@@ -63,13 +72,17 @@ pub fn run(args: Args) -> Result<(), Error> {
         }
     };
     let meta = meta_for(&trained, kind, &dataset, args.seed);
+    if args.json {
+        say!("{}", serde_json::to_string_pretty(&meta).expect("meta.json serialises"));
+        return Ok(());
+    }
     let last = trained.best.history.last().expect("at least one epoch");
     let seconds: f64 = trained.best.history.iter().map(|r| r.seconds).sum();
     say!(
-        "wrote {} ({} epochs, {} steps in {seconds:.2} s; final training loss {:.4})",
+        "wrote {} ({}, {} in {seconds:.2} s; final training loss {:.4})",
         args.out.display(),
-        last.epoch,
-        meta.steps,
+        count(last.epoch, "epoch"),
+        count(meta.steps, "Adam step"),
         meta.final_loss
     );
     if meta.restart_final_losses.len() > 1 {

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use super::results::{Point, Summary};
 use super::Outcome;
 use crate::config::{Config, Figure};
+use crate::progress::count;
 
 fn fmt(p: Option<&Point>) -> String {
     p.map_or("—".into(), |p| format!("{:.2} ± {:.2}", p.reward, p.reward_sem))
@@ -272,7 +273,7 @@ fn deviations_table(cfg: &Config) -> String {
         ),
         (
             "training budget",
-            format!("at least {} epochs and {} Adam steps", t.epochs, t.min_steps),
+            format!("at least {} and {}", count(t.epochs, "epoch"), count(t.min_steps, "Adam step")),
             "the paper gives no epoch count; a step budget gives small data as many steps as large (chosen by the failure-rate table, README)",
         ),
         (

@@ -15,6 +15,7 @@ use crate::config::{Config, EncoderKind};
 use crate::dataset::{Dataset, TransitionArrays};
 use crate::error::{Error, Result};
 use crate::io::write_text;
+use crate::progress::count;
 
 /// `data`'s transitions as the training loop borrows them (no copy of the observations).
 pub fn transitions<'a>(arrays: &'a TransitionArrays, data: &'a Dataset) -> Transitions<'a> {
@@ -101,7 +102,7 @@ pub fn train_encoders(
 fn training_error(e: TrainError) -> Error {
     match e {
         TrainError::InvalidData(message) => Error::input("the training data", message),
-        TrainError::Stopped { epochs } => Error::Stopped(format!("stopped after {epochs} finished epochs")),
+        TrainError::Stopped { epochs } => Error::Stopped(format!("stopped after {}", count(epochs, "finished epoch"))),
         other => Error::Training(other.to_string()),
     }
 }
