@@ -160,7 +160,7 @@ fn static_cue_patch_shows_the_controlled_cars_colour_in_every_task() {
             for (y, x) in [(0, 0), (0, cfg.cue_patch - 1), (cfg.cue_patch - 1, 0)] {
                 assert_eq!(
                     pixel(&obs, cfg.image_size, y, x),
-                    cfg.car_colours[controlled],
+                    mtlrp::config::rgb(cfg.car_colours[controlled]),
                     "{n_cars} cars, task {task}"
                 );
             }

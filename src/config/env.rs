@@ -48,13 +48,21 @@ pub struct EnvConfig {
     pub cue_patch: usize,
     /// Start each car at a uniformly random lap progress (else all at the start line).
     pub random_start: bool,
-    /// RGB of the cars, in lane order for the static cue; the first is driven under the dynamic cue.
-    pub car_colours: Vec<[f32; 3]>,
+    /// RGB of the cars, in lane order for the static cue; the first is driven under the dynamic
+    /// cue. Colours are f64 here, as written, so that a config written back (config.json,
+    /// experiment.json) holds 0.15, not the f32's 0.15000000596046448; the renderer draws
+    /// them as f32 ([`rgb`]).
+    pub car_colours: Vec<[f64; 3]>,
     /// RGB of the ground around the track.
-    pub background_colour: [f32; 3],
+    pub background_colour: [f64; 3],
     /// RGB of the tarmac.
-    pub track_colour: [f32; 3],
+    pub track_colour: [f64; 3],
     pub track: TrackConfig,
+}
+
+/// A config colour as the f32 RGB the renderer draws.
+pub fn rgb(c: [f64; 3]) -> [f32; 3] {
+    c.map(|v| v as f32)
 }
 
 impl Default for EnvConfig {

@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::Error;
 pub use collect::CollectConfig;
-pub use env::{CornerConfig, Cue, EnvConfig, TrackConfig};
+pub use env::{rgb, CornerConfig, Cue, EnvConfig, TrackConfig};
 pub use experiment::{ExperimentConfig, Figure};
 pub use loss::LossSection;
 pub use method::{Method, METHOD_NAMES};
@@ -103,7 +103,7 @@ impl Checker<'_> {
         })
     }
 
-    fn unit_colour(&self, key: &str, c: &[f32; 3]) -> Result<(), Error> {
+    fn unit_colour(&self, key: &str, c: &[f64; 3]) -> Result<(), Error> {
         let ok = c.iter().all(|v| v.is_finite() && (0.0..=1.0).contains(v));
         self.require(ok, key, "an RGB triple with values in [0, 1]", c)
     }
@@ -112,6 +112,19 @@ impl Checker<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Through serde_json's Value (as experiment.json is written) every float comes back as
+    /// written: f32 fields would print 0.15 as 0.15000000596046448.
+    #[test]
+    fn configs_write_their_floats_as_written() {
+        for (name, text) in keys::SCENARIOS {
+            let cfg = Config::parse(text, Path::new(name)).unwrap();
+            let json = serde_json::to_value(&cfg).unwrap().to_string();
+            let long = json.split(|c: char| !(c.is_ascii_digit() || c == '.')).find(|t| t.len() > 12);
+            assert_eq!(long, None, "{name}: {json:.400}");
+            assert!(json.contains("[0.15,0.35,0.15]"), "{name}: background colour as written");
+        }
+    }
 
     fn parse(text: &str) -> Result<Config, Error> {
         Config::parse(text, Path::new("test.toml"))

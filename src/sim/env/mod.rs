@@ -16,7 +16,7 @@ use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 
-use crate::config::EnvConfig;
+use crate::config::{rgb, EnvConfig};
 pub use crate::dataset::GroundTruth;
 use crate::dataset::MAX_DISTRACTORS;
 use render::{CarSprite, Renderer};
@@ -116,7 +116,7 @@ impl SlotCarEnv {
 
     fn sprites(&self) -> Vec<CarSprite> {
         (0..self.cfg.n_cars)
-            .map(|car| CarSprite { centre: self.car_position(car), colour: self.cfg.car_colours[car] })
+            .map(|car| CarSprite { centre: self.car_position(car), colour: rgb(self.cfg.car_colours[car]) })
             .collect()
     }
 

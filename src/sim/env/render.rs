@@ -7,6 +7,7 @@
 //! at index `(y · s + x) · 3 + c`. Observations are flattened this way to 768 values.
 
 use super::track::Track;
+use crate::config::rgb;
 use crate::config::EnvConfig;
 
 /// A car to draw: where it is and its colour.
@@ -35,7 +36,7 @@ impl Renderer {
         let on_track = tarmac_mask(track, hi, half_width);
         let mut background_hi = vec![0.0; hi * hi * 3];
         for (pixel, &tarmac) in background_hi.chunks_exact_mut(3).zip(&on_track) {
-            let colour = if tarmac { cfg.track_colour } else { cfg.background_colour };
+            let colour = rgb(if tarmac { cfg.track_colour } else { cfg.background_colour });
             pixel.copy_from_slice(&colour);
         }
         let background = downscale(&background_hi, size, scale);

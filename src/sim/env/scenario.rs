@@ -1,6 +1,6 @@
 //! What a task is: which car the agent drives, which lane each car is on, and the cue patch.
 
-use crate::config::{Cue, EnvConfig};
+use crate::config::{rgb, Cue, EnvConfig};
 
 /// The layout of one task. There are as many tasks as cars.
 #[derive(Debug, Clone, PartialEq)]
@@ -23,7 +23,9 @@ pub fn layout(cfg: &EnvConfig, task: usize) -> TaskLayout {
     assert!(task < n, "task {task} out of range for {n} cars");
     match cfg.cue {
         // Same layout every task; the patch names the controlled car.
-        Cue::Static => TaskLayout { lanes: (0..n).collect(), controlled: task, patch: Some(cfg.car_colours[task]) },
+        Cue::Static => {
+            TaskLayout { lanes: (0..n).collect(), controlled: task, patch: Some(rgb(cfg.car_colours[task])) }
+        }
         // Car 0 is always driven and sits on lane `task`; the others fill the remaining lanes
         // in order, so every task shows a different picture of the same cars.
         Cue::Dynamic => {
@@ -58,7 +60,7 @@ mod tests {
             let l = layout(&cfg, task);
             assert_eq!(l.lanes, vec![0, 1, 2, 3]);
             assert_eq!(l.controlled, task);
-            assert_eq!(l.patch, Some(cfg.car_colours[task]));
+            assert_eq!(l.patch, Some(rgb(cfg.car_colours[task])));
         }
     }
 }
