@@ -205,7 +205,7 @@ impl Overrides {
 #[cfg(test)]
 mod tests {
     use super::Cli;
-    use clap::CommandFactory;
+    use clap::{CommandFactory, Parser};
 
     /// Every command and subcommand, with its path ("mtlrp bench train").
     fn commands() -> Vec<(String, clap::Command)> {
@@ -247,5 +247,35 @@ mod tests {
             .map(|(path, _)| path.clone())
             .collect();
         assert!(missing.is_empty(), "commands without an example: {missing:?}");
+    }
+
+    /// The commands of README.md's code blocks and of every `--help` example, each parsed by
+    /// the command line as written, so that neither can name a command or option that is not
+    /// there. (What they do is run by the tests of each command.)
+    #[test]
+    fn every_command_in_the_readme_and_the_examples_parses() {
+        let readme = include_str!("../../README.md").lines().filter_map(|l| l.strip_prefix("    "));
+        let help: Vec<String> = commands()
+            .iter()
+            .filter_map(|(_, cmd)| cmd.get_after_help().map(|h| h.to_string()))
+            .flat_map(|h| h.lines().map(str::to_string).collect::<Vec<_>>())
+            .collect();
+        let lines = readme.map(str::to_string).chain(help);
+        let command_lines: Vec<String> = lines
+            .map(|l| l.trim().replace("cargo run --release -- ", "mtlrp "))
+            .filter(|l| l.starts_with("mtlrp "))
+            .collect();
+        assert!(command_lines.len() >= 30, "found only {} commands", command_lines.len());
+        let mut failures = Vec::new();
+        for line in &command_lines {
+            let without_comment = line.split(" #").next().unwrap_or_default();
+            for command in without_comment.split("&&") {
+                let command = command.split(" > ").next().unwrap_or_default().replace("${SLURM_ARRAY_TASK_ID}", "0");
+                if let Err(e) = Cli::try_parse_from(command.split_whitespace()) {
+                    failures.push(format!("{command}: {}", e.kind()));
+                }
+            }
+        }
+        assert!(failures.is_empty(), "{failures:#?}");
     }
 }
