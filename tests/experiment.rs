@@ -100,7 +100,7 @@ fn two_experiments_started_at_once_on_one_folder_give_one_run_and_one_refusal() 
     let config = dir.path().join("fast.toml");
     let fast = "[experiment]\nmethods = [\"random\", \"true-position\"]\nrepetitions = 3\nepisodes_per_task = 4\nretrain_every = 1\n";
     std::fs::write(&config, fast).unwrap();
-    for trial in 0..8 {
+    for trial in 0..20 {
         let out = dir.path().join(format!("out{trial}"));
         let start = || experiment(&config, &out, 1).stderr(std::process::Stdio::piped()).spawn().unwrap();
         let (a, b) = (start(), start());
