@@ -220,7 +220,10 @@ impl Dataset {
 
     /// Reads and checks a `.npz` dataset.
     pub fn read_npz(path: &Path) -> Result<Dataset> {
-        let file = File::open(path).map_err(|e| Error::io(path, e))?;
+        if path.is_dir() {
+            return Err(Error::Read { path: path.to_path_buf(), message: "is a folder, not an .npz file".into() });
+        }
+        let file = File::open(path).map_err(|e| Error::read(path, e))?;
         let npz_err = |e: ndarray_npy::ReadNpzError| Error::Npz { path: path.to_path_buf(), message: e.to_string() };
         let mut npz = NpzReader::new(BufReader::new(file)).map_err(npz_err)?;
         let names = npz.names().map_err(npz_err)?;

@@ -8,6 +8,10 @@ pub enum Error {
     #[error("{}: cannot read or write: {source}", path.display())]
     Io { path: PathBuf, source: std::io::Error },
 
+    /// An input that cannot be read at all: missing, a folder, not UTF-8, a symlink loop.
+    #[error("{}: cannot read: {message}", path.display())]
+    Read { path: PathBuf, message: String },
+
     #[error("{}: invalid config: {message}", path.display())]
     ConfigParse { path: PathBuf, message: String },
 
@@ -54,6 +58,16 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 impl Error {
     pub fn io(path: &Path, source: std::io::Error) -> Self {
         Error::Io { path: path.to_path_buf(), source }
+    }
+
+    /// An input file that cannot be read (exit code 2, like any bad input).
+    pub fn read(path: &Path, source: std::io::Error) -> Self {
+        let message = match source.kind() {
+            std::io::ErrorKind::IsADirectory => "is a folder, not a file".to_string(),
+            std::io::ErrorKind::InvalidData => "not UTF-8 text".to_string(),
+            _ => source.to_string(),
+        };
+        Error::Read { path: path.to_path_buf(), message }
     }
 
     pub fn input(what: impl Into<String>, message: impl Into<String>) -> Self {

@@ -263,6 +263,18 @@ fn at_least_30_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
         expect: vec![s("--baseline"), s("lrp-4"), s("--encoder")],
     });
 
+    // Inputs that cannot be read at all: exit 2 as well (they are the user's to fix).
+    std::fs::create_dir(d.join("folder.toml")).unwrap();
+    std::fs::write(d.join("latin1.toml"), b"[env]\n# caf\xe9\nn_cars = 2\n").unwrap();
+    #[cfg(unix)]
+    std::os::unix::fs::symlink(d.join("loop.toml"), d.join("loop.toml")).unwrap();
+    for (name, why) in [("folder.toml", "folder"), ("latin1.toml", "UTF-8"), ("loop.toml", "")] {
+        let args = vec![s("collect"), s("--config"), p(name), s("--out"), out.to_string_lossy().into_owned()];
+        cases.push(Case { name, args, expect: vec![s(name), s(why)] });
+    }
+    std::fs::create_dir(d.join("folder.npz")).unwrap();
+    cases.push(Case { name: "data folder", args: train("folder.npz"), expect: vec![s("folder.npz"), s("folder")] });
+
     assert!(cases.len() >= 30, "{} cases", cases.len());
     for case in &cases {
         let run = mtlrp().args(&case.args).output().unwrap();
