@@ -87,7 +87,12 @@ pub struct BenchResult {
 /// Train `config` for `epochs` epochs of 8 000 synthetic transitions (B = 100, no validation)
 /// on `device` and report seconds per epoch.
 pub fn bench_epoch(config: &EncoderConfig, epochs: usize, device: &Device) -> BenchResult {
-    let data = SyntheticData::new(80, 100, config.n_inputs(), 0);
+    bench_epoch_on(config, epochs, 80, device)
+}
+
+/// [`bench_epoch`] on `episodes` synthetic episodes of 100 steps.
+pub fn bench_epoch_on(config: &EncoderConfig, epochs: usize, episodes: usize, device: &Device) -> BenchResult {
+    let data = SyntheticData::new(episodes, 100, config.n_inputs(), 0);
     let transitions = data.transitions();
     let device = device.clone().autodiff();
     let stats = NormStats::fit(&data.observations, data.n_inputs, &transitions.observation_rows());
@@ -122,8 +127,9 @@ pub struct PopulationBenchResult {
     pub steps_per_epoch: usize,
 }
 
-/// Train a population of `members` encoders of `config` for `epochs` epochs of 8 000
-/// synthetic transitions each (B = 100, no validation) on `device`: one dataset and one batch
+/// Train a population of `members` encoders of `config` for `epochs` epochs of `episodes`
+/// synthetic episodes of 100 steps each (80: 8 000 transitions; B = 100, no validation) on
+/// `device`: one dataset and one batch
 /// for all of them when `shared` (restarts), else a dataset of its own per member
 /// (repetitions). Reports seconds per epoch.
 pub fn bench_population(
@@ -131,11 +137,12 @@ pub fn bench_population(
     members: usize,
     shared: bool,
     epochs: usize,
+    episodes: usize,
     device: &Device,
 ) -> PopulationBenchResult {
     let n_datasets = if shared { 1 } else { members.max(1) };
     let data: Vec<SyntheticData> =
-        (0..n_datasets).map(|g| SyntheticData::new(80, 100, config.n_inputs(), g as u64)).collect();
+        (0..n_datasets).map(|g| SyntheticData::new(episodes, 100, config.n_inputs(), g as u64)).collect();
     let per_group = if shared { members.max(1) } else { 1 };
     let groups: Vec<Group> = data
         .iter()

@@ -38,6 +38,9 @@ enum What {
         /// With --population: one batch for every member, as restarts share theirs.
         #[arg(long, requires = "population")]
         shared: bool,
+        /// With --population: synthetic episodes of 100 steps per member (80: 8 000 transitions).
+        #[arg(long, requires = "population", default_value_t = 80, value_parser = clap::value_parser!(u64).range(2..=10_000))]
+        episodes: u64,
     },
     /// Seconds to learn a policy from 8 000 random transitions for M = 2, 20 and 768.
     #[command(after_help = "Example:\n  mtlrp bench rl --repeats 3")]
@@ -53,7 +56,7 @@ enum What {
 
 pub fn run(args: Args) -> Result<(), Error> {
     let json = match args.what {
-        What::Train { data, epochs, backend, population, shared } => {
+        What::Train { data, epochs, backend, population, shared, episodes } => {
             let epochs = epochs as usize;
             if let Some(members) = population {
                 let BenchBackends::One(backend) = backend else {
@@ -68,7 +71,7 @@ pub fn run(args: Args) -> Result<(), Error> {
                         message: "--population times synthetic data; leave out --data".into(),
                     });
                 }
-                let bench = bench_population(members as usize, shared, epochs, backend)?;
+                let bench = bench_population(members as usize, shared, epochs, episodes as usize, backend)?;
                 say!("{}", serde_json::to_string_pretty(&bench).expect("bench results serialise"));
                 return Ok(());
             }

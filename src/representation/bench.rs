@@ -92,19 +92,28 @@ pub struct PopulationBench {
     pub peak_memory_mib: Option<f64>,
 }
 
-/// Times a population of `members` MT-LRP encoders on synthetic data, then one encoder.
-pub fn bench_population(members: usize, shared: bool, epochs: usize, backend: Backend) -> Result<PopulationBench> {
+/// Times a population of `members` MT-LRP encoders on `episodes` synthetic episodes of 100
+/// steps each, then one encoder.
+pub fn bench_population(
+    members: usize,
+    shared: bool,
+    epochs: usize,
+    episodes: usize,
+    backend: Backend,
+) -> Result<PopulationBench> {
     let device = backend.open()?;
     let encoder_cfg = Config::default().model.encoder(EncoderKind::Mtlrp, 768);
-    let population = mtlrp_model::bench::bench_population(&encoder_cfg, members, shared, epochs, &device);
+    let bench =
+        |members| mtlrp_model::bench::bench_population(&encoder_cfg, members, shared, epochs, episodes, &device);
+    let population = bench(members);
     let peak_memory_mib = peak_memory_mib();
-    let single = mtlrp_model::bench::bench_population(&encoder_cfg, 1, shared, epochs, &device);
-    let lone = mtlrp_model::bench::bench_epoch(&encoder_cfg, epochs, &device);
+    let single = bench(1);
+    let lone = mtlrp_model::bench::bench_epoch_on(&encoder_cfg, epochs, episodes, &device);
     Ok(PopulationBench {
         backend: backend.name().to_string(),
         members: population.members,
         shared,
-        transitions_per_member: 8000 - 80,
+        transitions_per_member: episodes * 99,
         steps_per_epoch: population.steps_per_epoch,
         population_seconds_per_epoch: population.median_seconds,
         per_member_seconds_per_epoch: population.per_member_seconds,
