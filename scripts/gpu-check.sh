@@ -8,7 +8,10 @@
 #
 # Environment: EPOCHS (bench epochs, default 6: the first is a warm-up that includes the
 # kernels' compilation), POPULATION (default 32; on lavapipe 4 is enough to see it work),
-# FEATURES (default flex,wgpu: the feature set CI builds, so that the build is shared). Needs a
+# EPISODES (synthetic episodes of 100 steps per member of the population bench, default 80),
+# STEP_TIMEOUT (seconds a step may take before it is stopped and recorded as status 124,
+# default 3600), FEATURES (default flex,wgpu: the feature set CI builds, so that the build
+# is shared; CARGO_TARGET_DIR is honoured). Needs a
 # Vulkan driver: on Debian, `apt-get install mesa-vulkan-drivers` gives lavapipe; a GPU machine
 # needs its vendor's.
 set -euo pipefail
@@ -16,6 +19,8 @@ cd "$(dirname "$0")/.."
 OUT=${1:-artifacts/gpu-check}
 EPOCHS=${EPOCHS:-6}
 POPULATION=${POPULATION:-32}
+EPISODES=${EPISODES:-80}
+STEP_TIMEOUT=${STEP_TIMEOUT:-3600}
 FEATURES=${FEATURES:-flex,wgpu}
 mkdir -p "$OUT"
 OUT=$(cd "$OUT" && pwd)
@@ -26,13 +31,13 @@ device=$(vulkaninfo --summary 2>/dev/null | sed -n 's/^[[:space:]]*deviceName[[:
 echo "Vulkan device: ${device:-none found}"
 
 cargo build --release --features "$FEATURES" 2>&1 | tail -n 1
-BIN=$PWD/target/release/mtlrp
+BIN=${CARGO_TARGET_DIR:-$PWD/target}/release/mtlrp
 
 step() { # NAME COMMAND...: runs it, logs to OUT/NAME.log, records its status and seconds
     local name=$1 t0=$SECONDS status=0
     shift
     echo "== $name"
-    "$@" >"$OUT/$name.log" 2>&1 || status=$?
+    timeout "$STEP_TIMEOUT" "$@" >"$OUT/$name.log" 2>&1 || status=$?
     echo "{\"status\": $status, \"seconds\": $((SECONDS - t0))}" >"$OUT/$name.status.json"
     tail -n 3 "$OUT/$name.log"
     return 0
@@ -41,8 +46,8 @@ step() { # NAME COMMAND...: runs it, logs to OUT/NAME.log, records its status an
 step agreement-model cargo test --release -p mtlrp-model --features "$FEATURES" --test backends -- --nocapture
 step agreement-checkpoint cargo test --release --features "$FEATURES" --test encoder a_checkpoint_trained_on_another_backend -- --nocapture
 step bench-single "$BIN" bench train --backend all --epochs "$EPOCHS"
-step bench-population-ndarray "$BIN" bench train --backend ndarray --population "$POPULATION" --epochs "$EPOCHS"
-step bench-population-wgpu "$BIN" bench train --backend wgpu --population "$POPULATION" --epochs "$EPOCHS"
+step bench-population-ndarray "$BIN" bench train --backend ndarray --population "$POPULATION" --epochs "$EPOCHS" --episodes "$EPISODES"
+step bench-population-wgpu "$BIN" bench train --backend wgpu --population "$POPULATION" --epochs "$EPOCHS" --episodes "$EPISODES"
 step reproduce-quick "$BIN" reproduce --quick --backend wgpu --out "$OUT/reproduce-quick-wgpu"
 
 python3 - "$OUT" "$device" "$((SECONDS - started))" <<'PY'
