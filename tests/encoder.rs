@@ -109,6 +109,12 @@ fn bad_checkpoints_are_refused_with_exit_code_2() {
     let record = truncated.join("encoder.bpk");
     let bytes = std::fs::read(&record).unwrap();
     std::fs::write(&record, &bytes[..bytes.len() / 2]).unwrap();
+    // One weight's byte changed: the record still parses, so only the checksum can tell.
+    let flipped = fresh("flipped");
+    let mut bytes = std::fs::read(flipped.join("encoder.bpk")).unwrap();
+    let last = bytes.len() - 3;
+    bytes[last] ^= 0x40;
+    std::fs::write(flipped.join("encoder.bpk"), &bytes).unwrap();
     let version = fresh("version");
     let text = std::fs::read_to_string(version.join("meta.json"))
         .unwrap()
@@ -123,6 +129,7 @@ fn bad_checkpoints_are_refused_with_exit_code_2() {
     std::fs::write(huge.join("meta.json"), text).unwrap();
     for (ckpt, expected) in [
         (truncated, "encoder.bpk"),
+        (flipped, "does not match the SHA-256 in meta.json"),
         (version, "format version 99"),
         (shape, "encoder.bpk does not hold"),
         (huge, "shapes out of range"),

@@ -54,6 +54,10 @@ pub struct Meta {
     /// which `mtlrp train --resume` continues (see [`crate::representation::resumable`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub unfinished: Option<Unfinished>,
+    /// SHA-256 of `encoder.bpk`, checked on load: a damaged or swapped record is refused
+    /// instead of encoding with other weights. Absent in checkpoints from before it existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub record_sha256: Option<String>,
 }
 
 /// The state of a training that was stopped (or is running).
@@ -147,8 +151,9 @@ pub fn save_with(
     let prefix = crate::io::temporary_prefix(dir);
     crate::io::remove_stale_temporaries(parent, &prefix);
     let tmp = tempfile::Builder::new().prefix(&prefix).tempdir_in(parent).map_err(|e| Error::io(parent, e))?;
-    encoder.save(tmp.path()).map_err(|e| bad(dir, format!("cannot write the record: {e}")))?;
-    write_json(&tmp.path().join("meta.json"), meta)?;
+    let record = encoder.save(tmp.path()).map_err(|e| bad(dir, format!("cannot write the record: {e}")))?;
+    let meta = Meta { record_sha256: Some(sha256_of(&record)?), ..meta.clone() };
+    write_json(&tmp.path().join("meta.json"), &meta)?;
     write_json(&tmp.path().join("config.json"), config)?;
     extras(tmp.path())?;
     let staged = tmp.keep();
@@ -265,6 +270,12 @@ pub fn load(dir: &Path, device: &Device) -> Result<Checkpoint> {
         let message = format!("an LRP encoder has 1 gate and no phi_pre, not {} and {:?}", meta.n_gates, meta.phi_pre);
         return Err(bad(dir, format!("meta.json: {message}")));
     }
+    if let Some(expected) = &meta.record_sha256 {
+        if &sha256_of(&dir.join(RECORD_FILE))? != expected {
+            let message = format!("{RECORD_FILE} does not match the SHA-256 in meta.json: it was damaged or replaced");
+            return Err(bad(dir, message));
+        }
+    }
     let config_text = std::fs::read_to_string(dir.join("config.json"))
         .map_err(|e| bad(dir, format!("cannot read config.json: {e}")))?;
     let config: Config = serde_json::from_str(&config_text).map_err(|e| bad(dir, format!("config.json: {e}")))?;
@@ -272,6 +283,13 @@ pub fn load(dir: &Path, device: &Device) -> Result<Checkpoint> {
         .load(dir, device)
         .map_err(|e| bad(dir, format!("{RECORD_FILE} does not hold the encoder meta.json describes: {e}")))?;
     Ok(Checkpoint { encoder, meta, config })
+}
+
+/// The SHA-256 of the file at `path`, in hex.
+fn sha256_of(path: &Path) -> Result<String> {
+    use sha2::Digest;
+    let bytes = std::fs::read(path).map_err(|e| Error::read(path, e))?;
+    Ok(sha2::Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect())
 }
 
 /// The path of a checkpoint's record.
