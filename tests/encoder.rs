@@ -129,7 +129,7 @@ fn bad_checkpoints_are_refused_with_exit_code_2() {
     std::fs::write(huge.join("meta.json"), text).unwrap();
     for (ckpt, expected) in [
         (truncated, "encoder.bpk"),
-        (flipped, "does not match the SHA-256 in meta.json"),
+        (flipped, "does not match the checksum in meta.json"),
         (version, "format version 99"),
         (shape, "encoder.bpk does not hold"),
         (huge, "shapes out of range"),

@@ -54,10 +54,11 @@ pub struct Meta {
     /// which `mtlrp train --resume` continues (see [`crate::representation::resumable`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub unfinished: Option<Unfinished>,
-    /// SHA-256 of `encoder.bpk`, checked on load: a damaged or swapped record is refused
-    /// instead of encoding with other weights. Absent in checkpoints from before it existed.
+    /// FNV-1a 64 of `encoder.bpk`'s bytes, checked on load: a damaged or swapped record is
+    /// refused instead of encoding with other weights (a check against accidents, not an
+    /// adversary). Absent in checkpoints from before it existed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub record_sha256: Option<String>,
+    pub record_checksum: Option<String>,
 }
 
 /// The state of a training that was stopped (or is running).
@@ -94,19 +95,31 @@ impl DatasetMeta {
     }
 }
 
-/// FNV-1a 64 over the arrays a learner sees: cheap, stable across platforms and Rust versions.
-pub fn fingerprint(data: &Dataset) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut eat = |bytes: &[u8]| {
+/// FNV-1a 64: cheap, stable across platforms and Rust versions.
+struct Fnv1a(u64);
+
+impl Default for Fnv1a {
+    fn default() -> Self {
+        Fnv1a(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv1a {
+    fn eat(&mut self, bytes: &[u8]) {
         for &b in bytes {
-            h = (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
+            self.0 = (self.0 ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
         }
-    };
-    data.observations.iter().for_each(|v| eat(&v.to_le_bytes()));
-    data.actions.iter().for_each(|v| eat(&v.to_le_bytes()));
-    data.rewards.iter().for_each(|v| eat(&v.to_le_bytes()));
-    data.episode_starts.iter().for_each(|&v| eat(&[v as u8]));
-    format!("{h:016x}")
+    }
+}
+
+/// FNV-1a 64 over the arrays a learner sees.
+pub fn fingerprint(data: &Dataset) -> String {
+    let mut h = Fnv1a::default();
+    data.observations.iter().for_each(|v| h.eat(&v.to_le_bytes()));
+    data.actions.iter().for_each(|v| h.eat(&v.to_le_bytes()));
+    data.rewards.iter().for_each(|v| h.eat(&v.to_le_bytes()));
+    data.episode_starts.iter().for_each(|&v| h.eat(&[v as u8]));
+    format!("{:016x}", h.0)
 }
 
 /// A loaded checkpoint.
@@ -152,7 +165,7 @@ pub fn save_with(
     crate::io::remove_stale_temporaries(parent, &prefix);
     let tmp = tempfile::Builder::new().prefix(&prefix).tempdir_in(parent).map_err(|e| Error::io(parent, e))?;
     let record = encoder.save(tmp.path()).map_err(|e| bad(dir, format!("cannot write the record: {e}")))?;
-    let meta = Meta { record_sha256: Some(sha256_of(&record)?), ..meta.clone() };
+    let meta = Meta { record_checksum: Some(checksum_of(&record)?), ..meta.clone() };
     write_json(&tmp.path().join("meta.json"), &meta)?;
     write_json(&tmp.path().join("config.json"), config)?;
     extras(tmp.path())?;
@@ -270,9 +283,9 @@ pub fn load(dir: &Path, device: &Device) -> Result<Checkpoint> {
         let message = format!("an LRP encoder has 1 gate and no phi_pre, not {} and {:?}", meta.n_gates, meta.phi_pre);
         return Err(bad(dir, format!("meta.json: {message}")));
     }
-    if let Some(expected) = &meta.record_sha256 {
-        if &sha256_of(&dir.join(RECORD_FILE))? != expected {
-            let message = format!("{RECORD_FILE} does not match the SHA-256 in meta.json: it was damaged or replaced");
+    if let Some(expected) = &meta.record_checksum {
+        if &checksum_of(&dir.join(RECORD_FILE))? != expected {
+            let message = format!("{RECORD_FILE} does not match the checksum in meta.json: it was damaged or replaced");
             return Err(bad(dir, message));
         }
     }
@@ -285,11 +298,12 @@ pub fn load(dir: &Path, device: &Device) -> Result<Checkpoint> {
     Ok(Checkpoint { encoder, meta, config })
 }
 
-/// The SHA-256 of the file at `path`, in hex.
-fn sha256_of(path: &Path) -> Result<String> {
-    use sha2::Digest;
+/// The FNV-1a 64 of the file at `path`, in hex.
+fn checksum_of(path: &Path) -> Result<String> {
     let bytes = std::fs::read(path).map_err(|e| Error::read(path, e))?;
-    Ok(sha2::Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect())
+    let mut h = Fnv1a::default();
+    h.eat(&bytes);
+    Ok(format!("{:016x}", h.0))
 }
 
 /// The path of a checkpoint's record.

@@ -155,7 +155,7 @@ pub fn meta_of(
         seed,
         mtlrp_version: env!("CARGO_PKG_VERSION").into(),
         unfinished: None,
-        record_sha256: None, // set when the checkpoint is written
+        record_checksum: None, // set when the checkpoint is written
     }
 }
 
