@@ -73,7 +73,9 @@ pub fn run(args: Args) -> Result<(), Error> {
     };
     let meta = meta_for(&trained, kind, &dataset, args.seed);
     if args.json {
-        say!("{}", serde_json::to_string_pretty(&meta).expect("meta.json serialises"));
+        // What was written, checksum included.
+        let path = args.out.join("meta.json");
+        say!("{}", std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?.trim_end());
         return Ok(());
     }
     let last = trained.best.history.last().expect("at least one epoch");
