@@ -43,7 +43,8 @@ step() { # NAME COMMAND...: runs it, logs to OUT/NAME.log, records its status an
     return 0
 }
 
-step agreement-model cargo test --release -p mtlrp-model --features "$FEATURES" --test backends -- --nocapture
+# --workspace (not -p mtlrp-model): the features then unify as in CI's test build, which is reused.
+step agreement-model cargo test --release --workspace --features "$FEATURES" --test backends -- --nocapture
 step agreement-checkpoint cargo test --release --features "$FEATURES" --test encoder a_checkpoint_trained_on_another_backend -- --nocapture
 step bench-single "$BIN" bench train --backend all --epochs "$EPOCHS"
 step bench-population-ndarray "$BIN" bench train --backend ndarray --population "$POPULATION" --epochs "$EPOCHS" --episodes "$EPISODES"
