@@ -30,7 +30,9 @@ started=$SECONDS
 device=$(vulkaninfo --summary 2>/dev/null | sed -n 's/^[[:space:]]*deviceName[[:space:]]*= //p' | head -n 1)
 echo "Vulkan device: ${device:-none found}"
 
-cargo build --release --features "$FEATURES" 2>&1 | tail -n 1
+# What CI builds (the binary and every test binary, features unified across the workspace),
+# so that one build serves CI, this script and its test steps.
+cargo test --release --workspace --features "$FEATURES" --no-run 2>&1 | tail -n 1
 BIN=${CARGO_TARGET_DIR:-$PWD/target}/release/mtlrp
 
 step() { # NAME COMMAND...: runs it, logs to OUT/NAME.log, records its status and seconds
@@ -43,9 +45,8 @@ step() { # NAME COMMAND...: runs it, logs to OUT/NAME.log, records its status an
     return 0
 }
 
-# --workspace (not -p mtlrp-model): the features then unify as in CI's test build, which is reused.
 step agreement-model cargo test --release --workspace --features "$FEATURES" --test backends -- --nocapture
-step agreement-checkpoint cargo test --release --features "$FEATURES" --test encoder a_checkpoint_trained_on_another_backend -- --nocapture
+step agreement-checkpoint cargo test --release --workspace --features "$FEATURES" --test encoder a_checkpoint_trained_on_another_backend -- --nocapture
 step bench-single "$BIN" bench train --backend all --epochs "$EPOCHS"
 step bench-population-ndarray "$BIN" bench train --backend ndarray --population "$POPULATION" --epochs "$EPOCHS" --episodes "$EPISODES"
 step bench-population-wgpu "$BIN" bench train --backend wgpu --population "$POPULATION" --epochs "$EPOCHS" --episodes "$EPISODES"
