@@ -36,9 +36,12 @@ const MODEL: &[(&str, &str)] = &[
     ("linear", "networks"),
     ("encoder", "encoder"),
     ("loss", "loss"),
+    // The stacked parameters sit below training: a training's snapshot (which the training
+    // loop hands its observer) holds them.
+    ("population", "stacked encoders"),
     ("first_layer", "training"),
     ("train", "training"),
-    ("population", "populations"),
+    ("snapshot", "training"),
     ("population_batch", "populations"),
     ("population_loss", "populations"),
     ("population_train", "populations"),

@@ -1,4 +1,4 @@
-//! Stopping and resuming a population's training ([`crate::population_train`]): the state after
+//! Stopping and resuming a population's training (`population_train`): the state after
 //! a finished epoch — every member's weights, Adam's moments and step counts, the records so
 //! far — as a value the observer receives ([`crate::TrainObserver::on_snapshot`]) and as three
 //! files in a folder:

@@ -129,7 +129,7 @@ pub trait TrainObserver {
     }
     /// After every finished epoch of a population's training (when [`Self::wants_snapshots`]):
     /// the state that [`crate::restarts::resume_restarts`] continues from.
-    fn on_snapshot(&mut self, _snapshot: crate::snapshot::Snapshot) {}
+    fn on_snapshot(&mut self, _snapshot: crate::Snapshot) {}
 }
 
 /// An observer that ignores everything.
