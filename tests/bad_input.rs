@@ -2,13 +2,15 @@
 //! names the file and the key or array, no panic, and no output left behind.
 
 mod common;
+#[path = "bad_input/more.rs"]
+mod more;
 use common::{config_path, mtlrp, write_dataset};
 
 use ndarray::{Array1, Array2};
 use std::path::PathBuf;
 
 struct Case {
-    name: &'static str,
+    name: String,
     args: Vec<String>,
     expect: Vec<String>,
 }
@@ -18,7 +20,7 @@ fn s(v: &str) -> String {
 }
 
 #[test]
-fn at_least_30_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
+fn at_least_100_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let p = |name: &str| d.join(name).to_string_lossy().into_owned();
@@ -55,7 +57,7 @@ fn at_least_30_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
     for (name, body, key) in configs {
         std::fs::write(d.join(name), body).unwrap();
         let args = vec![s("collect"), s("--config"), p(name), s("--out"), out.to_string_lossy().into_owned()];
-        cases.push(Case { name, args, expect: vec![s(name), s(key)] });
+        cases.push(Case { name: s(name), args, expect: vec![s(name), s(key)] });
     }
 
     // Datasets.
@@ -113,18 +115,18 @@ fn at_least_30_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
         ]
     };
     cases.push(Case {
-        name: "lengths",
+        name: s("lengths"),
         args: rl("lengths.npz", "raw"),
         expect: vec![s("lengths.npz"), s("`actions`")],
     });
-    cases.push(Case { name: "inf", args: train("inf.npz"), expect: vec![s("inf.npz"), s("non-finite")] });
+    cases.push(Case { name: s("inf"), args: train("inf.npz"), expect: vec![s("inf.npz"), s("non-finite")] });
     cases.push(Case {
-        name: "short-episode",
+        name: s("short-episode"),
         args: train("short-episode.npz"),
         expect: vec![s("short-episode.npz"), s("at least 2")],
     });
     cases.push(Case {
-        name: "action range",
+        name: s("action range"),
         args: rl("actions.npz", "raw"),
         expect: vec![s("actions.npz"), s("`actions`"), s("action 11")],
     });
@@ -154,24 +156,24 @@ fn at_least_30_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
         ]
     };
     cases.push(Case {
-        name: "width",
+        name: s("width"),
         args: encode("width.npz"),
         expect: vec![s("ckpt"), s("width 768"), s("width 10")],
     });
-    cases.push(Case { name: "empty", args: train("empty.npz"), expect: vec![s("empty.npz"), s("empty")] });
-    cases.push(Case { name: "garbage", args: train("garbage.npz"), expect: vec![s("garbage.npz")] });
+    cases.push(Case { name: s("empty"), args: train("empty.npz"), expect: vec![s("empty.npz"), s("empty")] });
+    cases.push(Case { name: s("garbage"), args: train("garbage.npz"), expect: vec![s("garbage.npz")] });
     write_dataset(&d.join("no-truth.npz"), obs(), Array1::from(vec![0, 1, 2, 3]), Array1::zeros(4), starts());
     cases.push(Case {
-        name: "no ground truth",
+        name: s("no ground truth"),
         args: rl("no-truth.npz", "true-position"),
         expect: vec![s("no-truth.npz"), s("positions")],
     });
-    cases.push(Case { name: "missing data", args: train("absent.npz"), expect: vec![s("absent.npz")] });
+    cases.push(Case { name: s("missing data"), args: train("absent.npz"), expect: vec![s("absent.npz")] });
     let mut inspect = encode("no-truth.npz");
     inspect[0] = s("inspect");
-    cases.push(Case { name: "inspect without truth", args: inspect, expect: vec![s("no-truth.npz"), s("tasks")] });
+    cases.push(Case { name: s("inspect without truth"), args: inspect, expect: vec![s("no-truth.npz"), s("tasks")] });
     cases.push(Case {
-        name: "missing checkpoint",
+        name: s("missing checkpoint"),
         args: vec![
             s("encode"),
             s("--encoder"),
@@ -185,14 +187,14 @@ fn at_least_30_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
     });
     std::fs::write(d.join("bad-sweep.toml"), "base = \"nowhere.toml\"\n[grid]\n\"model.gates\" = [2]\n").unwrap();
     cases.push(Case {
-        name: "sweep base",
+        name: s("sweep base"),
         args: vec![s("sweep"), s("--config"), p("bad-sweep.toml"), s("--out"), out.to_string_lossy().into_owned()],
         expect: vec![s("nowhere.toml")],
     });
     std::fs::write(d.join("bad-grid.toml"), format!("base = {good_config:?}\n[grid]\n\"model.gates\" = [0]\n"))
         .unwrap();
     cases.push(Case {
-        name: "sweep value",
+        name: s("sweep value"),
         args: vec![s("sweep"), s("--config"), p("bad-grid.toml"), s("--out"), out.to_string_lossy().into_owned()],
         expect: vec![s("bad-grid.toml"), s("model.gates")],
     });
@@ -201,7 +203,7 @@ fn at_least_30_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
     let mut on_backend = |name: &'static str, backend: &str, expect: Vec<String>| {
         let mut args = train(&small_data);
         args.extend([s("--backend"), s(backend)]);
-        cases.push(Case { name, args, expect });
+        cases.push(Case { name: s(name), args, expect });
     };
     on_backend("unknown backend", "tpu", vec![s("unknown backend 'tpu'"), s("ndarray, flex, wgpu, cuda")]);
     if !cfg!(feature = "cuda") {
@@ -250,15 +252,19 @@ fn at_least_30_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
     ];
     for (name, args, key) in overrides {
         let flag = name.split_whitespace().next().unwrap();
-        cases.push(Case { name, args, expect: vec![s("two-cars-static.toml"), s(flag), s(key), s("found 0")] });
+        cases.push(Case {
+            name: s(name),
+            args,
+            expect: vec![s("two-cars-static.toml"), s(flag), s(key), s("found 0")],
+        });
     }
     cases.push(Case {
-        name: "--rounds 0",
+        name: s("--rounds 0"),
         args: vec![s("calibrate"), s("--config"), good_config.clone(), s("--rounds"), s("0")],
         expect: vec![s("--rounds"), s("0")],
     });
     cases.push(Case {
-        name: "--baseline of a trained method",
+        name: s("--baseline of a trained method"),
         args: rl(&small_data, "lrp-4"),
         expect: vec![s("--baseline"), s("lrp-4"), s("--encoder")],
     });
@@ -270,18 +276,29 @@ fn at_least_30_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
     std::os::unix::fs::symlink(d.join("loop.toml"), d.join("loop.toml")).unwrap();
     for (name, why) in [("folder.toml", "folder"), ("latin1.toml", "UTF-8"), ("loop.toml", "")] {
         let args = vec![s("collect"), s("--config"), p(name), s("--out"), out.to_string_lossy().into_owned()];
-        cases.push(Case { name, args, expect: vec![s(name), s(why)] });
+        cases.push(Case { name: s(name), args, expect: vec![s(name), s(why)] });
     }
     std::fs::create_dir(d.join("folder.npz")).unwrap();
-    cases.push(Case { name: "data folder", args: train("folder.npz"), expect: vec![s("folder.npz"), s("folder")] });
+    cases.push(Case { name: s("data folder"), args: train("folder.npz"), expect: vec![s("folder.npz"), s("folder")] });
 
-    assert!(cases.len() >= 30, "{} cases", cases.len());
+    cases.extend(more::config_cases(d, &out));
+    cases.extend(more::dataset_cases(d, &good_config, &out));
+    cases.extend(more::checkpoint_cases(d, &ckpt, &small.join("dataset.npz"), &out));
+    cases.extend(more::state_cases(d));
+    cases.extend(more::sweep_cases(d, &good_config, &out));
+
+    assert!(cases.len() >= 100, "{} cases", cases.len());
+    let (mut exit_2, mut with_input, mut naming_it) = (0, 0, 0);
     for case in &cases {
         let run = mtlrp().args(&case.args).output().unwrap();
         let stderr = String::from_utf8_lossy(&run.stderr);
-        assert_eq!(run.status.code(), Some(2), "{}: {stderr}", case.name);
         // The table of the closing note (`--nocapture` prints it).
         eprintln!("| {} | {} | {:?} |", case.name, stderr.trim().replace('\n', " "), run.status.code());
+        exit_2 += usize::from(run.status.code() == Some(2));
+        let inputs = more::input_files(&case.args, &out);
+        with_input += usize::from(!inputs.is_empty());
+        naming_it += usize::from(inputs.iter().any(|f| stderr.contains(&*f.file_name().unwrap().to_string_lossy())));
+        assert_eq!(run.status.code(), Some(2), "{}: {stderr}", case.name);
         for e in &case.expect {
             assert!(stderr.contains(e.as_str()), "{}: expected {e:?} in: {stderr}", case.name);
         }
@@ -294,4 +311,8 @@ fn at_least_30_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
             .collect();
         assert!(leftovers.is_empty(), "{}: temporary files left: {leftovers:?}", case.name);
     }
+    eprintln!(
+        "{} bad inputs: {exit_2} exit 2; of the {with_input} with an input file, {naming_it} name it",
+        cases.len()
+    );
 }

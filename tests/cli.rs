@@ -100,7 +100,7 @@ fn mtlrp_config_prints_a_scenario_that_parses_back_to_it() {
         let text = String::from_utf8(out.stdout).unwrap();
         let printed = mtlrp::config::Config::parse(&text, Path::new("printed.toml")).unwrap();
         assert_eq!(printed, common::load_config(&format!("{name}.toml")), "{name}");
-        assert!(text.contains("# steps per episode (at least 2)\nepisode_steps = 100\n"), "{text}");
+        assert!(text.contains("# steps per episode (from 2 to 100 000)\nepisode_steps = 100\n"), "{text}");
     }
     let unknown = mtlrp().args(["config", "--scenario", "four-cars"]).output().unwrap();
     assert_eq!(unknown.status.code(), Some(2));

@@ -36,12 +36,12 @@ const MODEL: &[(&str, &str)] = &[
     ("linear", "networks"),
     ("encoder", "encoder"),
     ("loss", "loss"),
-    // The stacked parameters sit below training: a training's snapshot (which the training
-    // loop hands its observer) holds them.
+    // The stacked parameters and the snapshot of a training that holds them sit below
+    // training: the training loop hands its observer snapshots.
     ("population", "stacked encoders"),
+    ("snapshot", "snapshots"),
     ("first_layer", "training"),
     ("train", "training"),
-    ("snapshot", "training"),
     ("population_batch", "populations"),
     ("population_loss", "populations"),
     ("population_train", "populations"),

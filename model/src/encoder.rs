@@ -12,7 +12,7 @@ use rand::rngs::ChaCha8Rng;
 use rand::SeedableRng;
 
 use crate::gated::{Gated, GatedConfig};
-use crate::limits::{MAX_GATES, MAX_INPUTS, MAX_PHI_PRE_LAYERS, MAX_PHI_PRE_WIDTH, MAX_STATE_DIM};
+use crate::limits::{MAX_GATES, MAX_INPUTS, MAX_PARAMETERS, MAX_PHI_PRE_LAYERS, MAX_PHI_PRE_WIDTH, MAX_STATE_DIM};
 use crate::linear::{Lrp, LrpConfig};
 use crate::normalization::{NormStats, Normalization};
 use crate::output::EncoderOutput;
@@ -81,13 +81,37 @@ impl EncoderConfig {
             && (1..=MAX_STATE_DIM).contains(&state_dim)
             && phi_pre.len() <= MAX_PHI_PRE_LAYERS
             && phi_pre.iter().all(|w| (1..=MAX_PHI_PRE_WIDTH).contains(w));
-        if ok {
-            return Ok(());
+        if !ok {
+            return Err(format!(
+                "shapes out of range (n_inputs {n_inputs}, n_gates {n_gates}, state_dim {state_dim}, phi_pre {phi_pre:?})"
+            ));
         }
-        Err(format!(
-            "shapes out of range (n_inputs {}, n_gates {}, state_dim {}, phi_pre {:?})",
-            n_inputs, n_gates, state_dim, phi_pre
-        ))
+        match self.n_parameters() {
+            Some(p) if p <= MAX_PARAMETERS => Ok(()),
+            p => Err(format!(
+                "{} weights (n_inputs {n_inputs}, n_gates {n_gates}, state_dim {state_dim}, phi_pre {phi_pre:?}), \
+                 more than the {MAX_PARAMETERS} an encoder may have",
+                p.map_or("too many".to_string(), |p| p.to_string())
+            )),
+        }
+    }
+
+    /// Weights of the encoder, its normalisation's N means included; `None` on overflow.
+    pub fn n_parameters(&self) -> Option<usize> {
+        let (n, t, m) = (self.n_inputs(), self.n_gates(), self.state_dim());
+        let linear = |i: usize, o: usize| i.checked_mul(o)?.checked_add(o);
+        let net = match self {
+            // χ_pre N → T, G [T, M, F], φ_pre's layers.
+            Self::Gated(c) => {
+                let widths: Vec<usize> = std::iter::once(n).chain(c.phi_pre.iter().copied()).collect();
+                let phi_pre = widths.windows(2).try_fold(0usize, |sum, w| sum.checked_add(linear(w[0], w[1])?))?;
+                let g = t.checked_mul(m)?.checked_mul(c.n_features())?;
+                linear(n, t)?.checked_add(g)?.checked_add(phi_pre)?
+            }
+            // W [M, N].
+            Self::Lrp(_) => m.checked_mul(n)?,
+        };
+        net.checked_add(n)
     }
 
     /// N.
@@ -275,10 +299,13 @@ mod tests {
         for valid in [
             gated(768, 5, 2, &[]),
             gated(1, 1, 1, &[1]),
-            gated(MAX_INPUTS, MAX_GATES, MAX_STATE_DIM, &max_phi_pre),
+            gated(768, 5, 2, &max_phi_pre),
+            gated(768, MAX_GATES, MAX_STATE_DIM, &[]),
+            gated(MAX_INPUTS, 5, 2, &[]),
             EncoderConfig::lrp(768, 4),
             EncoderConfig::lrp(1, 1),
-            EncoderConfig::lrp(MAX_INPUTS, MAX_STATE_DIM),
+            // (M + 1) · N = 2²⁶ weights, normalisation included: MAX_PARAMETERS exactly.
+            EncoderConfig::lrp(MAX_INPUTS, MAX_STATE_DIM - 1),
         ] {
             assert_eq!(valid.check_shape(), Ok(()), "{valid:?}");
         }
@@ -298,9 +325,22 @@ mod tests {
             EncoderConfig::lrp(768, MAX_STATE_DIM + 1),
             EncoderConfig::lrp(0, 4),
             EncoderConfig::lrp(768, 0),
+            // Each bound holds, but not their product (16 GiB of weights).
+            gated(MAX_INPUTS, 5, 2, &[MAX_PHI_PRE_WIDTH]),
+            gated(MAX_INPUTS, MAX_GATES, MAX_STATE_DIM, &[]),
+            EncoderConfig::lrp(MAX_INPUTS, MAX_STATE_DIM),
         ] {
             assert!(invalid.check_shape().is_err(), "{invalid:?}");
         }
+    }
+
+    #[test]
+    fn n_parameters_counts_every_weight() {
+        // χ_pre 768·5 + 5, G 5·2·16, φ_pre 768·16 + 16, normalisation 768.
+        let gated = EncoderConfig::gated(768, 5, 2, vec![16]);
+        assert_eq!(gated.n_parameters(), Some(768 * 5 + 5 + 5 * 2 * 16 + 768 * 16 + 16 + 768));
+        assert_eq!(EncoderConfig::lrp(768, 4).n_parameters(), Some(4 * 768 + 768));
+        assert_eq!(EncoderConfig::lrp(usize::MAX, 4).n_parameters(), None);
     }
 
     #[test]

@@ -12,16 +12,18 @@
 //! - networks: [`gated`] (MT-LRP: gate χ and gating tensor G, Eq. 2) and [`linear`] (the LRP
 //!   baseline, one linear map);
 //! - [`encoder`]: one type over both networks, with its normalisation, records and config;
-//! - [`loss`]: the objective (Eq. 3), always differentiated by autodiff;
+//! - [`loss`]: the objective (Eq. 3), always differentiated by autodiff, and the records of
+//!   an epoch's loss terms;
+//! - [`population`]: R encoders' parameters stacked, in G batch groups of K members, and
+//!   [`snapshot`]: a training's state after an epoch (its population, Adam's moments, the
+//!   records), to stop and resume from;
 //! - [`first_layer`]: the training step's loss and gradients — the one hand-written gradient,
 //!   of the first layer, beside its pure-autodiff reference;
 //! - [`train`](mod@train): Adam over seeded minibatches, for at least a number of epochs and of
 //!   steps, one encoder at a time (any shape, also one loaded to train further);
-//! - populations: [`population`] (R encoders' parameters stacked, in G batch groups of K
-//!   members), [`population_batch`], [`population_loss`] (Eq. 3 for every member at once, its
-//!   first-layer gradient behind the same seam as [`first_layer`]) and [`population_train`]
-//!   (the training loop for all of them), with [`snapshot`] (the state after an epoch, to stop
-//!   and resume from);
+//! - populations: [`population_batch`], [`population_loss`] (Eq. 3 for every member at once,
+//!   its first-layer gradient behind the same seam as [`first_layer`]) and [`population_train`]
+//!   (the training loop for all of them);
 //! - [`restarts`]: K initialisations on the same batches, the lowest final loss kept — for one
 //!   training or many (repetitions), trained as populations;
 //! - [`metrics`]: how well χ detects the (hidden) tasks; [`bench`](mod@bench): seconds per

@@ -19,3 +19,7 @@ pub const MAX_PHI_PRE_LAYERS: usize = 4;
 
 /// Widest layer of φ_pre.
 pub const MAX_PHI_PRE_WIDTH: usize = 4096;
+
+/// Most weights of one encoder, normalisation included: 2²⁶ f32, 256 MiB. Each bound above
+/// holds alone, but together (2²⁰ inputs into 4 096 φ_pre units) they would make 16 GiB.
+pub const MAX_PARAMETERS: usize = 1 << 26;

@@ -162,6 +162,21 @@ pub struct LossValues {
     pub total: f64,
 }
 
+/// Mean loss terms of one epoch of a training (see `train`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpochRecord {
+    /// 1-based epoch number.
+    pub epoch: usize,
+    /// Adam steps taken in this epoch.
+    pub steps: usize,
+    /// Mean over this epoch's minibatches, each evaluated before its update.
+    pub train: LossValues,
+    /// Mean over the validation batches after the epoch; `None` without validation data.
+    pub validation: Option<LossValues>,
+    /// Wall-clock seconds of the epoch, validation included.
+    pub seconds: f64,
+}
+
 impl LossValues {
     /// From the seven terms (order of [`TERM_NAMES`]) and the total.
     pub fn from_parts(terms: &[f64], total: f64) -> Self {

@@ -21,10 +21,9 @@ use burn::tensor::Device;
 use serde::{Deserialize, Serialize};
 
 use crate::encoder::{Encoder, EncoderConfig};
-use crate::loss::LossValues;
+use crate::loss::{EpochRecord, LossValues};
 use crate::normalization::NormStats;
 use crate::population::Population;
-use crate::train::EpochRecord;
 
 const POPULATION_FILE: &str = "population.bpk";
 const OPTIMIZER_FILE: &str = "optimizer.bpk";

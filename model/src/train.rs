@@ -25,11 +25,11 @@ use burn::tensor::{Device, Tensor};
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
-use serde::{Deserialize, Serialize};
 
 use crate::batch::{Batch, Transitions};
 use crate::encoder::Encoder;
 use crate::first_layer;
+pub use crate::loss::EpochRecord;
 use crate::loss::{loss_terms, to_f64, LossConfig, LossValues, N_TERMS};
 
 /// Mixed into the seed of the shuffles, so that they do not replay the split's draws.
@@ -64,21 +64,6 @@ pub struct TrainConfig {
     /// Adam's ε. Burn's default is 1e-5; 1e-8 is PyTorch's and Lasagne's (the paper's).
     #[config(default = 1e-8)]
     pub adam_epsilon: f32,
-}
-
-/// Mean loss terms of one epoch.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EpochRecord {
-    /// 1-based epoch number.
-    pub epoch: usize,
-    /// Adam steps taken in this epoch.
-    pub steps: usize,
-    /// Mean over this epoch's minibatches, each evaluated before its update.
-    pub train: LossValues,
-    /// Mean over the validation batches after the epoch; `None` without validation data.
-    pub validation: Option<LossValues>,
-    /// Wall-clock seconds of the epoch, validation included.
-    pub seconds: f64,
 }
 
 /// What a training run will do, told to the observer before the first epoch.
@@ -129,7 +114,7 @@ pub trait TrainObserver {
     }
     /// After every finished epoch of a population's training (when [`Self::wants_snapshots`]):
     /// the state that [`crate::restarts::resume_restarts`] continues from.
-    fn on_snapshot(&mut self, _snapshot: crate::Snapshot) {}
+    fn on_snapshot(&mut self, _snapshot: crate::snapshot::Snapshot) {}
 }
 
 /// An observer that ignores everything.

@@ -14,6 +14,7 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<(), Error> {
     let (encoder, dataset) = args.input.load()?;
+    dataset.require_pairs(&args.input.data)?;
     let seed = encoder.checkpoint.meta.seed;
     let report = evaluate_loss(encoder.encoder(), &dataset, &args.input.data, &encoder.checkpoint.config, seed)?;
     say!("{}", serde_json::to_string_pretty(&report).expect("serialises"));

@@ -20,9 +20,9 @@ pub struct Args {
     /// Output folder (default: artifacts/reproduce, or artifacts/reproduce-quick).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
-    threads: Option<usize>,
+    /// Worker threads (default: all cores), at most 1 024 as in a config's experiment.threads.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(0..=1024))]
+    threads: Option<u64>,
     /// Run only shard K of N of the jobs of every figure, for cluster job arrays; every shard
     /// writes into the same --out, and `--merge` gathers them.
     #[arg(long, value_name = "K/N")]
@@ -47,13 +47,14 @@ pub fn run(args: Args) -> Result<(), Error> {
     let (scale, default) =
         if args.quick { (Scale::Quick, "artifacts/reproduce-quick") } else { (Scale::Full, "artifacts/reproduce") };
     let out = args.out.unwrap_or_else(|| PathBuf::from(default));
+    let threads = args.threads.map(|t| t as usize);
     match args.shard {
         Some(shard) => {
-            let jobs = reproduce_shard(scale, &out, args.threads, args.backend.name, shard)?;
+            let jobs = reproduce_shard(scale, &out, threads, args.backend.name, shard)?;
             say!("shard {shard}: its {jobs} job(s) finished in {}; merge with --merge", out.display());
         }
         None => {
-            let report = reproduce(scale, &out, args.threads, args.backend.name)?;
+            let report = reproduce(scale, &out, threads, args.backend.name)?;
             say!("wrote {}", report.display());
         }
     }

@@ -8,6 +8,7 @@ use mtlrp::config::{Config, Method};
 use mtlrp::dataset::Dataset;
 use mtlrp::progress::count;
 use mtlrp::representation::learned::LearnedEncoder;
+use mtlrp::representation::pca::Pca;
 use mtlrp::rl::learn::{run_baseline, run_learned, Evaluate, RlOutcome};
 use mtlrp::Error;
 use mtlrp_model::Backend;
@@ -85,6 +86,10 @@ pub fn run(args: Args) -> Result<(), Error> {
             }
             if method.learns() {
                 dataset.require_actions_below(&args.data, n_actions)?;
+            }
+            if let Method::Pca(_) = method {
+                let (n, d) = dataset.observations.dim();
+                Pca::check_size(n, d).map_err(|message| Error::dataset(&args.data, "observations", message))?;
             }
             run_baseline(method, &dataset, &cfg.env, &cfg.rl, args.seed, &args.out, evaluate)?
         }

@@ -61,6 +61,7 @@ pub fn run(args: Args) -> Result<(), Error> {
         checkpoint::check_output(&args.out, args.force)?; // before reading data: fail fast
     }
     let dataset = Dataset::read_npz(&args.data)?;
+    dataset.require_pairs(&args.data)?;
     let device = args.backend.open()?;
     stop_on_ctrl_c();
     let input = EncoderTraining { cfg: &cfg, data: &dataset, seed: args.seed };

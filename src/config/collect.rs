@@ -25,7 +25,6 @@ impl CollectConfig {
     pub(super) fn validate(&self, check: &Checker) -> Result<(), Error> {
         let e = self.epsilon;
         check.require((0.0..=1.0).contains(&e), "collect.epsilon", "a probability in [0, 1]", e)?;
-        let n = self.episodes_per_task;
-        check.require(n >= 1, "collect.episodes_per_task", "at least 1", n)
+        check.count("collect.episodes_per_task", self.episodes_per_task, 1, 100_000)
     }
 }

@@ -136,7 +136,7 @@ impl EnvConfig {
     pub(super) fn validate(&self, check: &Checker) -> Result<(), Error> {
         let n = self.n_cars;
         check.require((1..=4).contains(&n), "env.n_cars", "an integer from 1 to 4", n)?;
-        check.require(self.episode_steps >= 2, "env.episode_steps", "at least 2", self.episode_steps)?;
+        check.count("env.episode_steps", self.episode_steps, 2, 100_000)?;
         let v = &self.velocities;
         let ascending = v.windows(2).all(|w| w[0] < w[1]);
         let ok = !v.is_empty() && ascending && v.iter().all(|x| x.is_finite() && *x > 0.0 && *x < 0.5);
@@ -147,7 +147,9 @@ impl EnvConfig {
         let s = self.velocity_noise;
         check.require((0.0..0.5).contains(&s), "env.velocity_noise", "a standard deviation in [0, 0.5)", s)?;
         let r = self.crash_reward;
-        check.require(r.is_finite(), "env.crash_reward", "a finite number", r)?;
+        // Rewards are stored and summed in f32.
+        let expected = "a reward from -1 000 000 to 1 000 000";
+        check.require(r.is_finite() && r.abs() <= 1e6, "env.crash_reward", expected, r)?;
         check.require(
             (4..=256).contains(&self.image_size),
             "env.image_size",

@@ -54,10 +54,13 @@ impl Default for ExperimentConfig {
 impl ExperimentConfig {
     pub(super) fn validate(&self, check: &Checker) -> Result<(), Error> {
         let e = self;
-        check.require(!e.methods.is_empty(), "experiment.methods", "at least one method", &e.methods)?;
-        check.require(e.repetitions >= 1, "experiment.repetitions", "at least 1", e.repetitions)?;
-        check.require(e.episodes_per_task >= 1, "experiment.episodes_per_task", "at least 1", e.episodes_per_task)?;
-        check.require(e.retrain_every >= 1, "experiment.retrain_every", "at least 1 round", e.retrain_every)?;
-        check.require(e.threads <= 1024, "experiment.threads", "0 (all cores) or a thread count", e.threads)
+        let (n, expected) = (e.methods.len(), "from 1 to 64 methods, none twice");
+        check.require((1..=64).contains(&n), "experiment.methods", expected, n)?;
+        check.unique("experiment.methods", expected, &e.methods)?;
+        check.count("experiment.repetitions", e.repetitions, 1, 1000)?;
+        check.count("experiment.episodes_per_task", e.episodes_per_task, 1, 100_000)?;
+        check.count("experiment.retrain_every", e.retrain_every, 1, 100_000)?;
+        let expected = "0 (all cores) or a thread count up to 1 024";
+        check.require(e.threads <= 1024, "experiment.threads", expected, e.threads)
     }
 }

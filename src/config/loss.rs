@@ -58,7 +58,8 @@ impl LossSection {
             ("loss.task_coherence_weight", self.task_coherence_weight),
             ("loss.l1", self.l1),
         ] {
-            check.require(w.is_finite() && w >= 0.0, key, "a finite weight ≥ 0", w)?;
+            // Weights scale f32 loss terms: 1e300 would make them infinite.
+            check.require(w.is_finite() && (0.0..=1e6).contains(&w), key, "a weight from 0 to 1 000 000", w)?;
         }
         Ok(())
     }

@@ -76,7 +76,25 @@ impl Config {
         self.loss.validate(check)?;
         self.train.validate(check)?;
         self.rl.validate(check)?;
-        self.experiment.validate(check)
+        self.experiment.validate(check)?;
+        self.check_rows(check)
+    }
+
+    /// The rows that `collect` or an experiment gathers, bounded as a whole (each factor is
+    /// bounded by its own section).
+    fn check_rows(&self, check: &Checker) -> Result<(), Error> {
+        let per_episode_round = self.env.n_cars * self.env.episode_steps;
+        let expected = format!(
+            "from 1 to 100 000 episodes, and at most {} rows in all (env.n_cars × env.episode_steps × episodes)",
+            grouped(MAX_ROWS)
+        );
+        for (key, episodes) in [
+            ("collect.episodes_per_task", self.collect.episodes_per_task),
+            ("experiment.episodes_per_task", self.experiment.episodes_per_task),
+        ] {
+            check.require(per_episode_round * episodes <= MAX_ROWS, key, &expected, episodes)?;
+        }
+        Ok(())
     }
 }
 
@@ -103,11 +121,51 @@ impl Checker<'_> {
         })
     }
 
+    /// A count from `lo` to `hi`: the bounds that keep every loop and allocation it sizes finite.
+    fn count(&self, key: &str, value: usize, lo: usize, hi: usize) -> Result<(), Error> {
+        let expected = format!("from {} to {}", grouped(lo), grouped(hi));
+        self.require((lo..=hi).contains(&value), key, &expected, value)
+    }
+
+    /// A positive number up to `max` that is still a normal number in the f32 the model
+    /// computes in (1e-50 would become 0).
+    fn positive_f32(&self, key: &str, value: f64, max: f64) -> Result<(), Error> {
+        let ok = value.is_finite() && value > 0.0 && value <= max && (value as f32).is_normal();
+        let expected = format!("a positive number from {:.1e} (f32's least normal) to {max}", f32::MIN_POSITIVE);
+        self.require(ok, key, &expected, value)
+    }
+
+    /// No entry twice: each names a run, a column or a folder of its own. The error shows the
+    /// repeated entry.
+    fn unique<T: PartialEq + std::fmt::Display>(&self, key: &str, expected: &str, items: &[T]) -> Result<(), Error> {
+        match items.iter().enumerate().find(|(i, x)| items[..*i].contains(x)) {
+            Some((_, repeated)) => self.require(false, key, expected, format_args!("{repeated} twice")),
+            None => self.require(true, key, expected, ()),
+        }
+    }
+
     fn unit_colour(&self, key: &str, c: &[f64; 3]) -> Result<(), Error> {
         let ok = c.iter().all(|v| v.is_finite() && (0.0..=1.0).contains(v));
         self.require(ok, key, "an RGB triple with values in [0, 1]", c)
     }
 }
+
+/// `n` with its thousands spaced as the docs write them: 100 000.
+fn grouped(n: usize) -> String {
+    let digits = n.to_string();
+    let mut out = String::new();
+    for (i, c) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i) % 3 == 0 {
+            out.push(' ');
+        }
+        out.push(c);
+    }
+    out
+}
+
+/// Most rows (time steps) a config may ask to collect: 4 million, 12 GB of 768-wide f32
+/// observations. The episodes, steps and tasks that multiply to it are each bounded too.
+pub const MAX_ROWS: usize = 4_000_000;
 
 #[cfg(test)]
 mod tests {
@@ -128,6 +186,47 @@ mod tests {
 
     fn parse(text: &str) -> Result<Config, Error> {
         Config::parse(text, Path::new("test.toml"))
+    }
+
+    #[test]
+    fn grouped_spaces_thousands() {
+        let shown: Vec<String> = [0, 999, 1000, 100_000, 4_000_000].into_iter().map(grouped).collect();
+        assert_eq!(shown, ["0", "999", "1 000", "100 000", "4 000 000"]);
+    }
+
+    #[test]
+    fn bounds_and_f32_precision_and_repeats_are_errors_naming_the_key() {
+        for (text, key) in [
+            ("[collect]\nepisodes_per_task = 9223372036854775807\n", "collect.episodes_per_task"),
+            ("[env]\nepisode_steps = 1000000000\n", "env.episode_steps"),
+            ("[env]\nepisode_steps = 100000\n[collect]\nepisodes_per_task = 100000\n", "collect.episodes_per_task"),
+            ("[experiment]\nepisodes_per_task = 1000000000000\n", "experiment.episodes_per_task"),
+            ("[train]\nepochs = 1000000000\n", "train.epochs"),
+            ("[train]\nadam_epsilon = 1e-50\n", "train.adam_epsilon"),
+            ("[train]\nlr = 1e300\n", "train.lr"),
+            ("[train]\nbatch_size = 1000000\n", "train.batch_size"),
+            ("[env]\ncrash_reward = 1e300\n", "env.crash_reward"),
+            ("[loss]\ntemporal = 1e300\n", "loss.temporal"),
+            ("[loss]\ntemporal = -100.0\n", "loss.temporal"),
+            ("[rl]\nk = 1000000000\n", "rl.k"),
+            ("[rl]\nn_prototypes = 1000000000\n", "rl.n_prototypes"),
+            ("[rl]\nmax_sweeps = 1000000000000\n", "rl.max_sweeps"),
+            ("[rl]\npca_components = 1000000\n", "rl.pca_components"),
+            ("[experiment]\nrepetitions = 1000000\n", "experiment.repetitions"),
+            ("[experiment]\nmethods = [\"raw\", \"lrp-4\", \"raw\"]\n", "experiment.methods"),
+            ("[experiment]\nmethods = [\"mtlrp\", \"mtlrp-both\"]\n", "experiment.methods"),
+        ] {
+            let msg = parse(text).unwrap_err().to_string();
+            assert!(msg.contains("test.toml") && msg.contains(key), "{text}: {msg}");
+        }
+        let msg = parse("[experiment]\nmethods = [\"raw\", \"raw\"]\n").unwrap_err().to_string();
+        assert!(msg.contains("none twice") && msg.contains("found raw twice"), "{msg}");
+        // The largest values still accepted.
+        parse(
+            "[env]\nepisode_steps = 100000\n[collect]\nepisodes_per_task = 20\n[experiment]\nepisodes_per_task = 20\n",
+        )
+        .unwrap();
+        parse("[train]\nadam_epsilon = 1e-37\nlr = 1000.0\n").unwrap();
     }
 
     #[test]

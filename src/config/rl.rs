@@ -71,7 +71,7 @@ pub enum PrototypeKind {
 impl RlConfig {
     pub(super) fn validate(&self, check: &Checker) -> Result<(), Error> {
         let rl = self;
-        check.require(rl.k >= 1, "rl.k", "at least 1 neighbour", rl.k)?;
+        check.count("rl.k", rl.k, 1, 1000)?;
         check.require((0.0..1.0).contains(&rl.gamma), "rl.gamma", "a discount factor in [0, 1)", rl.gamma)?;
         check.require(
             (1..=64).contains(&rl.grid_size),
@@ -79,8 +79,8 @@ impl RlConfig {
             "from 1 to 64 points per dimension",
             rl.grid_size,
         )?;
-        check.require(rl.n_prototypes >= 1, "rl.n_prototypes", "at least 1", rl.n_prototypes)?;
-        check.require(rl.max_sweeps >= 1, "rl.max_sweeps", "at least 1", rl.max_sweeps)?;
+        check.count("rl.n_prototypes", rl.n_prototypes, 1, 100_000)?;
+        check.count("rl.max_sweeps", rl.max_sweeps, 1, 1_000_000)?;
         check.require(
             rl.tolerance > 0.0 && rl.tolerance.is_finite(),
             "rl.tolerance",
@@ -88,11 +88,16 @@ impl RlConfig {
             rl.tolerance,
         )?;
         let c = rl.prior_weight;
-        check.require(c >= 0.0 && c.is_finite(), "rl.prior_weight", "a weight ≥ 0", c)?;
+        check.require(
+            c.is_finite() && (0.0..=1e6).contains(&c),
+            "rl.prior_weight",
+            "a weight from 0 to 1 000 000",
+            c,
+        )?;
         let n = rl.test_episodes_per_task;
         check.require((1..=10_000).contains(&n), "rl.test_episodes_per_task", "from 1 to 10 000", n)?;
         let n = rl.final_test_episodes_per_task;
         check.require(n <= 10_000, "rl.final_test_episodes_per_task", "from 0 (none) to 10 000", n)?;
-        check.require(rl.pca_components >= 1, "rl.pca_components", "at least 1", rl.pca_components)
+        check.count("rl.pca_components", rl.pca_components, 1, 1024)
     }
 }

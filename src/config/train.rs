@@ -58,16 +58,14 @@ impl TrainSection {
     }
 
     pub(super) fn validate(&self, check: &Checker) -> Result<(), Error> {
-        check.require((1..=100_000).contains(&self.epochs), "train.epochs", "from 1 to 100 000", self.epochs)?;
-        let expected = "from 0 to 10 000 000 Adam steps";
-        check.require(self.min_steps <= 10_000_000, "train.min_steps", expected, self.min_steps)?;
-        check.require((1..=64).contains(&self.restarts), "train.restarts", "from 1 to 64", self.restarts)?;
-        check.require(self.lr.is_finite() && self.lr > 0.0, "train.lr", "a positive learning rate", self.lr)?;
-        let expected = "at least 2 (the priors compare pairs)";
-        check.require(self.batch_size >= 2, "train.batch_size", expected, self.batch_size)?;
+        check.count("train.epochs", self.epochs, 1, 100_000)?;
+        check.count("train.min_steps", self.min_steps, 0, 10_000_000)?;
+        check.count("train.restarts", self.restarts, 1, 64)?;
+        check.positive_f32("train.lr", self.lr, 1000.0)?;
+        // B × B pairs per minibatch: 8 192 makes 67 million.
+        check.count("train.batch_size", self.batch_size, 2, 8192)?;
         let v = self.validation_fraction;
         check.require((0.0..1.0).contains(&v), "train.validation_fraction", "a fraction in [0, 1)", v)?;
-        let e = self.adam_epsilon;
-        check.require(e.is_finite() && e > 0.0, "train.adam_epsilon", "a positive number", e)
+        check.positive_f32("train.adam_epsilon", self.adam_epsilon, 1.0)
     }
 }

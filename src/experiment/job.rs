@@ -130,7 +130,7 @@ impl ExperimentJob<'_> {
 
     /// The stages this job has still to run, as its folder says.
     pub fn pending_stages(&self) -> Result<usize> {
-        let state = read_state(&self.dir().join("state.json"))?;
+        let state = job_state(self)?;
         let rounds = stage_rounds(self.cfg);
         Ok(if state.finished { 0 } else { rounds.iter().filter(|&&r| r > state.round).count() })
     }
@@ -152,7 +152,7 @@ pub fn experiment_jobs<'a>(cfg: &'a Config, out: &'a Path) -> Vec<ExperimentJob<
 pub fn experiment_rows(cfg: &Config, out: &Path) -> Result<(Vec<StageRow>, Vec<PathBuf>)> {
     let (mut rows, mut unfinished) = (Vec::new(), Vec::new());
     for job in experiment_jobs(cfg, out) {
-        let mut state = read_state(&job.dir().join("state.json"))?;
+        let mut state = job_state(&job)?;
         if !state.finished {
             unfinished.push(job.dir());
         }
@@ -175,10 +175,15 @@ struct Repetition<'a> {
 impl<'a> Repetition<'a> {
     /// The job as its folder left it (nothing finished in a new folder).
     fn resume(job: ExperimentJob<'a>, device: &Device) -> Result<Self> {
+        let state = job_state(&job)?;
         let (cfg, dir, job) = (job.cfg, job.dir(), job.job);
-        let state = read_state(&dir.join("state.json"))?;
-        let (builder, current) = if state.finished { Default::default() } else { restore(&dir, &state, device)? };
-        Ok(Self { cfg, job, dir, state, builder, current, env: SlotCarEnv::new(&cfg.env) })
+        let env = SlotCarEnv::new(&cfg.env);
+        let (builder, current) = if state.finished {
+            Default::default()
+        } else {
+            restore(&dir, &state, Some((env.observation_len(), cfg.env.n_cars - 1)), job.method.learns(), device)?
+        };
+        Ok(Self { cfg, job, dir, state, builder, current, env })
     }
 
     /// Whether the stage at `round` is this repetition's and still to do.
@@ -293,9 +298,10 @@ fn train_stage_populations(
 /// All data a job has collected up to its last finished stage.
 pub fn collected_data(job_dir: &Path) -> Result<Dataset> {
     let state = read_state(&job_dir.join("state.json"))?;
-    Ok(restore_data(job_dir, &state)?.snapshot())
+    Ok(restore_data(job_dir, &state, None)?.snapshot())
 }
 
+/// `state.json` at `path`; nothing finished where there is none.
 fn read_state(path: &Path) -> Result<JobState> {
     if !path.exists() {
         return Ok(JobState::default());
@@ -303,27 +309,94 @@ fn read_state(path: &Path) -> Result<JobState> {
     read_json(path)
 }
 
+/// The `state.json` of `job`, refused with exit 2 where its config could not have written it.
+fn job_state(job: &ExperimentJob) -> Result<JobState> {
+    let path = job.dir().join("state.json");
+    let state = read_state(&path)?;
+    match state.problem(job.cfg, job.job) {
+        None => Ok(state),
+        Some(problem) => Err(Error::Json {
+            path,
+            message: format!("{problem}: the job's state is damaged; delete its folder to run it again"),
+        }),
+    }
+}
+
+impl JobState {
+    /// What makes this state one that `cfg`'s run of `job` cannot have written, if anything.
+    fn problem(&self, cfg: &Config, job: Job) -> Option<String> {
+        let stages = stage_rounds(cfg);
+        let done: Vec<usize> = stages.iter().copied().take_while(|&r| r <= self.round).collect();
+        let rounds: Vec<usize> = self.rows.iter().map(|r| r.round).collect();
+        let last = cfg.experiment.episodes_per_task;
+        if self.round != 0 && !stages.contains(&self.round) {
+            Some(format!("round {} is not one of its config's stage rounds ({stages:?})", self.round))
+        } else if rounds != done {
+            Some(format!("it holds the rows of rounds {rounds:?}, but round {} means those of {done:?}", self.round))
+        } else if self.finished != (self.round == last) {
+            Some(format!("`finished` is {} at round {} of {last}", self.finished, self.round))
+        } else {
+            let (method, repetition) = (job.method.to_string(), job.repetition);
+            let other = self.rows.iter().find(|r| r.method != method || r.repetition != repetition)?;
+            Some(format!(
+                "it holds a row of {} repetition {}, not of {method} repetition {repetition}",
+                other.method, other.repetition
+            ))
+        }
+    }
+}
+
 /// The data of every finished stage and the agent of the last one (none before the first).
-fn restore(dir: &Path, state: &JobState, device: &Device) -> Result<(DatasetBuilder, Option<Current>)> {
-    let builder = restore_data(dir, state)?;
+/// `shape` is the env's observation width and distractor count, which the data must have.
+fn restore(
+    dir: &Path,
+    state: &JobState,
+    shape: Option<(usize, usize)>,
+    learns: bool,
+    device: &Device,
+) -> Result<(DatasetBuilder, Option<Current>)> {
+    let builder = restore_data(dir, state, shape)?;
     let Some(round) = state.rows.last().map(|r| r.round) else { return Ok((builder, None)) };
     let agent_dir = dir.join(format!("agent-r{round}"));
     let current = if agent_dir.exists() {
         let saved = load_agent(&agent_dir.join("agent.json"))?;
         Some(Current { encoder: saved.encoder.build(&agent_dir, device)?, policies: saved.policies })
+    } else if learns {
+        let message = format!("names round {round} finished, but its agent ({}) is missing", agent_dir.display());
+        return Err(Error::Json { path: dir.join("state.json"), message });
     } else {
         None
     };
     Ok((builder, current))
 }
 
-/// The rows of every finished stage, in order.
-fn restore_data(dir: &Path, state: &JobState) -> Result<DatasetBuilder> {
+/// The rows of every finished stage, in order: as many as `state.json` counts, and where
+/// `shape` is given, of the env's observation width and distractor count.
+fn restore_data(dir: &Path, state: &JobState, shape: Option<(usize, usize)>) -> Result<DatasetBuilder> {
     let mut builder = DatasetBuilder::default();
-    for stage_round in state.rows.iter().map(|r| r.round) {
-        let data_path = dir.join(format!("data-r{stage_round}.npz"));
-        if !builder.append(&Dataset::read_npz(&data_path)?) {
+    for row in &state.rows {
+        let data_path = dir.join(format!("data-r{}.npz", row.round));
+        let data = Dataset::read_npz(&data_path)?;
+        let distractors =
+            data.ground_truth.as_ref().and_then(|gt| gt.distractors.as_ref()).map_or(0, |d| d.ncols() / 2);
+        if let Some((width, others)) = shape.filter(|&s| s != (data.observation_len(), distractors)) {
+            let message = format!(
+                "observations {} wide with {distractors} other cars, but the config's env makes {width} wide with {others}",
+                data.observation_len()
+            );
+            return Err(Error::dataset(&data_path, "observations", message));
+        }
+        if !builder.append(&data) {
             return Err(Error::dataset(&data_path, "positions", "an experiment's data must keep its ground truth"));
+        }
+        if builder.len() != row.samples {
+            let message = format!(
+                "state.json counts {} rows up to round {}, its data hold {}",
+                row.samples,
+                row.round,
+                builder.len()
+            );
+            return Err(Error::dataset(&data_path, "observations", message));
         }
     }
     Ok(builder)
@@ -377,7 +450,7 @@ fn stage(
         let (spec, diagnostics) = judge_encoder(job.method, data, &agent_dir, device)?;
         (Some(spec), diagnostics)
     } else {
-        (fitted_representation(job.method, data), Diagnostics::default())
+        (fitted_representation(job.method, data)?, Diagnostics::default())
     };
     let train_seconds = train_seconds + started.elapsed().as_secs_f64();
     let started = Instant::now();

@@ -57,16 +57,21 @@ pub struct Sweep {
     pub points: Vec<SweepPoint>,
 }
 
+/// Most points a sweep grid may have; each is a whole experiment.
+pub const MAX_POINTS: usize = 10_000;
+
 fn sweep_error(path: &Path, message: impl Into<String>) -> Error {
     Error::ConfigParse { path: path.to_path_buf(), message: message.into() }
 }
 
 impl Sweep {
     pub fn load(path: &Path) -> Result<Sweep> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = std::fs::read_to_string(path).map_err(|e| Error::read(path, e))?;
         let file: SweepFile = toml::from_str(&text).map_err(|e| sweep_error(path, e.to_string()))?;
         let base_path = path.parent().unwrap_or(Path::new(".")).join(&file.base);
-        let base_text = std::fs::read_to_string(&base_path).map_err(|e| Error::io(&base_path, e))?;
+        let base_text = std::fs::read_to_string(&base_path).map_err(|e| Error::read(&base_path, e))?;
+        // The base must be a valid config of its own, so that its errors name it, not the sweep.
+        Config::parse(&base_text, &base_path)?;
         let mut base: toml::Table = toml::from_str(&base_text).map_err(|e| sweep_error(&base_path, e.to_string()))?;
         for (key, value) in &file.set {
             set_dotted(&mut base, key, value.clone()).map_err(|m| sweep_error(path, format!("set.\"{key}\": {m}")))?;
@@ -75,7 +80,14 @@ impl Sweep {
             return Err(sweep_error(path, format!("grid.\"{key}\" has no values")));
         }
         let keys: Vec<String> = file.grid.keys().cloned().collect();
-        let total: usize = file.grid.values().map(Vec::len).product();
+        let total = file.grid.values().try_fold(1usize, |n, v| n.checked_mul(v.len())).filter(|&n| n <= MAX_POINTS);
+        let Some(total) = total else {
+            return Err(sweep_error(path, format!("the grid has more than {MAX_POINTS} points")));
+        };
+        // After the bound: the check for repeats is quadratic in a key's values.
+        if let Some((key, _)) = file.grid.iter().find(|(_, v)| v.iter().enumerate().any(|(i, x)| v[..i].contains(x))) {
+            return Err(sweep_error(path, format!("grid.\"{key}\" lists a value twice (points must differ)")));
+        }
         let mut points = Vec::with_capacity(total);
         for index in 0..total {
             let values = combination(&file.grid, index);

@@ -39,6 +39,7 @@ pub fn bench_train(data: Option<&Path>, epochs: usize, backend: Backend) -> Resu
         }
         Some(path) => {
             let dataset = Dataset::read_npz(path)?;
+            dataset.require_pairs(path)?;
             let mut cfg = cfg.clone();
             cfg.train.epochs = epochs;
             cfg.train.validation_fraction = 0.0;

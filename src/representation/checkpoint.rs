@@ -139,6 +139,23 @@ impl Meta {
             EncoderKind::Lrp => EncoderConfig::lrp(self.n_inputs, self.state_dim),
         }
     }
+
+    /// What a hand-edited meta.json must still be: shapes within what mtlrp trains (so that the
+    /// loader cannot allocate a huge blank encoder), an LRP without gates, a usable std.
+    fn check(&self) -> std::result::Result<(), String> {
+        self.encoder_config().check_shape()?;
+        if self.method == EncoderKind::Lrp && (self.n_gates != 1 || !self.phi_pre.is_empty()) {
+            return Err(format!(
+                "keys `n_gates` and `phi_pre`: an LRP encoder has 1 gate and no phi_pre, not {} and {:?}",
+                self.n_gates, self.phi_pre
+            ));
+        }
+        let std = self.normalization.global_std;
+        if !(std.is_finite() && std > 0.0) {
+            return Err(format!("key `normalization.global_std`: expected a positive number, found {std}"));
+        }
+        Ok(())
+    }
 }
 
 fn bad(dir: &Path, message: impl Into<String>) -> Error {
@@ -275,14 +292,7 @@ pub fn load(dir: &Path, device: &Device) -> Result<Checkpoint> {
         None => return Err(bad(dir, "meta.json has no `format_version`")),
     }
     let meta: Meta = serde_json::from_value(version).map_err(|e| bad(dir, format!("meta.json: {e}")))?;
-    // Shapes within what mtlrp trains, so that a hand-edited meta.json cannot make the loader
-    // allocate a huge blank encoder.
-    let shape = meta.encoder_config();
-    shape.check_shape().map_err(|message| bad(dir, format!("meta.json: {message}")))?;
-    if meta.method == EncoderKind::Lrp && (meta.n_gates != 1 || !meta.phi_pre.is_empty()) {
-        let message = format!("an LRP encoder has 1 gate and no phi_pre, not {} and {:?}", meta.n_gates, meta.phi_pre);
-        return Err(bad(dir, format!("meta.json: {message}")));
-    }
+    meta.check().map_err(|message| bad(dir, format!("meta.json: {message}")))?;
     if let Some(expected) = &meta.record_checksum {
         if &checksum_of(&dir.join(RECORD_FILE))? != expected {
             let message = format!("{RECORD_FILE} does not match the checksum in meta.json: it was damaged or replaced");
@@ -292,7 +302,10 @@ pub fn load(dir: &Path, device: &Device) -> Result<Checkpoint> {
     let config_text = std::fs::read_to_string(dir.join("config.json"))
         .map_err(|e| bad(dir, format!("cannot read config.json: {e}")))?;
     let config: Config = serde_json::from_str(&config_text).map_err(|e| bad(dir, format!("config.json: {e}")))?;
-    let encoder = shape
+    // The ranges a config file must keep hold for the one a checkpoint carries.
+    config.validate(&dir.join("config.json"))?;
+    let encoder = meta
+        .encoder_config()
         .load(dir, device)
         .map_err(|e| bad(dir, format!("{RECORD_FILE} does not hold the encoder meta.json describes: {e}")))?;
     Ok(Checkpoint { encoder, meta, config })

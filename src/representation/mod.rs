@@ -122,12 +122,6 @@ pub struct PcaEncoder {
     pub pca: Pca,
 }
 
-impl PcaEncoder {
-    pub fn fit(pixels: ArrayView2<f32>, m: usize) -> Self {
-        PcaEncoder { pca: Pca::fit(pixels, m) }
-    }
-}
-
 impl StateEncoder for PcaEncoder {
     fn name(&self) -> String {
         format!("pca-{}", self.pca.components.nrows())

@@ -31,7 +31,8 @@ pub struct RlBenchRow {
 pub fn bench_rl(cfg: &Config, repeats: usize) -> RlBench {
     let (data, _) = collect(&cfg.env, RandomPolicy { n_actions: cfg.env.velocities.len() }, 1.0, 40, 1, |_| {});
     let positions = data.ground_truth.as_ref().expect("collected data has ground truth").positions.clone();
-    let pca = Pca::fit(data.observations.view(), 20).transform(data.observations.view());
+    let pca =
+        Pca::fit(data.observations.view(), 20).expect("8 000 rows of 768 fit").transform(data.observations.view());
     let transitions = data.transition_arrays();
     let (rows, rewards) = (&transitions.rows, &transitions.rewards);
     let actions: Vec<usize> = transitions.actions.iter().map(|&a| a as usize).collect();

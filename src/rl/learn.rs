@@ -69,13 +69,15 @@ pub fn evaluation_seed(seed: u64) -> u64 {
 /// The representation of a method that is not learned with the robotic priors, fitted on
 /// `data`: PCA, raw pixels or the true position. `None` for the methods without one (random,
 /// oracle, and MT-LRP and LRP, which are trained, see `representation::training`).
-pub fn fitted_representation(method: Method, data: &Dataset) -> Option<EncoderSpec> {
-    match method {
-        Method::Pca(m) => Some(EncoderSpec::Pca(Pca::fit(data.observations.view(), m))),
+pub fn fitted_representation(method: Method, data: &Dataset) -> Result<Option<EncoderSpec>> {
+    Ok(match method {
+        Method::Pca(m) => Some(EncoderSpec::Pca(
+            Pca::fit(data.observations.view(), m).map_err(|message| Error::input(method.to_string(), message))?,
+        )),
         Method::Raw => Some(EncoderSpec::Raw { n_inputs: data.observation_len() }),
         Method::TruePosition => Some(EncoderSpec::TruePosition),
         Method::Mtlrp(_) | Method::Lrp(_) | Method::Random | Method::Oracle => None,
-    }
+    })
 }
 
 /// The policy of a method that learns none: uniformly random actions, or the oracle's fastest
@@ -243,7 +245,7 @@ pub fn run_baseline(
     evaluate: Evaluate,
 ) -> Result<(RlOutcome, PathBuf)> {
     let name = method.to_string();
-    let outcome = match (fitted_representation(method, data), fixed_policy(method, env)) {
+    let outcome = match (fitted_representation(method, data)?, fixed_policy(method, env)) {
         (Some(spec), _) => {
             // A baseline is never a checkpoint: no Burn device is involved.
             let encoder = spec.build(out, &mtlrp_model::ndarray_device())?;

@@ -24,6 +24,9 @@ use std::path::Path;
 
 use crate::error::{Error, Result};
 use crate::io::write_atomic;
+use mtlrp_model::limits::MAX_INPUTS;
+
+mod npz_guard;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dataset {
@@ -116,6 +119,22 @@ impl Dataset {
                 format!("{needed_by} needs the ground truth (`positions`, `tasks`), which this file lacks"),
             )
         })
+    }
+
+    /// An error naming `path` (the file this dataset came from) unless it holds the two
+    /// transitions (steps within an episode) that the pair priors compare at least.
+    pub fn require_pairs(&self, path: &Path) -> Result<()> {
+        match self.transition_rows().len() {
+            n if n >= 2 => Ok(()),
+            n => Err(Error::dataset(
+                path,
+                "episode_starts",
+                format!(
+                    "{}: the priors compare pairs, so training needs at least 2",
+                    crate::progress::count(n, "transition")
+                ),
+            )),
+        }
     }
 
     /// An error naming `path` (the file this dataset came from) if an action is not one of
@@ -223,6 +242,7 @@ impl Dataset {
         if path.is_dir() {
             return Err(Error::Read { path: path.to_path_buf(), message: "is a folder, not an .npz file".into() });
         }
+        npz_guard::check_members(path)?;
         let file = File::open(path).map_err(|e| Error::read(path, e))?;
         let npz_err = |e: ndarray_npy::ReadNpzError| Error::Npz { path: path.to_path_buf(), message: e.to_string() };
         let mut npz = NpzReader::new(BufReader::new(file)).map_err(npz_err)?;
@@ -276,6 +296,13 @@ impl Dataset {
         if let Some(t) = self.observations.iter().position(|v| !v.is_finite()) {
             return err("observations", format!("row {} holds a non-finite value", t / self.observations.ncols()));
         }
+        if self.observations.ncols() > MAX_INPUTS {
+            let message = format!(
+                "rows are {} wide, more than the {MAX_INPUTS} inputs an encoder takes",
+                self.observations.ncols()
+            );
+            return err("observations", message);
+        }
         if let Some(t) = self.rewards.iter().position(|v| !v.is_finite()) {
             return err("rewards", format!("row {t} holds a non-finite value"));
         }
@@ -284,27 +311,7 @@ impl Dataset {
         }
         self.check_episodes(path)?;
         if let Some(gt) = &self.ground_truth {
-            if gt.positions.shape() != [n, 2] {
-                return err("positions", format!("has shape {:?}, expected [{n}, 2]", gt.positions.shape()));
-            }
-            if gt.tasks.len() != n {
-                return err("tasks", format!("has {} rows but `observations` has {n}", gt.tasks.len()));
-            }
-            // Task ids index tables (per task, per gate × task): a bound keeps them small.
-            if let Some(t) = gt.tasks.iter().position(|&k| !(0..MAX_TASK_ID).contains(&k)) {
-                let message =
-                    format!("row {t} holds task {}, expected a task id from 0 to {}", gt.tasks[t], MAX_TASK_ID - 1);
-                return err("tasks", message);
-            }
-            if gt.progress.as_ref().is_some_and(|p| p.len() != n) {
-                return err("progress", format!("does not have {n} rows like `observations`"));
-            }
-            if let Some(d) = &gt.distractors {
-                if d.nrows() != n || d.ncols() % 2 != 0 || d.ncols() > 2 * MAX_DISTRACTORS {
-                    let expected = format!("[{n}, 2k] with k ≤ {MAX_DISTRACTORS} uncontrolled cars");
-                    return err("distractor_positions", format!("has shape {:?}, expected {expected}", d.shape()));
-                }
-            }
+            check_ground_truth(gt, n, path)?;
         }
         Ok(())
     }
@@ -327,6 +334,44 @@ impl Dataset {
         }
         Ok(())
     }
+}
+
+/// The ground truth's shapes, task ids and values against the `n` rows of its dataset.
+fn check_ground_truth(gt: &GroundTruthArrays, n: usize, path: &Path) -> Result<()> {
+    let err = |array: &str, message: String| Err(Error::dataset(path, array, message));
+    if gt.positions.shape() != [n, 2] {
+        return err("positions", format!("has shape {:?}, expected [{n}, 2]", gt.positions.shape()));
+    }
+    if gt.tasks.len() != n {
+        return err("tasks", format!("has {} rows but `observations` has {n}", gt.tasks.len()));
+    }
+    // Task ids index tables (per task, per gate × task): a bound keeps them small.
+    if let Some(t) = gt.tasks.iter().position(|&k| !(0..MAX_TASK_ID).contains(&k)) {
+        let message = format!("row {t} holds task {}, expected a task id from 0 to {}", gt.tasks[t], MAX_TASK_ID - 1);
+        return err("tasks", message);
+    }
+    if gt.progress.as_ref().is_some_and(|p| p.len() != n) {
+        return err("progress", format!("does not have {n} rows like `observations`"));
+    }
+    if let Some(d) = &gt.distractors {
+        if d.nrows() != n || d.ncols() % 2 != 0 || d.ncols() > 2 * MAX_DISTRACTORS {
+            let expected = format!("[{n}, 2k] with k ≤ {MAX_DISTRACTORS} uncontrolled cars");
+            return err("distractor_positions", format!("has shape {:?}, expected {expected}", d.shape()));
+        }
+    }
+    let finite = [
+        ("positions", Some(gt.positions.view().into_dyn())),
+        ("progress", gt.progress.as_ref().map(|p| p.view().into_dyn())),
+        ("distractor_positions", gt.distractors.as_ref().map(|d| d.view().into_dyn())),
+    ];
+    for (name, values) in finite {
+        let Some(values) = values else { continue };
+        let width = values.len() / n.max(1);
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            return err(name, format!("row {} holds a non-finite value", i / width.max(1)));
+        }
+    }
+    Ok(())
 }
 
 /// Reads named arrays of an open `.npz`, converting accepted dtypes.
@@ -393,7 +438,10 @@ impl<R: Read + Seek> ArrayReader<'_, R> {
         let a: Array1<i64> = self
             .int_1d(name)
             .map_err(|_| Error::dataset(self.path, name, "expected a 1-D bool (or 0/1 integer) array"))?;
-        Ok(a.mapv(|v| v != 0))
+        if let Some(t) = a.iter().position(|&v| v != 0 && v != 1) {
+            return Err(Error::dataset(self.path, name, format!("row {t} holds {}, expected 0 or 1", a[t])));
+        }
+        Ok(a.mapv(|v| v == 1))
     }
 }
 
