@@ -36,7 +36,7 @@ impl Pca {
         Err(format!(
             "PCA of {n} rows {d} wide would decompose a {side} × {side} matrix ({} GiB); \
              it takes at most {MAX_PCA_SIDE} rows or inputs",
-            side * side * 8 >> 30
+            side.saturating_mul(side).saturating_mul(8) >> 30
         ))
     }
 

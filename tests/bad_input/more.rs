@@ -254,6 +254,9 @@ fn flip_last_byte(path: &Path) {
     std::fs::write(path, bytes).unwrap();
 }
 
+/// A case of [`state_cases`]: its name, what it does to a `state.json`, and what the error says.
+type Damage = (&'static str, Box<dyn Fn(&Path)>, &'static str);
+
 /// A small finished experiment (raw pixels, 2 rounds) and copies of it whose job state was
 /// damaged: rerunning `experiment` on one is refused, naming its `state.json`.
 pub fn state_cases(d: &Path) -> Vec<Case> {
@@ -264,7 +267,7 @@ pub fn state_cases(d: &Path) -> Vec<Case> {
     let finished = d.join("tiny-run");
     mtlrp().args(["experiment", "--config"]).arg(&config).arg("--out").arg(&finished).assert().success();
     let state = |run: &Path| run.join("jobs/raw/rep00/state.json");
-    let damages: Vec<(&str, Box<dyn Fn(&Path)>, &str)> = vec![
+    let damages: Vec<Damage> = vec![
         ("state-round", Box::new(|p: &Path| edit_json(p, |v| v["round"] = 7.into())), "round 7"),
         ("state-finished", Box::new(|p: &Path| edit_json(p, |v| v["finished"] = false.into())), "`finished`"),
         ("state-method", Box::new(|p: &Path| edit_json(p, |v| v["rows"][0]["method"] = "pca-20".into())), "pca-20"),
@@ -280,6 +283,19 @@ pub fn state_cases(d: &Path) -> Vec<Case> {
                 })
             }),
             "agent",
+        ),
+        (
+            // Round 1 unfinished, with a row count its data-r1.npz does not hold.
+            "state-samples",
+            Box::new(|p: &Path| {
+                edit_json(p, |v| {
+                    v["round"] = 1.into();
+                    v["finished"] = false.into();
+                    v["rows"].as_array_mut().unwrap().truncate(1);
+                    v["rows"][0]["samples"] = 12345.into();
+                })
+            }),
+            "counts 12345 rows",
         ),
         ("state-text", Box::new(|p: &Path| std::fs::write(p, "{\"round\": ").unwrap()), "state.json"),
     ];
