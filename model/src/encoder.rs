@@ -47,6 +47,24 @@ pub struct Encoder {
     pub net: Net,
 }
 
+/// Gives the parameters the ids 1, 2, … in module order. Burn draws a random id for each
+/// parameter and writes it into the record, so two trainings to the same weights would make
+/// files that differ in those bytes. A loaded encoder only encodes (resumable training keeps its
+/// own snapshot, optimiser state included), so nothing depends on the drawn ids.
+#[derive(Default)]
+struct NumberedIds(u64);
+
+impl burn::module::ModuleMapper for NumberedIds {
+    fn map_float<const D: usize>(
+        &mut self,
+        mut param: burn::module::Param<Tensor<D>>,
+    ) -> burn::module::Param<Tensor<D>> {
+        self.0 += 1;
+        param.id = burn::module::ParamId::from(self.0);
+        param
+    }
+}
+
 impl EncoderConfig {
     /// An MT-LRP network: N inputs, T gates, M state dimensions, φ_pre's layer widths
     /// (empty for the identity).
@@ -247,10 +265,11 @@ impl Encoder {
         self.config().state_dim()
     }
 
-    /// Write the record to `dir/encoder.bpk` (the folder must exist); returns the path.
+    /// Write the record to `dir/encoder.bpk` (the folder must exist); returns the path. Equal
+    /// weights give equal bytes (and checksums): see [`NumberedIds`].
     pub fn save(&self, dir: &Path) -> Result<PathBuf, RecordError> {
         let path = dir.join(RECORD_FILE);
-        self.clone().save_file(&path)?;
+        self.clone().map(&mut NumberedIds::default()).save_file(&path)?;
         Ok(path)
     }
 

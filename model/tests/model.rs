@@ -167,6 +167,13 @@ fn save_then_load_gives_bitwise_identical_states() {
             );
             assert_eq!(g0, g1);
         }
+        // The same weights make the same bytes: a twin from the same seed (whose parameters
+        // Burn gave other random ids) and a loaded copy saved again.
+        let bytes = std::fs::read(&path).unwrap();
+        for again in [config.init(&stats, 3, &device), config.load(dir.path(), &device).unwrap()] {
+            let other_dir = tempfile::tempdir().unwrap();
+            assert!(std::fs::read(again.save(other_dir.path()).unwrap()).unwrap() == bytes, "{config:?}");
+        }
         // A record does not load into an encoder of another shape or kind.
         let other = EncoderConfig::Gated(GatedConfig::new().with_n_inputs(12).with_n_gates(5));
         assert!(other.load(dir.path(), &device).is_err());
