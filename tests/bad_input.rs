@@ -278,6 +278,18 @@ fn at_least_100_bad_inputs_exit_2_with_a_message_and_leave_nothing_behind() {
         let args = vec![s("collect"), s("--config"), p(name), s("--out"), out.to_string_lossy().into_owned()];
         cases.push(Case { name: s(name), args, expect: vec![s(name), s(why)] });
     }
+    // Each bound of [model] holds, but 16 400 inputs into 4 096 φ_pre units are 2²⁶ weights and more.
+    write_dataset(
+        &d.join("wide.npz"),
+        Array2::from_elem((4, 16_400), 0.5),
+        Array1::from(vec![0, 1, 2, 3]),
+        Array1::zeros(4),
+        starts(),
+    );
+    std::fs::write(d.join("phi-4096.toml"), "[model]\nphi_pre = [4096]\n").unwrap();
+    let mut wide = train("wide.npz");
+    wide[2] = p("phi-4096.toml");
+    cases.push(Case { name: s("encoder weights"), args: wide, expect: vec![s("n_inputs 16400"), s("weights")] });
     std::fs::create_dir(d.join("folder.npz")).unwrap();
     cases.push(Case { name: s("data folder"), args: train("folder.npz"), expect: vec![s("folder.npz"), s("folder")] });
 

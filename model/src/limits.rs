@@ -23,3 +23,8 @@ pub const MAX_PHI_PRE_WIDTH: usize = 4096;
 /// Most weights of one encoder, normalisation included: 2²⁶ f32, 256 MiB. Each bound above
 /// holds alone, but together (2²⁰ inputs into 4 096 φ_pre units) they would make 16 GiB.
 pub const MAX_PARAMETERS: usize = 1 << 26;
+
+/// Most weights of one population (members × weights per member): 2²⁸ f32, 1 GiB, which
+/// Adam's two moments and the gradients make about 4 GiB. Trainings of one shape train in as
+/// many populations as it takes to stay below it; one training's restarts cannot be split.
+pub const MAX_POPULATION_PARAMETERS: usize = 1 << 28;

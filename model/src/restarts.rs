@@ -8,6 +8,7 @@ use burn::tensor::Device;
 
 use crate::batch::Transitions;
 use crate::encoder::EncoderConfig;
+use crate::limits::MAX_POPULATION_PARAMETERS;
 use crate::loss::LossConfig;
 use crate::population::Population;
 use crate::population_train::{resume_population, train_population, Group, Member};
@@ -109,9 +110,11 @@ pub struct Training<'a> {
 /// a sweep), each kept as [`train_restarts`] keeps them, one result per training in order.
 /// They train as populations (see [`crate::population`]): every training a group of
 /// `restarts` members, one population per training size (trainings of equal split sizes
-/// share minibatch counts). Member results do not depend on what else is in a population,
+/// share minibatch counts), split further where the population would hold more than
+/// [`MAX_POPULATION_PARAMETERS`] weights. Member results do not depend on what else is in a population,
 /// so the result of a training is the same whichever trainings it came with.
-/// `train_config.seed` is unused. `Err` only for bad data, which is bad for every training.
+/// `train_config.seed` is unused. `Err` only for bad data, which is bad for every training, and
+/// for an encoder too large to train ([`TrainError::TooLarge`]).
 pub fn train_restarts_together(
     config: &EncoderConfig,
     trainings: &[Training],
@@ -121,6 +124,7 @@ pub fn train_restarts_together(
     observer: &mut dyn TrainObserver,
 ) -> Result<Vec<Result<Restarts, TrainError>>, TrainError> {
     let restarts = restarts.max(1);
+    let per_population = trainings_per_population(config, restarts, MAX_POPULATION_PARAMETERS)?;
     if !Population::supports(config) {
         let mut all = Vec::with_capacity(trainings.len());
         for t in trainings {
@@ -131,7 +135,10 @@ pub fn train_restarts_together(
         return Ok(all);
     }
     let mut results: Vec<Option<Result<Restarts, TrainError>>> = (0..trainings.len()).map(|_| None).collect();
-    for indices in by_split_size(trainings, train_config) {
+    let populations = by_split_size(trainings, train_config)
+        .into_iter()
+        .flat_map(|same_size| same_size.chunks(per_population).map(<[usize]>::to_vec).collect::<Vec<_>>());
+    for indices in populations {
         let groups: Vec<Group> = indices.iter().map(|&i| group_of(&trainings[i], restarts)).collect();
         let mut members = train_population(config, &groups, train_config, device, observer)?.into_iter();
         for i in indices {
@@ -155,8 +162,28 @@ pub fn resume_restarts(
     snapshot: Snapshot,
 ) -> Result<Restarts, TrainError> {
     let group = group_of(training, restarts.max(1));
+    trainings_per_population(config, group.members.len(), MAX_POPULATION_PARAMETERS)?;
     let members = resume_population(config, &[group], train_config, device, observer, snapshot)?;
     keep_best(members)
+}
+
+/// How many trainings of `restarts` restarts of `config` one population may hold, at most
+/// `max_weights` weights in all (at least one training: else an error, as for an encoder
+/// beyond [`EncoderConfig::check_shape`]'s bounds).
+pub fn trainings_per_population(
+    config: &EncoderConfig,
+    restarts: usize,
+    max_weights: usize,
+) -> Result<usize, TrainError> {
+    config.check_shape().map_err(|e| TrainError::TooLarge(format!("the encoder's {e}")))?;
+    let weights = config.n_parameters().expect("check_shape bounds the weights");
+    match restarts.checked_mul(weights).filter(|&w| w <= max_weights) {
+        Some(per_training) => Ok((max_weights / per_training.max(1)).max(1)),
+        None => Err(TrainError::TooLarge(format!(
+            "{restarts} restarts of an encoder of {weights} weights train together, more than the \
+             {max_weights} weights a population may hold: use fewer restarts"
+        ))),
+    }
 }
 
 /// The group of `restarts` members that trains `training`'s restarts in a population.
@@ -219,5 +246,33 @@ fn keep_best(results: Vec<Result<Trained, TrainError>>) -> Result<Restarts, Trai
     match kept {
         Some((chosen, best)) => Ok(Restarts { best, chosen, final_losses, histories }),
         None => Err(first_error.expect("a restart ran")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn populations_hold_as_many_trainings_as_their_weight_bound_allows() {
+        let config = EncoderConfig::gated(768, 2, 2, vec![]);
+        let weights = config.n_parameters().unwrap();
+        // Two restarts each: three trainings fit in 6 encoders' weights (and one more weight).
+        assert_eq!(trainings_per_population(&config, 2, 6 * weights + 1).unwrap(), 3);
+        assert_eq!(trainings_per_population(&config, 2, 2 * weights).unwrap(), 1);
+        let too_many = trainings_per_population(&config, 2, 2 * weights - 1).unwrap_err().to_string();
+        assert!(too_many.contains(&format!("2 restarts of an encoder of {weights} weights")), "{too_many}");
+        // The default bound: two gates on 16×16 RGB (5 378 weights), 64 restarts: 779 trainings at once.
+        assert_eq!(weights, 5378);
+        assert_eq!(trainings_per_population(&config, 64, MAX_POPULATION_PARAMETERS).unwrap(), 779);
+    }
+
+    #[test]
+    fn an_encoder_beyond_the_shape_bounds_is_refused_before_it_is_allocated() {
+        // 2²⁰ inputs into 4 096 φ_pre units: each bound holds, the 2³² weights do not.
+        let huge = EncoderConfig::gated(1 << 20, 2, 2, vec![4096]);
+        let e = trainings_per_population(&huge, 1, MAX_POPULATION_PARAMETERS).unwrap_err();
+        assert!(matches!(e, TrainError::TooLarge(_)), "{e:?}");
+        assert!(e.to_string().contains("weights"), "{e}");
     }
 }

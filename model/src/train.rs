@@ -153,6 +153,10 @@ pub enum TrainError {
         /// Records of the epochs that completed.
         history: Vec<EpochRecord>,
     },
+    /// The encoder, or one training's restarts together, would exceed the weight bounds of
+    /// [`crate::limits`].
+    #[error("{0}")]
+    TooLarge(String),
     /// [`TrainObserver::stop_requested`] said so.
     #[error("stopped on request after {epochs} finished epochs")]
     Stopped {

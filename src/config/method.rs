@@ -60,8 +60,6 @@ impl FromStr for Method {
     type Err = String;
 
     fn from_str(s: &str) -> Result<Self, String> {
-        // LRP's state is an encoder's (within the model's limits); PCA's at most the 16×16×3 pixels.
-        let dims = |rest: &str, most: usize| rest.parse::<usize>().ok().filter(|m| (1..=most).contains(m));
         let spec = match s {
             "mtlrp" | "mtlrp-both" => Method::Mtlrp(TaskCoherence::Both),
             "mtlrp-none" => Method::Mtlrp(TaskCoherence::None),
@@ -71,14 +69,27 @@ impl FromStr for Method {
             "true-position" => Method::TruePosition,
             "random" => Method::Random,
             "oracle" => Method::Oracle,
+            // LRP's state is an encoder's (within the model's limits); PCA's at most the 16×16×3 pixels.
             _ => match s.split_once('-') {
-                Some(("lrp", m)) if dims(m, MAX_STATE_DIM).is_some() => Method::Lrp(dims(m, MAX_STATE_DIM).unwrap()),
-                Some(("pca", m)) if dims(m, 768).is_some() => Method::Pca(dims(m, 768).unwrap()),
+                Some(("lrp", m)) if is_count(m) => Method::Lrp(state_dims(s, m, MAX_STATE_DIM)?),
+                Some(("pca", m)) if is_count(m) => Method::Pca(state_dims(s, m, 768)?),
                 _ => return Err(format!("unknown method {s:?}; expected one of {METHOD_NAMES}")),
             },
         };
         Ok(spec)
     }
+}
+
+fn is_count(m: &str) -> bool {
+    !m.is_empty() && m.bytes().all(|b| b.is_ascii_digit())
+}
+
+/// The M of method `name` ("lrp-M", "pca-M"): 1..=`most`.
+fn state_dims(name: &str, m: &str, most: usize) -> Result<usize, String> {
+    m.parse::<usize>()
+        .ok()
+        .filter(|m| (1..=most).contains(m))
+        .ok_or_else(|| format!("method {name:?}: M must be 1..={most} state dimensions, found {m}"))
 }
 
 impl TryFrom<String> for Method {
@@ -116,7 +127,9 @@ mod tests {
             let m: Method = name.parse().unwrap();
             assert_eq!(m.to_string(), name);
         }
-        assert!("lrp-0".parse::<Method>().is_err());
+        assert!("lrp-0".parse::<Method>().unwrap_err().contains("M must be 1..="));
+        assert!("pca-769".parse::<Method>().unwrap_err().contains("M must be 1..=768 state dimensions, found 769"));
+        assert!("lrp-x".parse::<Method>().unwrap_err().contains("unknown method"));
         assert!("cnn".parse::<Method>().unwrap_err().contains("expected one of"));
     }
 }

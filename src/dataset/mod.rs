@@ -74,6 +74,13 @@ pub struct GroundTruthArrays {
     pub distractors: Option<Array2<f32>>,
 }
 
+impl GroundTruthArrays {
+    /// How many uncontrolled cars `distractors` holds (none where it is absent).
+    pub fn n_distractors(&self) -> usize {
+        self.distractors.as_ref().map_or(0, |d| d.ncols() / 2)
+    }
+}
+
 /// A dataset's transitions as parallel arrays (transition t goes from row `rows[t]` to
 /// `rows[t] + 1`), for the learners that take them in bulk.
 #[derive(Debug, Clone, PartialEq)]
@@ -492,7 +499,7 @@ impl DatasetBuilder {
     pub fn append(&mut self, d: &Dataset) -> bool {
         let Some(gt) = d.ground_truth.as_ref() else { return false };
         let Some(progress) = gt.progress.as_ref() else { return false };
-        let distractors = gt.distractors.as_ref().map_or(0, |d| d.ncols() / 2);
+        let distractors = gt.n_distractors();
         if !self.is_empty() && (d.observation_len() != self.width || distractors != self.n_distractors) {
             return false;
         }

@@ -23,7 +23,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use crate::config::{Config, EncoderKind, Method};
-use crate::dataset::{Dataset, DatasetBuilder};
+use crate::dataset::{Dataset, DatasetBuilder, GroundTruthArrays};
 use crate::error::{Error, Result};
 use crate::io::{read_json, write_json};
 use crate::representation::checkpoint;
@@ -362,7 +362,10 @@ fn restore(
         let saved = load_agent(&agent_dir.join("agent.json"))?;
         Some(Current { encoder: saved.encoder.build(&agent_dir, device)?, policies: saved.policies })
     } else if learns {
-        let message = format!("names round {round} finished, but its agent ({}) is missing", agent_dir.display());
+        let message = format!(
+            "names round {round} finished, but its agent ({}) is missing; delete the job's folder to run it again",
+            agent_dir.display()
+        );
         return Err(Error::Json { path: dir.join("state.json"), message });
     } else {
         None
@@ -377,11 +380,11 @@ fn restore_data(dir: &Path, state: &JobState, shape: Option<(usize, usize)>) -> 
     for row in &state.rows {
         let data_path = dir.join(format!("data-r{}.npz", row.round));
         let data = Dataset::read_npz(&data_path)?;
-        let distractors =
-            data.ground_truth.as_ref().and_then(|gt| gt.distractors.as_ref()).map_or(0, |d| d.ncols() / 2);
+        let distractors = data.ground_truth.as_ref().map_or(0, GroundTruthArrays::n_distractors);
         if let Some((width, others)) = shape.filter(|&s| s != (data.observation_len(), distractors)) {
             let message = format!(
-                "observations {} wide with {distractors} other cars, but the config's env makes {width} wide with {others}",
+                "observations {} wide with {distractors} other cars, but the config's env makes {width} wide with {others}; \
+                 delete the job's folder to run it again",
                 data.observation_len()
             );
             return Err(Error::dataset(&data_path, "observations", message));
@@ -391,7 +394,7 @@ fn restore_data(dir: &Path, state: &JobState, shape: Option<(usize, usize)>) -> 
         }
         if builder.len() != row.samples {
             let message = format!(
-                "state.json counts {} rows up to round {}, its data hold {}",
+                "state.json counts {} rows up to round {}, its data hold {}; delete the job's folder to run it again",
                 row.samples,
                 row.round,
                 builder.len()

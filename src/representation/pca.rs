@@ -6,6 +6,7 @@ use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatRef, Par, Side};
 use ndarray::{Array1, Array2, ArrayView2, Axis};
 use serde::{Deserialize, Serialize};
+use std::ops::Range;
 
 /// Largest min(rows, width) that PCA decomposes: the matrix it decomposes is that side squared
 /// in f64 (16 384: 2 GiB).
@@ -53,7 +54,7 @@ impl Pca {
         }
         mean /= n.max(1) as f64;
         let scale = 1.0 / (n.max(2) - 1) as f64;
-        let centred = |rows: std::ops::Range<usize>, cols: std::ops::Range<usize>| {
+        let centred = |rows: Range<usize>, cols: Range<usize>| {
             Mat::<f64>::from_fn(rows.len(), cols.len(), |i, j| {
                 x[[rows.start + i, cols.start + j]] as f64 - mean[cols.start + j]
             })
@@ -80,7 +81,7 @@ impl Pca {
             }
             let evd = gram.self_adjoint_eigen(Side::Lower).map_err(|e| format!("{e:?}"))?;
             let values: Vec<f64> = (0..n).map(|i| evd.S().column_vector()[i]).collect();
-            let components = gram_components(x, &mean, evd.U(), &values, m.min(d), scale);
+            let components = gram_components(&centred, (n, d), evd.U(), &values, m.min(d), scale);
             (values, components)
         };
         let total: f64 = values.iter().map(|v| v.max(0.0)).sum();
@@ -100,23 +101,22 @@ impl Pca {
 /// matrix of the n centred rows: component k is Xᵀu_k / √(λ_k (n − 1)), the unit vector u_k
 /// maps to. Directions of no variance (rounding's eigenvalues, and those past the n − 1 that
 /// centred rows span) are left zero.
+/// `centred(rows, cols)` is that block of the centred data, n × d.
 fn gram_components(
-    x: ArrayView2<f32>,
-    mean: &Array1<f64>,
+    centred: &dyn Fn(Range<usize>, Range<usize>) -> Mat<f64>,
+    (n, d): (usize, usize),
     u: MatRef<f64>,
     values: &[f64],
     m: usize,
     scale: f64,
 ) -> Array2<f32> {
-    let (n, d) = x.dim();
     let largest = values.last().copied().unwrap_or(0.0);
     let kept = (0..m.min(n)).take_while(|&k| values[n - 1 - k] > largest * n as f64 * 1e3 * f64::EPSILON).count();
     let top = Mat::<f64>::from_fn(n, kept, |i, k| u[(i, n - 1 - k)]);
     let mut components = Array2::<f32>::zeros((m, d));
     for start in (0..d).step_by(BLOCK) {
         let end = (start + BLOCK).min(d);
-        let block = Mat::<f64>::from_fn(end - start, n, |j, i| x[[i, start + j]] as f64 - mean[start + j]);
-        let projected = &block * &top;
+        let projected = centred(0..n, start..end).transpose() * top.as_ref();
         for k in 0..kept {
             let norm = (values[n - 1 - k] / scale).sqrt();
             for j in start..end {

@@ -102,6 +102,7 @@ pub fn train_encoders(
 fn training_error(e: TrainError) -> Error {
     match e {
         TrainError::InvalidData(message) => Error::input("the training data", message),
+        TrainError::TooLarge(message) => Error::input("the config's [model] and train.restarts", message),
         TrainError::Stopped { epochs } => Error::Stopped(format!("stopped after {}", count(epochs, "finished epoch"))),
         other => Error::Training(other.to_string()),
     }

@@ -59,7 +59,7 @@ pub fn config_cases(d: &Path, out: &Path) -> Vec<Case> {
         ("no-methods.toml", "[experiment]\nmethods = []\n", "experiment.methods"),
         ("methods-twice.toml", "[experiment]\nmethods = [\"raw\", \"lrp-4\", \"raw\"]\n", "experiment.methods"),
         ("methods-alias.toml", "[experiment]\nmethods = [\"mtlrp\", \"mtlrp-both\"]\n", "experiment.methods"),
-        ("lrp-dim.toml", "[experiment]\nmethods = [\"lrp-1000\"]\n", "lrp-1000"),
+        ("lrp-dim.toml", "[experiment]\nmethods = [\"lrp-1000\"]\n", "lrp-1000\": M must be 1..="),
         ("state-dim-0.toml", "[model]\nstate_dim = 0\n", "model.state_dim"),
         ("state-dim-1000.toml", "[model]\nstate_dim = 1000\n", "model.state_dim"),
         ("lrp-state-dim.toml", "[model]\nlrp_state_dim = 0\n", "model.lrp_state_dim"),
