@@ -1,8 +1,9 @@
 //! Restarts with unsupervised selection: K initialisations trained on the same data, with the
 //! same split and the same minibatches, differing only in their initial weights; the one with
 //! the lowest final training loss ([`crate::train::final_loss`]) is kept. No labels are used:
-//! an encoder stuck with a task's state on the wrong car has a higher loss than one that
-//! found every task (measured: see the README's failure-rate table).
+//! an encoder stuck with a task's state on the wrong car mostly has a higher loss than one
+//! that found every task, though not always on the dynamic cue (measured: see the README's
+//! failure-rate tables).
 
 use burn::tensor::Device;
 

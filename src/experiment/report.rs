@@ -279,7 +279,7 @@ fn deviations_table(cfg: &Config) -> String {
         (
             "restarts",
             format!("{} initialisations, the lowest final training loss kept (no labels)", t.restarts),
-            "an encoder whose task state tracks the wrong car has a higher training loss; restarts find the better optimum",
+            "an encoder whose task state tracks the wrong car mostly has a higher training loss (static cue: the lowest of 8 restarts never did; dynamic cue: in 3 of 10 datasets it did, README)",
         ),
         (
             "input normalisation",
