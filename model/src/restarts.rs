@@ -125,8 +125,9 @@ pub fn train_restarts_together(
     observer: &mut dyn TrainObserver,
 ) -> Result<Vec<Result<Restarts, TrainError>>, TrainError> {
     let restarts = restarts.max(1);
-    let per_population = trainings_per_population(config, restarts, MAX_POPULATION_PARAMETERS)?;
     if !Population::supports(config) {
+        // One encoder at a time: only its own bounds apply.
+        trainings_per_population(config, 1, MAX_POPULATION_PARAMETERS)?;
         let mut all = Vec::with_capacity(trainings.len());
         for t in trainings {
             let one = train_config.clone().with_seed(t.seed);
@@ -135,6 +136,7 @@ pub fn train_restarts_together(
         }
         return Ok(all);
     }
+    let per_population = trainings_per_population(config, restarts, MAX_POPULATION_PARAMETERS)?;
     let mut results: Vec<Option<Result<Restarts, TrainError>>> = (0..trainings.len()).map(|_| None).collect();
     let populations = by_split_size(trainings, train_config)
         .into_iter()
