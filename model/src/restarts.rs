@@ -178,7 +178,11 @@ pub fn trainings_per_population(
     restarts: usize,
     max_weights: usize,
 ) -> Result<usize, TrainError> {
-    config.check_shape().map_err(|e| TrainError::TooLarge(format!("the encoder's {e}")))?;
+    config.check_shape().map_err(|e| {
+        TrainError::TooLarge(format!(
+            "the encoder's {e}: narrow model.phi_pre, or use fewer model.gates or a smaller model.state_dim"
+        ))
+    })?;
     let weights = config.n_parameters().expect("check_shape bounds the weights");
     match restarts.checked_mul(weights).filter(|&w| w <= max_weights) {
         Some(per_training) => Ok((max_weights / per_training.max(1)).max(1)),
