@@ -9,7 +9,11 @@
 //! of each repetition's last stage are used. `BUDGETS=2400 RESTARTS=1,2,4,8` (comma-separated)
 //! replace the default grid. Restart r of a (dataset, budget) is trained once
 //! and shared by every restart count: K restarts keep the lowest final loss among restarts
-//! 0..K, exactly as `train.restarts = K` does.
+//! 0..K, exactly as `train.restarts = K` does. `REPS=5,7` keeps only those repetitions.
+//!
+//! Under the table, every restart's final loss and fits are listed, and for each dataset
+//! and budget the weighted loss terms of the restart kept by the most restarts beside those
+//! of the best-fitting restart: which prior decides when the loss prefers a failed encoder.
 
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -20,7 +24,7 @@ use mtlrp::dataset::Dataset;
 use mtlrp::experiment::job::collected_data;
 use mtlrp::representation::position_fit::{min_position_r2, task_fits};
 use mtlrp::representation::training::transitions;
-use mtlrp_model::{ndarray_device, train_restart, Silent};
+use mtlrp_model::{ndarray_device, train_restart, LossValues, Silent, TERM_NAMES};
 
 const BUDGETS: [usize; 4] = [800, 1600, 2400, 3200];
 const RESTARTS: [usize; 3] = [1, 2, 4];
@@ -35,18 +39,23 @@ fn grid(name: &str, default: &[usize]) -> Vec<usize> {
     }
 }
 
-/// One trained restart: its final loss, the smallest per-task R², and its seconds.
+/// One trained restart: its final loss terms (weighted), the smallest per-task affine and
+/// nearest-neighbour R² of the controlled car, the largest distractor R², and its seconds.
 #[derive(Clone, Copy)]
 struct Run {
     loss: f64,
+    weighted: [f64; TERM_NAMES.len()],
     min_r2: f64,
+    min_knn_r2: f64,
+    max_distractor_r2: f64,
     seconds: f64,
 }
 
 fn main() {
     let dirs: Vec<PathBuf> = std::env::args().skip(1).map(PathBuf::from).collect();
     assert!(!dirs.is_empty(), "usage: failure_rates EXPERIMENT_DIR [...]");
-    let datasets: Vec<(String, Dataset)> = dirs.iter().flat_map(|d| repetitions(d)).collect();
+    let reps = std::env::var("REPS").ok().map(|_| grid("REPS", &[]));
+    let datasets: Vec<(String, Dataset)> = dirs.iter().flat_map(|d| repetitions(d, reps.as_deref())).collect();
     let cfg = Config::default();
     let (budgets, restarts) = (grid("BUDGETS", &BUDGETS), grid("RESTARTS", &RESTARTS));
     let max_restarts = *restarts.iter().max().unwrap();
@@ -88,12 +97,33 @@ fn main() {
             println!("{row} {:.2} |", seconds[seconds.len() / 2]);
         }
     }
-    println!("\nper dataset and budget, restarts 0..{max_restarts}: final loss / min R²");
+    println!(
+        "\nper dataset and budget, restarts 0..{max_restarts}: final loss / min R² / min kNN R² / max distractor R²"
+    );
     for (d, (name, _)) in datasets.iter().enumerate() {
         for (b, budget) in budgets.iter().enumerate() {
-            let cells: Vec<String> =
-                (0..max_restarts).map(|r| format!("{:.4}/{:.3}", run(d, b, r).loss, run(d, b, r).min_r2)).collect();
+            let cells: Vec<String> = (0..max_restarts)
+                .map(|r| run(d, b, r))
+                .map(|x| format!("{:.4}/{:.3}/{:.3}/{:.3}", x.loss, x.min_r2, x.min_knn_r2, x.max_distractor_r2))
+                .collect();
             println!("{name} {budget}: {}", cells.join("  "));
+        }
+    }
+    println!("\nweighted loss terms: the lowest loss of {max_restarts} restarts against the best-fitting restart");
+    println!("| dataset | Adam steps | restart | min R² | {} | total |", TERM_NAMES.join(" | "));
+    println!("|{}", " --- |".repeat(5 + TERM_NAMES.len()));
+    for (d, (name, _)) in datasets.iter().enumerate() {
+        for (b, budget) in budgets.iter().enumerate() {
+            let by = |key: fn(&Run) -> f64| {
+                (0..max_restarts).min_by(|&x, &y| key(&run(d, b, x)).total_cmp(&key(&run(d, b, y))))
+            };
+            let lowest = by(|r| r.loss).unwrap();
+            let best_fit = by(|r| -r.min_r2).unwrap();
+            for r in if lowest == best_fit { vec![lowest] } else { vec![lowest, best_fit] } {
+                let x = run(d, b, r);
+                let terms: Vec<String> = x.weighted.iter().map(|t| format!("{t:.4}")).collect();
+                println!("| {name} | {budget} | {r} | {:.3} | {} | {:.4} |", x.min_r2, terms.join(" | "), x.loss);
+            }
         }
     }
 }
@@ -103,14 +133,18 @@ fn figure_of(name: &str) -> &str {
     name.split('/').next().unwrap_or(name)
 }
 
-/// The last stage's data of every MT-LRP repetition of the experiment in `dir`.
-fn repetitions(dir: &Path) -> Vec<(String, Dataset)> {
+/// The last stage's data of every MT-LRP repetition of the experiment in `dir` (only the
+/// repetitions `keep`, where given).
+fn repetitions(dir: &Path, keep: Option<&[usize]>) -> Vec<(String, Dataset)> {
     let jobs = dir.join("jobs/mtlrp");
     let mut reps: Vec<PathBuf> = std::fs::read_dir(&jobs)
         .unwrap_or_else(|e| panic!("{}: {e}", jobs.display()))
         .map(|e| e.unwrap().path())
         .collect();
     reps.sort();
+    if let Some(keep) = keep {
+        reps.retain(|rep| keep.iter().any(|k| rep.ends_with(format!("rep{k:02}"))));
+    }
     let figure = dir.file_name().unwrap().to_string_lossy().into_owned();
     reps.iter()
         .map(|rep| (format!("{figure}/{}", rep.file_name().unwrap().to_string_lossy()), collected_data(rep).unwrap()))
@@ -132,6 +166,22 @@ fn train_one(cfg: &Config, data: &Dataset, d: usize, budget: usize, r: usize) ->
     let flat = data.observations.as_standard_layout();
     let (states, _) = trained.encoder.encode(flat.as_slice().unwrap(), 1024);
     let states = ndarray::Array2::from_shape_vec((data.len(), encoder.state_dim()), states).unwrap();
-    let min_r2 = min_position_r2(&task_fits(&states, data.ground_truth.as_ref().unwrap()));
-    Run { loss: trained.final_loss.total, min_r2, seconds }
+    let fits = task_fits(&states, data.ground_truth.as_ref().unwrap());
+    let min_knn_r2 = fits.iter().map(|f| f.position_knn_r2).fold(f64::INFINITY, f64::min);
+    let max_distractor_r2 = fits.iter().map(|f| f.worst_distractor()).fold(f64::NAN, f64::max);
+    let weighted = weighted_terms(&trained.final_loss, &loss.weights(encoder.n_gates()));
+    Run {
+        loss: trained.final_loss.total,
+        weighted,
+        min_r2: min_position_r2(&fits),
+        min_knn_r2,
+        max_distractor_r2,
+        seconds,
+    }
+}
+
+/// Each term times its weight, in the order of [`TERM_NAMES`]: they sum to the total.
+fn weighted_terms(values: &LossValues, weights: &[f64; TERM_NAMES.len()]) -> [f64; TERM_NAMES.len()] {
+    let all = values.as_array();
+    std::array::from_fn(|i| all[i] * weights[i])
 }

@@ -29,6 +29,9 @@ pub struct Outcome {
     pub rows: Vec<StageRow>,
     pub summary: Summary,
     pub seconds: f64,
+    /// Jobs that have not finished (a `--partial` merge): the last stage gathered is then not
+    /// the experiment's final one.
+    pub unfinished: usize,
 }
 
 /// Runs (or resumes) every method × repetition of `cfg` into `out`, training encoders on
@@ -118,7 +121,7 @@ pub fn merge_experiment(cfg: &Config, out: &Path, partial: bool, seconds: f64) -
     if !unfinished.is_empty() && !partial {
         return Err(missing_jobs_error(format!("experiment {}", out.display()), &unfinished));
     }
-    write_outcome(cfg, out, rows, seconds)
+    write_outcome(cfg, out, rows, unfinished.len(), seconds)
 }
 
 /// The config and backend of the run in `out`, from its claim (`experiment.json`): what
@@ -141,7 +144,7 @@ pub fn claimed_run(out: &Path) -> Result<(Config, Backend)> {
 }
 
 /// Writes `results.csv`, `timings.csv`, `summary.json` and the figure of one experiment.
-fn write_outcome(cfg: &Config, out: &Path, rows: Vec<StageRow>, seconds: f64) -> Result<Outcome> {
+fn write_outcome(cfg: &Config, out: &Path, rows: Vec<StageRow>, unfinished: usize, seconds: f64) -> Result<Outcome> {
     let e = &cfg.experiment;
     let order: Vec<String> = e.methods.iter().map(|m| m.to_string()).collect();
     let summary = summarise(&e.title, &order, &rows);
@@ -152,7 +155,7 @@ fn write_outcome(cfg: &Config, out: &Path, rows: Vec<StageRow>, seconds: f64) ->
         Figure::Curve => learning_curves(&out.join("learning-curves.png"), &summary)?,
         Figure::Bars => final_bars(&out.join("final-rewards.png"), &summary)?,
     }
-    Ok(Outcome { rows, summary, seconds })
+    Ok(Outcome { rows, summary, seconds, unfinished })
 }
 
 /// `experiment.json`: what a run's results depend on besides the code.

@@ -74,13 +74,36 @@ fn row(cells: &[&str]) -> String {
     format!("| {} |\n", escaped.join(" | "))
 }
 
-/// One row: the claim, what was measured, the rule and whether it holds.
+/// One row: the claim, what was measured, the rule and whether it holds, judged on the
+/// figures it `needs`.
 struct Claim {
     claim: String,
     measured: String,
     rule: &'static str,
     holds: bool,
+    needs: &'static [&'static str],
 }
+
+impl Claim {
+    /// "yes", "**no**", or — where a figure it needs has unfinished jobs (a `--partial`
+    /// merge), so that its last stage is not the final one — "not final" and why.
+    fn verdict(&self, outcomes: &[(&str, Config, Outcome)]) -> String {
+        let pending: Vec<String> = outcomes
+            .iter()
+            .filter(|(name, _, o)| self.needs.contains(name) && o.unfinished > 0)
+            .map(|(name, _, o)| format!("{name}: {} unfinished", count(o.unfinished, "job")))
+            .collect();
+        match (pending.is_empty(), self.holds) {
+            (false, _) => format!("not final ({})", pending.join("; ")),
+            (true, true) => "yes".into(),
+            (true, false) => "**no**".into(),
+        }
+    }
+}
+
+/// The figures whose final MT-LRP encoders the tracking claim judges.
+const TRACKING: &[&str] = &["fig3-static", "fig3-dynamic", "fig5-three-cars"];
+const FIG7: &[&str] = &["fig7-task-coherence"];
 
 fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
     let find = |name: &str| outcomes.iter().find(|(n, _, _)| *n == name).map(|(_, _, o)| &o.summary);
@@ -94,6 +117,7 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
                 measured: fmt(Some(r)),
                 rule: "|mean + 84.9| ≤ 3 + 2 s.e.",
                 holds,
+                needs: &["fig3-static"],
             });
         }
         let mt = s.at("mtlrp", full);
@@ -112,6 +136,7 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
             measured,
             rule: "MT-LRP mean > each",
             holds,
+            needs: &["fig3-static"],
         });
         let (mt, tp) = (s.at("mtlrp", small), s.at("true-position", small));
         let holds = matches!((mt, tp), (Some(a), Some(b)) if a.reward >= 0.9 * b.reward);
@@ -121,6 +146,7 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
             measured,
             rule: "MT-LRP ≥ 0.9 × true position",
             holds,
+            needs: &["fig3-static"],
         });
     }
     if let Some(s) = find("fig3-dynamic") {
@@ -139,6 +165,7 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
             measured,
             rule: "|difference| ≤ max(2 s.e., 10 %)",
             holds: on_par(mt, l4) && on_par(mt, l2),
+            needs: &["fig3-dynamic"],
         });
     }
     if let (Some(two), Some(three)) = (find("fig3-static"), find("fig5-three-cars")) {
@@ -155,6 +182,7 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
             measured,
             rule: "gap₃ > gap₂ at full data",
             holds,
+            needs: &["fig3-static", "fig5-three-cars"],
         });
     }
     if let Some(s) = find("fig3-static") {
@@ -173,6 +201,7 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
                 measured,
                 rule: "purity ≥ 0.95, entropy ≤ 0.1, 2 gates",
                 holds,
+                needs: &["fig3-static"],
             });
         }
     }
@@ -190,12 +219,14 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
             measured: format!("reward {}, entropy {:.3} nats (both: {})", fmt(none), entropy(none), fmt(both)),
             rule: "entropy > 0.5 and reward < both",
             holds: holds_none,
+            needs: FIG7,
         });
         claims.push(Claim {
             claim: "Fig. 7: separation only poor, every gate used".into(),
             measured: format!("reward {}, gates used {:.1} (both: {})", fmt(sep), used(sep), fmt(both)),
             rule: "all 5 gates used and reward < both",
             holds: used(sep) >= 5.0 - 1e-9 && reward(sep) < reward(both),
+            needs: FIG7,
         });
         let close = (reward(con) - reward(both)).abs() <= 0.1 * reward(both).abs().max(1.0);
         claims.push(Claim {
@@ -203,13 +234,14 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
             measured: format!("consistency {}, both {}", fmt(con), fmt(both)),
             rule: "within 10 %",
             holds: close,
+            needs: FIG7,
         });
     }
     let mut md = String::from(
         "| claim (paper) | measured (mean ± s.e. over repetitions) | rule | holds |\n| --- | --- | --- | --- |\n",
     );
     for c in claims {
-        md.push_str(&row(&[&c.claim, &c.measured, c.rule, if c.holds { "yes" } else { "**no**" }]));
+        md.push_str(&row(&[&c.claim, &c.measured, c.rule, &c.verdict(outcomes)]));
     }
     md
 }
@@ -218,23 +250,30 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
 /// MT-LRP encoder of the two- and three-car figures must give every task's car with R² ≥ 0.8.
 fn tracking_claim(outcomes: &[(&str, Config, Outcome)]) -> Claim {
     let (mut tracking, mut encoders, mut worst, mut parts) = (0, 0, f64::INFINITY, Vec::new());
-    for name in ["fig3-static", "fig3-dynamic", "fig5-three-cars"] {
-        let Some((_, _, o)) = outcomes.iter().find(|(n, _, _)| *n == name) else { continue };
+    for name in TRACKING {
+        let Some((_, _, o)) = outcomes.iter().find(|(n, _, _)| *n == *name) else { continue };
         let Some(p) = o.summary.curve("mtlrp").and_then(|c| c.last()) else { continue };
         let (k, w) = (p.encoders_tracking_every_task.unwrap_or(0), p.worst_position_r2.unwrap_or(f64::NAN));
         tracking += k;
         encoders += p.repetitions;
         worst = if w.is_nan() || worst.is_nan() { f64::NAN } else { worst.min(w) };
-        parts.push(format!("{name} {k} of {}, worst {w:.3}", p.repetitions));
+        let stage = if o.unfinished > 0 { " (its last stage so far, not final)" } else { "" };
+        parts.push(format!("{name} {k} of {}{stage}, worst {w:.3}", p.repetitions));
     }
-    Claim {
-        claim: "Fig. 4: the states trace the circuit, for every task".into(),
-        measured: format!(
+    let measured = if parts.is_empty() {
+        "no MT-LRP encoder gathered".into()
+    } else {
+        format!(
             "{tracking} of {encoders} final MT-LRP encoders have every task's position R² ≥ 0.8 ({}; worst {worst:.3})",
             parts.join("; ")
-        ),
+        )
+    };
+    Claim {
+        claim: "Fig. 4: the states trace the circuit, for every task".into(),
+        measured,
         rule: "every encoder, every task: R² ≥ 0.8",
         holds: encoders > 0 && tracking == encoders,
+        needs: TRACKING,
     }
 }
 
@@ -300,4 +339,35 @@ fn deviations_table(cfg: &Config) -> String {
         md.push_str(&row(&[what, &ours, why]));
     }
     md
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::results::summarise;
+
+    fn outcome(unfinished: usize) -> Outcome {
+        Outcome { rows: Vec::new(), summary: summarise("t", &[], &[]), seconds: 0.0, unfinished }
+    }
+
+    /// The verdict cell of the claim row whose text starts with `claim`.
+    fn verdict(table: &str, claim: &str) -> String {
+        let line = table.lines().find(|l| l.starts_with(&format!("| {claim}"))).expect(claim);
+        line.trim_end_matches(" |").rsplit(" | ").next().unwrap().to_string()
+    }
+
+    #[test]
+    fn a_claim_on_a_figure_with_unfinished_jobs_is_not_final_rather_than_failed() {
+        let cfg = Config::default();
+        let done = claims_table(&[("fig3-static", cfg.clone(), outcome(0)), ("fig3-dynamic", cfg.clone(), outcome(0))]);
+        let partial = claims_table(&[("fig3-static", cfg.clone(), outcome(0)), ("fig3-dynamic", cfg, outcome(3))]);
+        let dynamic = "dynamic cue: LRP-4";
+        assert_eq!(verdict(&done, dynamic), "**no**", "no rows of a finished figure: the claim fails\n{done}");
+        assert_eq!(verdict(&partial, dynamic), "not final (fig3-dynamic: 3 jobs unfinished)", "{partial}");
+        let tracking = "Fig. 4: the states trace";
+        assert_eq!(verdict(&partial, tracking), "not final (fig3-dynamic: 3 jobs unfinished)");
+        assert!(partial.contains("| no MT-LRP encoder gathered |"), "{partial}");
+        // A claim on a finished figure keeps its verdict beside an unfinished one.
+        assert_eq!(verdict(&partial, "static cue: MT-LRP above"), "**no**");
+    }
 }
