@@ -10,6 +10,8 @@
 //! replace the default grid. Restart r of a (dataset, budget) is trained once
 //! and shared by every restart count: K restarts keep the lowest final loss among restarts
 //! 0..K, exactly as `train.restarts = K` does. `REPS=5,7` keeps only those repetitions.
+//! `CONFIG=file.toml` takes the model, loss and training settings from a config (for example
+//! other loss weights: the losses compared, and so the restart kept, are then under those).
 //!
 //! Under the table, every restart's final loss and fits are listed, and for each dataset
 //! and budget the weighted loss terms of the restart kept by the most restarts beside those
@@ -56,7 +58,10 @@ fn main() {
     assert!(!dirs.is_empty(), "usage: failure_rates EXPERIMENT_DIR [...]");
     let reps = std::env::var("REPS").ok().map(|_| grid("REPS", &[]));
     let datasets: Vec<(String, Dataset)> = dirs.iter().flat_map(|d| repetitions(d, reps.as_deref())).collect();
-    let cfg = Config::default();
+    let cfg = match std::env::var("CONFIG") {
+        Ok(path) => Config::load(Path::new(&path)).unwrap_or_else(|e| panic!("CONFIG={path}: {e}")),
+        Err(_) => Config::default(),
+    };
     let (budgets, restarts) = (grid("BUDGETS", &BUDGETS), grid("RESTARTS", &RESTARTS));
     let max_restarts = *restarts.iter().max().unwrap();
     let work: Vec<(usize, usize, usize)> = (0..datasets.len())

@@ -318,7 +318,7 @@ fn deviations_table(cfg: &Config) -> String {
         (
             "restarts",
             format!("{} initialisations, the lowest final training loss kept (no labels)", t.restarts),
-            "an encoder whose task state tracks the wrong car mostly has a higher training loss (static cue: the lowest of 8 restarts never did; dynamic cue: in 3 of 10 datasets it did, README)",
+            "two-car static cue: a wrong-car encoder has the higher training loss, and the lowest of 8 restarts never picked one; dynamic cue (3 of 10 datasets) and three cars (Fig. 5's 3 failed datasets at 7 200 steps: the first restart alone fails none, the lowest of 4 fails 2) the lowest loss can be the wrong car's, and more restarts do not help (README)",
         ),
         (
             "input normalisation",
