@@ -10,7 +10,7 @@
 //! replace the default grid. Restart r of a (dataset, budget) is trained once
 //! and shared by every restart count: K restarts keep the lowest final loss among restarts
 //! 0..K, exactly as `train.restarts = K` does. `REPS=5,7` keeps only those repetitions.
-//! `CONFIG=file.toml` takes the model, loss and training settings from a config (for example
+//! `BACKEND=flex` trains on another built backend than ndarray. `CONFIG=file.toml` takes the model, loss and training settings from a config (for example
 //! other loss weights: the losses compared, and so the restart kept, are then under those).
 //!
 //! Under the table, every restart's final loss and fits are listed, and for each dataset
@@ -21,12 +21,13 @@ use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use burn::tensor::Device;
 use mtlrp::config::{Config, EncoderKind};
 use mtlrp::dataset::Dataset;
 use mtlrp::experiment::job::collected_data;
 use mtlrp::representation::position_fit::{min_position_r2, task_fits};
 use mtlrp::representation::training::transitions;
-use mtlrp_model::{ndarray_device, train_restart, LossValues, Silent, TERM_NAMES};
+use mtlrp_model::{train_restart, Backend, LossValues, Silent, TERM_NAMES};
 
 const BUDGETS: [usize; 4] = [800, 1600, 2400, 3200];
 const RESTARTS: [usize; 3] = [1, 2, 4];
@@ -67,7 +68,11 @@ fn main() {
     let work: Vec<(usize, usize, usize)> = (0..datasets.len())
         .flat_map(|d| budgets.iter().flat_map(move |&b| (0..max_restarts).map(move |r| (d, b, r))))
         .collect();
-    let runs: Vec<Run> = work.par_iter().map(|&(d, budget, r)| train_one(&cfg, &datasets[d].1, d, budget, r)).collect();
+    let backend: Backend =
+        std::env::var("BACKEND").map_or(Backend::Ndarray, |b| b.parse().unwrap_or_else(|e| panic!("{e}")));
+    let device = backend.open().unwrap_or_else(|e| panic!("{e}"));
+    let runs: Vec<Run> =
+        work.par_iter().map(|&(d, budget, r)| train_one(&cfg, &datasets[d].1, d, budget, r, &device)).collect();
     let run = |d: usize, b: usize, r: usize| runs[(d * budgets.len() + b) * max_restarts + r];
 
     println!("{} datasets: {}\n", datasets.len(), datasets.iter().map(|d| d.0.as_str()).collect::<Vec<_>>().join(", "));
@@ -156,7 +161,7 @@ fn repetitions(dir: &Path, keep: Option<&[usize]>) -> Vec<(String, Dataset)> {
         .collect()
 }
 
-fn train_one(cfg: &Config, data: &Dataset, d: usize, budget: usize, r: usize) -> Run {
+fn train_one(cfg: &Config, data: &Dataset, d: usize, budget: usize, r: usize, device: &Device) -> Run {
     let arrays = data.transition_arrays();
     let encoder = cfg.model.encoder(EncoderKind::Mtlrp, data.observation_len());
     let mut train = cfg.train.to_model(1000 + d as u64);
@@ -165,8 +170,7 @@ fn train_one(cfg: &Config, data: &Dataset, d: usize, budget: usize, r: usize) ->
     train.validation_fraction = 0.0;
     let started = Instant::now();
     let loss = cfg.loss.to_model();
-    let trained =
-        train_restart(&encoder, &transitions(&arrays, data), &loss, &train, r, &ndarray_device(), &mut Silent).unwrap();
+    let trained = train_restart(&encoder, &transitions(&arrays, data), &loss, &train, r, device, &mut Silent).unwrap();
     let seconds = started.elapsed().as_secs_f64();
     let flat = data.observations.as_standard_layout();
     let (states, _) = trained.encoder.encode(flat.as_slice().unwrap(), 1024);

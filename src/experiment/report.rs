@@ -14,6 +14,20 @@ fn fmt(p: Option<&Point>) -> String {
     p.map_or("—".into(), |p| format!("{:.2} ± {:.2}", p.reward, p.reward_sem))
 }
 
+/// `x` to two decimals, or "—" where it could not be measured (a figure with no finished stage).
+fn fmt_number(x: Option<f64>) -> String {
+    x.map_or("—".into(), |x| format!("{x:.2}"))
+}
+
+/// "d = 8000", or, for a figure with no finished stage yet (a `--partial` merge), says so.
+fn data_size(d: usize) -> String {
+    if d == 0 {
+        "no finished stage yet".into()
+    } else {
+        format!("d = {d}")
+    }
+}
+
 /// The d at which to report "small data" and "all data" for a run.
 fn checkpoints(summary: &Summary) -> (usize, usize) {
     let last = summary.methods.iter().flat_map(|(_, c)| c.last()).map(|p| p.samples).max().unwrap_or(0);
@@ -38,6 +52,10 @@ pub fn render_report(
     for (name, cfg, o) in outcomes {
         let (small, full) = checkpoints(&o.summary);
         writeln!(md, "### {} (`{name}`)\n", o.summary.title).unwrap();
+        if full == 0 {
+            writeln!(md, "No finished stage yet ({} unfinished).\n", count(o.unfinished, "job")).unwrap();
+            continue;
+        }
         let low_noise = cfg.rl.final_test_episodes_per_task;
         writeln!(
             md,
@@ -131,7 +149,8 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
         );
         claims.push(Claim {
             claim: format!(
-                "static cue: MT-LRP above LRP-4, PCA-20 and raw with all data (here d = {full}; the paper: 8 000)"
+                "static cue: MT-LRP above LRP-4, PCA-20 and raw with all data (here {}; the paper: 8 000)",
+                data_size(full)
             ),
             measured,
             rule: "MT-LRP mean > each",
@@ -140,7 +159,7 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
         });
         let (mt, tp) = (s.at("mtlrp", small), s.at("true-position", small));
         let holds = matches!((mt, tp), (Some(a), Some(b)) if a.reward >= 0.9 * b.reward);
-        let measured = format!("d = {small}: MT-LRP {}, true position {}", fmt(mt), fmt(tp));
+        let measured = format!("{}: MT-LRP {}, true position {}", data_size(small), fmt(mt), fmt(tp));
         claims.push(Claim {
             claim: "static cue: MT-LRP close to true position already for d < 2 500".into(),
             measured,
@@ -175,8 +194,7 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
         };
         let (g2, g3) = (gap(two), gap(three));
         let holds = matches!((g2, g3), (Some(a), Some(b)) if b > a);
-        let measured =
-            format!("gap with three cars {:.2}, with two {:.2}", g3.unwrap_or(f64::NAN), g2.unwrap_or(f64::NAN));
+        let measured = format!("gap with three cars {}, with two {}", fmt_number(g3), fmt_number(g2));
         claims.push(Claim {
             claim: "three cars: the MT-LRP − LRP-4 gap larger than with two".into(),
             measured,
@@ -369,5 +387,16 @@ mod tests {
         assert!(partial.contains("| no MT-LRP encoder gathered |"), "{partial}");
         // A claim on a finished figure keeps its verdict beside an unfinished one.
         assert_eq!(verdict(&partial, "static cue: MT-LRP above"), "**no**");
+    }
+
+    #[test]
+    fn a_figure_with_no_finished_stage_says_so_rather_than_d_0_or_nan() {
+        let cfg = Config::default();
+        let outcomes = [("fig3-static", cfg.clone(), outcome(60)), ("fig5-three-cars", cfg, outcome(60))];
+        let md = render_report("full", Path::new("out"), &outcomes, &[], "1 s");
+        assert!(md.contains("No finished stage yet (60 jobs unfinished)."), "{md}");
+        assert!(md.contains("(here no finished stage yet; the paper: 8 000)"), "{md}");
+        assert!(md.contains("gap with three cars —, with two —"), "{md}");
+        assert!(!md.contains("d = 0") && !md.contains("NaN") && !md.contains("d ≈ 0"), "{md}");
     }
 }
