@@ -11,8 +11,9 @@
 //! and shared by every restart count: K restarts keep the lowest final loss among restarts
 //! 0..K, exactly as `train.restarts = K` does. `REPS=5,7` keeps only those repetitions.
 //! `BACKEND=flex` trains on another built backend than ndarray. `CONFIG=file.toml` takes the
-//! model, loss and training settings from a config (for example other loss weights: the losses
-//! compared, and so the restart kept, are then under those).
+//! model, loss and training settings from a config (for example other loss weights, such as
+//! the paper's `[loss] causality = 1.0`: the losses compared, and so the restart kept, are then
+//! under those).
 //!
 //! Under the table, every restart's final loss and fits are listed, and for each dataset
 //! and budget the weighted loss terms of the restart kept by the most restarts beside those

@@ -47,7 +47,7 @@ pub const MEANINGS: &[(&str, &str)] = &[
     ("loss.task_coherence", "task-coherence terms: \"none\", \"consistency\", \"separation\" or \"both\" (Fig. 7)"),
     ("loss.temporal", "weight of the temporal-coherence prior"),
     ("loss.proportionality", "weight of the proportionality prior"),
-    ("loss.causality", "weight of the causality prior"),
+    ("loss.causality", "weight of the causality prior (the paper: 1)"),
     ("loss.repeatability", "weight of the repeatability prior"),
     ("loss.task_coherence_weight", "ω_τ, the weight of the task-coherence terms"),
     ("loss.l1", "L1 weight on φ's weights"),

@@ -24,12 +24,16 @@ pub struct LossSection {
 
 impl Default for LossSection {
     fn default() -> Self {
+        // The paper's weights (the model crate's defaults), but for ω_c: the paper's 1 lets the
+        // optimiser settle on a state of the uncontrolled car, which only causality tells from
+        // the controlled one; 2 removed most of those encoders on the final datasets of Fig. 3
+        // and Fig. 5 (README, "The causality weight against the wrong-car optimum").
         let d = LossConfig::new();
         LossSection {
             task_coherence: d.task_coherence,
             temporal: d.temporal,
             proportionality: d.proportionality,
-            causality: d.causality,
+            causality: 2.0,
             repeatability: d.repeatability,
             task_coherence_weight: d.task_coherence_weight,
             l1: d.l1,

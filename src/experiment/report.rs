@@ -329,6 +329,11 @@ fn deviations_table(cfg: &Config) -> String {
             "the paper does not say; one scheme for every representation, so that RL does not favour a state dimension",
         ),
         (
+            "causality weight ω_c",
+            format!("{}", cfg.loss.causality),
+            "the paper's 1 lets most encoders on Fig. 5's three-car data, and many on the two-car data, settle on a state of an uncontrolled car, which only causality (a reward that differs under the same action) tells from the controlled one; 2 removed most of them on the final datasets of Fig. 3 and Fig. 5, 4 was worse (README)",
+        ),
+        (
             "training budget",
             format!("at least {} and {}", count(t.epochs, "epoch"), count(t.min_steps, "Adam step")),
             "the paper gives no epoch count; a step budget gives small data as many steps as large (chosen by the failure-rate table, README)",
@@ -336,7 +341,7 @@ fn deviations_table(cfg: &Config) -> String {
         (
             "restarts",
             format!("{} initialisations, the lowest final training loss kept (no labels)", t.restarts),
-            "two-car static cue: a wrong-car encoder has the higher training loss, and the lowest of 8 restarts never picked one; dynamic cue (3 of 10 datasets) and three cars (Fig. 5's 3 failed datasets at 7 200 steps: the first restart alone fails none, the lowest of 4 fails 2) the lowest loss can be the wrong car's, and more restarts do not help (README)",
+            "not in the paper; at the paper's ω_c = 1 the lowest loss was often a wrong-car encoder's (9 of 10 of Fig. 5's final datasets); at ω_c = 2 the lower loss of 2 restarts chose no wrong-car encoder on the final datasets of Fig. 3 and Fig. 5, and the better-fitting one in 9 of 10 of Fig. 5's (README)",
         ),
         (
             "input normalisation",
