@@ -141,12 +141,13 @@ fn run(
         let signal = observer.stop_signal();
         let stop = || signal.is_some_and(|s| s.load(Ordering::Relaxed));
         // On a rayon worker thread burn-ndarray's matmuls run inline (see `crate::train`).
+        let lr = train_config.learning_rate_at(epoch, plan.epochs);
         let finished;
         (state.model, finished) = rayon::scope(|_| {
             fold_prefetched(plan.steps_per_epoch, gather, model, stop, |model, batch| {
                 let (loss, grads) = loss_and_grads(&model, &batch, &weights);
                 sum.add(loss.terms, loss.totals);
-                optim.step(train_config.learning_rate, model, grads)
+                optim.step(lr, model, grads)
             })
         });
         if !finished {

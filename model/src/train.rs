@@ -42,9 +42,14 @@ pub(crate) const FINAL_LOSS_SEED: u64 = 0xf1a1_1055_0b5e_55ed;
 /// Optimiser and minibatch settings.
 #[derive(Config, Debug, PartialEq)]
 pub struct TrainConfig {
-    /// Adam's learning rate (paper: 0.005).
+    /// Adam's learning rate (paper: 0.005), at the first epoch.
     #[config(default = 0.005)]
     pub learning_rate: f64,
+    /// Adam's learning rate at the last epoch: it falls geometrically, epoch by epoch, from
+    /// `learning_rate` to this (None: constant, as in the paper). See
+    /// [`TrainConfig::learning_rate_at`].
+    #[config(default = "None")]
+    pub final_learning_rate: Option<f64>,
     /// B, transitions per minibatch (paper: 100).
     #[config(default = 100)]
     pub batch_size: usize,
@@ -64,6 +69,23 @@ pub struct TrainConfig {
     /// Adam's ε. Burn's default is 1e-5; 1e-8 is PyTorch's and Lasagne's (the paper's).
     #[config(default = 1e-8)]
     pub adam_epsilon: f32,
+}
+
+impl TrainConfig {
+    /// The learning rate of epoch `epoch` (1-based) of `epochs`: `learning_rate` at the
+    /// first, `final_learning_rate` at the last, geometric in between. A rate that falls at
+    /// the end lets Adam settle instead of leaving the weights as noisy as the first steps
+    /// need them to be; being a function of the epoch alone, a resumed training gets the
+    /// same rates.
+    pub fn learning_rate_at(&self, epoch: usize, epochs: usize) -> f64 {
+        match self.final_learning_rate {
+            Some(last) if epochs > 1 => {
+                let t = (epoch.clamp(1, epochs) - 1) as f64 / (epochs - 1) as f64;
+                self.learning_rate * (last / self.learning_rate).powf(t)
+            }
+            _ => self.learning_rate,
+        }
+    }
 }
 
 /// What a training run will do, told to the observer before the first epoch.
@@ -198,12 +220,13 @@ pub fn train(
         // model/PERFORMANCE.md, "The gather thread").
         let signal = observer.stop_signal();
         let stop = || signal.is_some_and(|s| s.load(Ordering::Relaxed));
+        let lr = train_config.learning_rate_at(epoch, epochs);
         let finished;
         (model, finished) = rayon::scope(|_| {
             fold_batches(data, &order, b, &stats, &device, model, stop, |model, batch| {
                 let (terms, grads) = first_layer::loss_and_grads(&model, &batch, loss);
                 sum.add(terms.vector, terms.total);
-                optim.step(train_config.learning_rate, model, grads)
+                optim.step(lr, model, grads)
             })
         });
         if !finished {

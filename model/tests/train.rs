@@ -225,3 +225,39 @@ fn a_step_budget_gives_small_data_more_epochs() {
         train_new(&config(), &data.transitions(), &LossConfig::new(), &train, &ndarray_device(), &mut log).unwrap();
     assert_eq!(trained.history.len(), 7);
 }
+
+#[test]
+fn the_learning_rate_falls_geometrically_from_the_first_epoch_to_the_last() {
+    let schedule = TrainConfig::new().with_learning_rate(0.005).with_final_learning_rate(Some(0.0005));
+    // 0.005 · 0.1^((e − 1) / 2): 0.005, 0.005 / √10, 0.0005.
+    let rates: Vec<f64> = (1..=3).map(|e| schedule.learning_rate_at(e, 3)).collect();
+    for (got, want) in rates.iter().zip([0.005, 0.001_581_138_830_084_19, 0.0005]) {
+        assert!((got - want).abs() <= 1e-15, "{rates:?}");
+    }
+    assert_eq!(schedule.learning_rate_at(1, 1), 0.005, "a one-epoch training keeps the first rate");
+    let constant = TrainConfig::new().with_learning_rate(0.005);
+    assert!((1..=30).all(|e| constant.learning_rate_at(e, 30) == 0.005));
+}
+
+#[test]
+fn a_falling_learning_rate_trains_alike_alone_and_as_a_population_and_changes_the_result() {
+    let _rng = RNG.lock().unwrap();
+    let data = SyntheticData::new(6, 50, 48, 1);
+    let loss = LossConfig::new();
+    let falling = train_config().with_final_learning_rate(Some(0.0005));
+    let train_with = |train: &TrainConfig| {
+        train_new(&config(), &data.transitions(), &loss, train, &ndarray_device(), &mut Log::default()).unwrap()
+    };
+    let (plain, constant) = (train_with(&falling), train_with(&train_config()));
+    let restarts =
+        train_restarts(&config(), &data.transitions(), &loss, &falling, 1, &ndarray_device(), &mut Log::default())
+            .unwrap();
+    let (a, b) = (restarts.final_losses[0], plain.final_loss.total);
+    assert!((a - b).abs() <= 1e-5 * b.abs(), "final loss as a population {a} ≠ alone {b}");
+    let close = |x: f32, y: f32| (x - y).abs() <= 1e-4 * y.abs().max(0.1);
+    let (x, y) = (weights(&restarts.best.encoder), weights(&plain.encoder));
+    assert!(x.iter().zip(&y).all(|(&x, &y)| close(x, y)), "weights differ beyond rounding");
+    let z = weights(&constant.encoder);
+    let moved = y.iter().zip(&z).filter(|(&y, &z)| !close(y, z)).count();
+    assert!(moved > y.len() / 2, "only {moved} of {} weights differ from the constant rate's", y.len());
+}

@@ -6,6 +6,9 @@ use super::Checker;
 use crate::error::Error;
 use mtlrp_model::TrainConfig;
 
+/// The default of `train.final_lr`.
+const FINAL_LR: f64 = 0.0005;
+
 /// Training of the encoder (`[train]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -16,8 +19,11 @@ pub struct TrainSection {
     pub min_steps: usize,
     /// Initialisations trained on the same minibatches; the lowest final training loss is kept.
     pub restarts: usize,
-    /// Adam's learning rate.
+    /// Adam's learning rate at the first epoch.
     pub lr: f64,
+    /// Adam's learning rate at the last epoch; it falls geometrically from `lr` (`lr`:
+    /// constant).
+    pub final_lr: f64,
     /// Transitions per minibatch (B; the pair terms are over B × B pairs).
     pub batch_size: usize,
     /// Fraction of episodes held out for the validation losses (0: none).
@@ -29,14 +35,17 @@ pub struct TrainSection {
 impl Default for TrainSection {
     fn default() -> Self {
         let d = TrainConfig::new();
-        // The budget and the restarts were chosen by the failure-rate table (README, "Training
-        // budget and restarts"): at 2 400 steps with two restarts no static-cue encoder has a
-        // failed task and no dynamic-cue encoder's state follows the wrong car.
+        // Chosen by the failure-rate tables (README, "The learning rate and the budget"): with
+        // the paper's 0.005 falling to 0.0005 and 60 epochs, the final datasets of Fig. 3 and
+        // Fig. 5 left no encoder kept by the lower loss of two restarts with a task below 0.8;
+        // the paper's constant 0.005 leaves the weights too noisy for the state to be an affine
+        // image of the position, and 30 epochs leave three-car encoders on a mix of two cars.
         TrainSection {
-            epochs: 30,
+            epochs: 60,
             min_steps: 2400,
             restarts: 2,
             lr: d.learning_rate,
+            final_lr: FINAL_LR,
             batch_size: d.batch_size,
             validation_fraction: d.validation_fraction,
             // 1e-8 as written, not the f32 widened (9.99999993922529e-9): the same f32 for Adam.
@@ -51,6 +60,7 @@ impl TrainSection {
             .with_epochs(self.epochs)
             .with_min_steps(self.min_steps)
             .with_learning_rate(self.lr)
+            .with_final_learning_rate(Some(self.final_lr))
             .with_batch_size(self.batch_size)
             .with_validation_fraction(self.validation_fraction)
             .with_adam_epsilon(self.adam_epsilon as f32)
@@ -62,6 +72,7 @@ impl TrainSection {
         check.count("train.min_steps", self.min_steps, 0, 10_000_000)?;
         check.count("train.restarts", self.restarts, 1, 64)?;
         check.positive_f32("train.lr", self.lr, 1000.0)?;
+        check.positive_f32("train.final_lr", self.final_lr, 1000.0)?;
         // B × B pairs per minibatch: 8 192 makes 67 million.
         check.count("train.batch_size", self.batch_size, 2, 8192)?;
         let v = self.validation_fraction;

@@ -334,9 +334,14 @@ fn deviations_table(cfg: &Config) -> String {
             "the paper's 1 lets most encoders on Fig. 5's three-car data, and many on the two-car data, settle on a state of an uncontrolled car, which only causality (a reward that differs under the same action) tells from the controlled one; 2 removed most of them on the final datasets of Fig. 3 and Fig. 5, 4 was worse (README)",
         ),
         (
+            "Adam's learning rate",
+            format!("{} at the first epoch, falling geometrically to {} at the last", t.lr, t.final_lr),
+            "the paper's constant 0.005 leaves the weights noisy: the dynamic cue's states were a jittering ring (affine R² 0.67–0.80) whose priors are 5–7 × those of its own affine image; falling to 0.0005, with 60 epochs, the lower loss of 2 restarts kept no encoder with a task below 0.8 on the final datasets of Fig. 3 and Fig. 5 (README)",
+        ),
+        (
             "training budget",
             format!("at least {} and {}", count(t.epochs, "epoch"), count(t.min_steps, "Adam step")),
-            "the paper gives no epoch count; a step budget gives small data as many steps as large (chosen by the failure-rate table, README)",
+            "the paper gives no epoch count; a step floor gives small data as many steps as large, and 60 epochs (not 30) take three-car encoders off a mix of two cars (chosen by the failure-rate tables, README)",
         ),
         (
             "restarts",
