@@ -346,7 +346,7 @@ fn deviations_table(cfg: &Config) -> String {
         (
             "restarts",
             format!("{} initialisations, the lowest final training loss kept (no labels)", t.restarts),
-            "not in the paper; at the paper's ω_c = 1 the lowest loss was often a wrong-car encoder's (9 of 10 of Fig. 5's final datasets); at ω_c = 2 the lower loss of 2 restarts chose no wrong-car encoder on the final datasets of Fig. 3 and Fig. 5, and the better-fitting one in 9 of 10 of Fig. 5's (README)",
+            "not in the paper; at the paper's ω_c = 1 the lowest loss was often a wrong-car encoder's (9 of 10 of Fig. 5's final datasets); at ω_c = 2 the lower loss of 2 restarts chose no wrong-car encoder on the final datasets of Fig. 3 and Fig. 5; under the falling rate it kept a two-car mix on 2 of 10 fresh three-car datasets, where the lowest of 4 kept the right state (README)",
         ),
         (
             "input normalisation",
