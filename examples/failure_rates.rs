@@ -18,6 +18,8 @@
 //! Under the table, every restart's final loss and fits are listed, and for each dataset
 //! and budget the weighted loss terms of the restart kept by the most restarts beside those
 //! of the best-fitting restart: which prior decides when the loss prefers a failed encoder.
+//! Then every restart's training loss per epoch (the mean over the epoch's minibatches), to
+//! tell how early the loss ranks the restarts as it does at the end.
 
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -45,8 +47,9 @@ fn grid(name: &str, default: &[usize]) -> Vec<usize> {
 }
 
 /// One trained restart: its final loss terms (weighted), the smallest per-task affine and
-/// nearest-neighbour R² of the controlled car, the largest distractor R², and its seconds.
-#[derive(Clone, Copy)]
+/// nearest-neighbour R² of the controlled car, the largest distractor R², its seconds, and its
+/// training loss per epoch.
+#[derive(Clone)]
 struct Run {
     loss: f64,
     weighted: [f64; TERM_NAMES.len()],
@@ -54,6 +57,7 @@ struct Run {
     min_knn_r2: f64,
     max_distractor_r2: f64,
     seconds: f64,
+    epoch_losses: Vec<f64>,
 }
 
 fn main() {
@@ -75,7 +79,7 @@ fn main() {
     let device = backend.open().unwrap_or_else(|e| panic!("{e}"));
     let runs: Vec<Run> =
         work.par_iter().map(|&(d, budget, r)| train_one(&cfg, &datasets[d].1, d, budget, r, &device)).collect();
-    let run = |d: usize, b: usize, r: usize| runs[(d * budgets.len() + b) * max_restarts + r];
+    let run = |d: usize, b: usize, r: usize| &runs[(d * budgets.len() + b) * max_restarts + r];
 
     println!("{} datasets: {}\n", datasets.len(), datasets.iter().map(|d| d.0.as_str()).collect::<Vec<_>>().join(", "));
     let figures: Vec<String> = {
@@ -91,13 +95,13 @@ fn main() {
     println!("|{}", " --- |".repeat(3 + 3 * figures.len()));
     for (b, budget) in budgets.iter().enumerate() {
         for &k in &restarts {
-            let kept: Vec<Run> = (0..datasets.len())
+            let kept: Vec<&Run> = (0..datasets.len())
                 .map(|d| (0..k).map(|r| run(d, b, r)).min_by(|x, y| x.loss.total_cmp(&y.loss)).unwrap())
                 .collect();
             let mut row = format!("| {budget} | {k} |");
             for f in &figures {
                 let mine: Vec<&Run> =
-                    kept.iter().zip(&datasets).filter(|(_, (name, _))| figure_of(name) == f).map(|(r, _)| r).collect();
+                    kept.iter().zip(&datasets).filter(|(_, (name, _))| figure_of(name) == f).map(|(r, _)| *r).collect();
                 // NaN (a task too small to fit) counts as failed.
                 let below = |t: f64| mine.iter().filter(|r| r.min_r2.is_nan() || r.min_r2 < t).count();
                 let worst = mine.iter().map(|r| r.min_r2).fold(f64::INFINITY, f64::min);
@@ -127,7 +131,7 @@ fn main() {
     for (d, (name, _)) in datasets.iter().enumerate() {
         for (b, budget) in budgets.iter().enumerate() {
             let by = |key: fn(&Run) -> f64| {
-                (0..max_restarts).min_by(|&x, &y| key(&run(d, b, x)).total_cmp(&key(&run(d, b, y))))
+                (0..max_restarts).min_by(|&x, &y| key(run(d, b, x)).total_cmp(&key(run(d, b, y))))
             };
             let lowest = by(|r| r.loss).unwrap();
             let best_fit = by(|r| -r.min_r2).unwrap();
@@ -135,6 +139,16 @@ fn main() {
                 let x = run(d, b, r);
                 let terms: Vec<String> = x.weighted.iter().map(|t| format!("{t:.4}")).collect();
                 println!("| {name} | {budget} | {r} | {:.3} | {} | {:.4} |", x.min_r2, terms.join(" | "), x.loss);
+            }
+        }
+    }
+    println!("\ntraining loss per epoch: dataset budget restart min R²: epoch 1, 2, ...");
+    for (d, (name, _)) in datasets.iter().enumerate() {
+        for budget in 0..budgets.len() {
+            for r in 0..max_restarts {
+                let x = run(d, budget, r);
+                let losses: Vec<String> = x.epoch_losses.iter().map(|l| format!("{l:.4}")).collect();
+                println!("epochs {name} {} {r} {:.3}: {}", budgets[budget], x.min_r2, losses.join(","));
             }
         }
     }
@@ -188,6 +202,7 @@ fn train_one(cfg: &Config, data: &Dataset, d: usize, budget: usize, r: usize, de
         min_knn_r2,
         max_distractor_r2,
         seconds,
+        epoch_losses: trained.history.iter().map(|e| e.train.total).collect(),
     }
 }
 

@@ -76,7 +76,7 @@ pub fn render_report(
         writeln!(md, "\n![{name}]({name}/{figure})\n").unwrap();
     }
     writeln!(md, "## Deviations from the paper\n").unwrap();
-    md.push_str(&deviations_table(&outcomes[0].1));
+    md.push_str(&deviations_table(outcomes));
     writeln!(md, "\n## Fig. 4 and Fig. 6 (repetition 0, static cue, all data)\n").unwrap();
     for (method, path) in figures.iter().filter(|(_, p)| p.extension().is_some_and(|e| e == "png")) {
         let rel = path.strip_prefix(out).unwrap_or(path);
@@ -295,9 +295,28 @@ fn tracking_claim(outcomes: &[(&str, Config, Outcome)]) -> Claim {
     }
 }
 
-/// What mtlrp does that the paper does not fix, or does differently, and why (`cfg`: a figure
-/// config, for the values it sets).
-fn deviations_table(cfg: &Config) -> String {
+/// `value` of the first figure's config, followed by the figures whose value differs:
+/// "2 (fig5-three-cars: 4)".
+fn per_figure<T: PartialEq + std::fmt::Display>(
+    outcomes: &[(&str, Config, Outcome)],
+    value: impl Fn(&Config) -> T,
+) -> String {
+    let first = value(&outcomes[0].1);
+    let others: Vec<String> = outcomes
+        .iter()
+        .filter(|(_, cfg, _)| value(cfg) != first)
+        .map(|(name, cfg, _)| format!("{name}: {}", value(cfg)))
+        .collect();
+    match others.is_empty() {
+        true => first.to_string(),
+        false => format!("{first} ({})", others.join(", ")),
+    }
+}
+
+/// What mtlrp does that the paper does not fix, or does differently, and why (the values
+/// from the first figure's config, and where a figure sets another, that too).
+fn deviations_table(outcomes: &[(&str, Config, Outcome)]) -> String {
+    let cfg = &outcomes[0].1;
     let t = &cfg.train;
     let rl = &cfg.rl;
     let limited: Vec<String> =
@@ -345,8 +364,11 @@ fn deviations_table(cfg: &Config) -> String {
         ),
         (
             "restarts",
-            format!("{} initialisations, the lowest final training loss kept (no labels)", t.restarts),
-            "not in the paper; at the paper's ω_c = 1 the lowest loss was often a wrong-car encoder's (9 of 10 of Fig. 5's final datasets); at ω_c = 2 the lower loss of 2 restarts chose no wrong-car encoder on the final datasets of Fig. 3 and Fig. 5; under the falling rate it kept a two-car mix on 2 of 10 fresh three-car datasets, where the lowest of 4 kept the right state (README)",
+            format!(
+                "{} initialisations, the lowest final training loss kept (no labels)",
+                per_figure(outcomes, |c| c.train.restarts)
+            ),
+            "not in the paper; at the paper's ω_c = 1 the lowest loss was often a wrong-car encoder's (9 of 10 of Fig. 5's final datasets); at ω_c = 2 and the falling rate every training on 10 final two-car datasets passed, but with three cars the lower loss of 2 restarts kept a state that mixes two cars on 2 of 10 fresh datasets (and 1 of 10 others), where the lowest of 4 kept the right state on all 12 retrained (README)",
         ),
         (
             "input normalisation",
@@ -408,5 +430,19 @@ mod tests {
         assert!(md.contains("(here no finished stage yet; the paper: 8 000)"), "{md}");
         assert!(md.contains("gap with three cars —, with two —"), "{md}");
         assert!(!md.contains("d = 0") && !md.contains("NaN") && !md.contains("d ≈ 0"), "{md}");
+    }
+
+    #[test]
+    fn a_setting_that_differs_between_figures_is_shown_for_each() {
+        let mut three_cars = Config::default();
+        three_cars.train.restarts = 4;
+        let outcomes = [
+            ("fig3-static", Config::default(), outcome(0)),
+            ("fig5-three-cars", three_cars, outcome(0)),
+            ("fig7-task-coherence", Config::default(), outcome(0)),
+        ];
+        let md = deviations_table(&outcomes);
+        assert!(md.contains("| restarts | 2 (fig5-three-cars: 4) initialisations,"), "{md}");
+        assert!(md.contains(&format!("| γ | {} |", Config::default().rl.gamma)), "{md}");
     }
 }
