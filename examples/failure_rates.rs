@@ -144,11 +144,11 @@ fn main() {
     }
     println!("\ntraining loss per epoch: dataset budget restart min R²: epoch 1, 2, ...");
     for (d, (name, _)) in datasets.iter().enumerate() {
-        for budget in 0..budgets.len() {
+        for (b, budget) in budgets.iter().enumerate() {
             for r in 0..max_restarts {
-                let x = run(d, budget, r);
+                let x = run(d, b, r);
                 let losses: Vec<String> = x.epoch_losses.iter().map(|l| format!("{l:.4}")).collect();
-                println!("epochs {name} {} {r} {:.3}: {}", budgets[budget], x.min_r2, losses.join(","));
+                println!("epochs {name} {budget} {r} {:.3}: {}", x.min_r2, losses.join(","));
             }
         }
     }

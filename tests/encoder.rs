@@ -336,6 +336,18 @@ fn a_training_stopped_with_ctrl_c_resumes_to_the_weights_of_an_uninterrupted_one
     let refused = mtlrp().args(args(&stopped)).output().unwrap();
     assert_eq!(refused.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&refused.stderr).contains("--resume"));
+    // A training stopped by an mtlrp from before `train.final_lr` ran at a constant rate: it is
+    // not resumed under today's falling one.
+    let old = dir.path().join("old");
+    copy_dir(&stopped, &old);
+    let key_path = old.join("resume/resume.json");
+    let mut key: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&key_path).unwrap()).unwrap();
+    key["config"]["train"].as_object_mut().unwrap().remove("final_lr").expect("resume.json has train.final_lr");
+    std::fs::write(&key_path, key.to_string()).unwrap();
+    let old_refused = mtlrp().args([args(&old), vec!["--resume".into()]].concat()).output().unwrap();
+    assert_eq!(old_refused.status.code(), Some(2));
+    let message = String::from_utf8_lossy(&old_refused.stderr);
+    assert!(message.contains("another config (keys train.final_lr)"), "{message}");
 
     mtlrp_ok(&[args(&stopped), vec!["--resume".into()]].concat().iter().map(String::as_str).collect::<Vec<_>>());
     assert!(!stopped.join("resume").exists(), "a finished checkpoint keeps no resume state");
@@ -353,4 +365,18 @@ fn a_training_stopped_with_ctrl_c_resumes_to_the_weights_of_an_uninterrupted_one
         log.lines().map(|l| l.split(',').enumerate().filter(|(i, _)| *i != 3).map(|(_, v)| v).collect()).collect()
     };
     assert_eq!(without_seconds(&whole), without_seconds(&stopped));
+}
+
+/// Copies the files of `from` and its folders into `to`.
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let path = entry.unwrap().path();
+        let target = to.join(path.file_name().unwrap());
+        if path.is_dir() {
+            copy_dir(&path, &target);
+        } else {
+            std::fs::copy(&path, &target).unwrap();
+        }
+    }
 }

@@ -59,6 +59,27 @@ impl Config {
         self.validate_with(&Checker { path, seen: None })
     }
 
+    /// Brings a config that mtlrp stored (a checkpoint's `config.json`, a stopped training's
+    /// `resume.json`, an experiment's `experiment.json`) up to today's keys. A key it lacks
+    /// because an older mtlrp wrote it gets the value that version trained with, not today's
+    /// default, so an old training is neither resumed nor described under a changed setting.
+    pub fn upgrade_stored(value: &mut serde_json::Value) {
+        let Some(train) = value.get_mut("train").and_then(serde_json::Value::as_object_mut) else {
+            return;
+        };
+        // Before `train.final_lr` the rate was constant: `train.lr` at every epoch.
+        if !train.contains_key("final_lr") {
+            let lr = train.get("lr").cloned().unwrap_or_else(|| TrainSection::default().lr.into());
+            train.insert("final_lr".into(), lr);
+        }
+    }
+
+    /// A config that mtlrp stored, read with [`Config::upgrade_stored`].
+    pub fn from_stored(mut value: serde_json::Value) -> serde_json::Result<Config> {
+        Self::upgrade_stored(&mut value);
+        serde_json::from_value(value)
+    }
+
     /// What validation requires of each key it checks (`"an integer from 1 to 4"`), as it
     /// checks this config: the ranges `mtlrp config` prints, which therefore cannot drift from
     /// the checks. Keys checked per entry appear per entry (`env.track.corners[0].radius`).
@@ -186,6 +207,21 @@ mod tests {
 
     fn parse(text: &str) -> Result<Config, Error> {
         Config::parse(text, Path::new("test.toml"))
+    }
+
+    /// A config stored before `train.final_lr` existed trained at a constant rate: read back,
+    /// it says so (its own `lr`), not today's falling default; one that has the key keeps it.
+    #[test]
+    fn a_stored_config_without_final_lr_reads_as_the_constant_rate_it_trained_with() {
+        let mut old = serde_json::to_value(Config::default()).unwrap();
+        let train = old["train"].as_object_mut().unwrap();
+        train.remove("final_lr");
+        train.insert("lr".into(), 0.003.into());
+        let read = Config::from_stored(old).unwrap();
+        assert_eq!((read.train.lr, read.train.final_lr), (0.003, 0.003));
+        let now = Config::from_stored(serde_json::to_value(Config::default()).unwrap()).unwrap();
+        assert_eq!(now, Config::default());
+        assert_eq!(Config::default().train.final_lr, 0.0005);
     }
 
     #[test]

@@ -171,11 +171,13 @@ impl FolderClaim {
     /// when every run was on ndarray.
     fn parse(text: &str) -> Option<FolderClaim> {
         let value: serde_json::Value = serde_json::from_str(text).ok()?;
-        if value.get("backend").is_some() && value.get("config").is_some() {
-            serde_json::from_value(value).ok()
+        let mut claim = if value.get("backend").is_some() && value.get("config").is_some() {
+            serde_json::from_value(value).ok()?
         } else {
-            Some(FolderClaim { backend: Backend::Ndarray.name().into(), config: value })
-        }
+            FolderClaim { backend: Backend::Ndarray.name().into(), config: value }
+        };
+        Config::upgrade_stored(&mut claim.config);
+        Some(claim)
     }
 }
 

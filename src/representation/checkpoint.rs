@@ -301,7 +301,9 @@ pub fn load(dir: &Path, device: &Device) -> Result<Checkpoint> {
     }
     let config_text = std::fs::read_to_string(dir.join("config.json"))
         .map_err(|e| bad(dir, format!("cannot read config.json: {e}")))?;
-    let config: Config = serde_json::from_str(&config_text).map_err(|e| bad(dir, format!("config.json: {e}")))?;
+    let config = serde_json::from_str(&config_text)
+        .and_then(Config::from_stored)
+        .map_err(|e| bad(dir, format!("config.json: {e}")))?;
     // The ranges a config file must keep hold for the one a checkpoint carries.
     config.validate(&dir.join("config.json"))?;
     let encoder = meta

@@ -109,7 +109,7 @@ fn stopped_training(
     if !dir.is_dir() {
         return Ok(None);
     }
-    let stored: ResumeKey = read_json(&dir.join(KEY_FILE))?;
+    let stored = read_resume_key(&dir.join(KEY_FILE))?;
     check_same(out, &stored, key)?;
     let shape = input.cfg.model.encoder(kind, input.data.observation_len());
     let snapshot = Snapshot::load(&dir, &shape, device)
@@ -123,10 +123,21 @@ fn finished_training(out: &Path, key: &ResumeKey) -> Result<bool> {
         return Ok(false);
     }
     let meta: checkpoint::Meta = read_json(&out.join("meta.json"))?;
-    let config: Config = read_json(&out.join("config.json"))?;
+    let path = out.join("config.json");
+    let config = Config::from_stored(read_json(&path)?)
+        .map_err(|e| Error::Json { path: path.clone(), message: e.to_string() })?;
     let stored = ResumeKey { method: meta.method, seed: meta.seed, dataset: meta.dataset, config };
     check_same(out, &stored, key)?;
     Ok(true)
+}
+
+/// The key of `resume.json`, its config read as [`Config::from_stored`].
+fn read_resume_key(path: &Path) -> Result<ResumeKey> {
+    let mut value: serde_json::Value = read_json(path)?;
+    if let Some(config) = value.get_mut("config") {
+        Config::upgrade_stored(config);
+    }
+    serde_json::from_value(value).map_err(|e| Error::Json { path: path.to_path_buf(), message: e.to_string() })
 }
 
 fn check_same(out: &Path, stored: &ResumeKey, key: &ResumeKey) -> Result<()> {
