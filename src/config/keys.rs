@@ -53,7 +53,7 @@ pub const MEANINGS: &[(&str, &str)] = &[
     ("loss.l1", "L1 weight on φ's weights"),
     ("train.epochs", "passes over the training transitions, at least"),
     ("train.min_steps", "Adam steps, at least: small datasets get more epochs (0: epochs alone)"),
-    ("train.restarts", "initialisations trained on the same minibatches; the lowest final training loss is kept"),
+    ("train.restarts", "initialisations trained on the same minibatches; the lowest final training loss is kept (Fig. 5 trains 4: three cars needed them)"),
     ("train.lr", "Adam's learning rate at the first epoch (the paper: 0.005, constant)"),
     ("train.final_lr", "Adam's learning rate at the last epoch, reached geometrically from train.lr (train.lr: constant)"),
     ("train.batch_size", "transitions per minibatch (B; the pair terms are over B × B pairs)"),
