@@ -355,7 +355,7 @@ fn deviations_table(outcomes: &[(&str, Config, Outcome)]) -> String {
         (
             "Adam's learning rate",
             format!("{} at the first epoch, falling geometrically to {} at the last", t.lr, t.final_lr),
-            "the paper's constant 0.005 leaves the weights noisy: the dynamic cue's states were a jittering ring (affine R² 0.67–0.80) whose priors are 5–7 × those of its own affine image; falling to 0.0005, with 60 epochs, the lower loss of 2 restarts kept no encoder with a task below 0.8 on the final datasets of Fig. 3 and Fig. 5 (README)",
+            "the paper's constant 0.005 leaves the weights noisy: the dynamic cue's states were a jittering ring (affine R² 0.67–0.80) whose priors are 5–7 × those of its own affine image; falling to 0.0005, with 60 epochs, no kept encoder had a task below 0.8 on 30 final two-car datasets (2 restarts) and 12 three-car ones (4 restarts; README)",
         ),
         (
             "training budget",
