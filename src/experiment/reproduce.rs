@@ -35,7 +35,7 @@ pub enum Scale {
     /// The paper's protocol (10 repetitions, 40 episodes per task, relearning every round).
     Full,
     /// A smoke test of every figure: 2 repetitions, 10 episodes per task, relearning every 5,
-    /// training for at least 400 Adam steps instead of the default budget.
+    /// training for at least 10 epochs and 400 Adam steps instead of the default budget.
     Quick,
 }
 
@@ -58,7 +58,9 @@ pub fn figure_config(name: &str, text: &str, scale: Scale) -> Result<Config> {
         e.repetitions = 2;
         e.episodes_per_task = 10;
         e.retrain_every = if single_stage { 10 } else { 5 };
-        // A smoke test of the training too: restarts, but a small step budget.
+        // A smoke test of the training too: restarts, but a small budget (about 400 steps
+        // at these data sizes; 60 epochs would give up to 1 800).
+        cfg.train.epochs = 10;
         cfg.train.min_steps = 400;
     }
     Ok(cfg)
