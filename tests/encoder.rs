@@ -2,7 +2,7 @@
 //! ablation shows the paper's pattern, and checkpoints reload bit for bit in another process.
 
 mod common;
-use common::{load_config, mtlrp, mtlrp_ok, random_data};
+use common::{copy_dir, load_config, mtlrp, mtlrp_ok, random_data};
 
 use mtlrp::config::{Config, EncoderKind};
 use mtlrp::dataset::Dataset;
@@ -365,18 +365,4 @@ fn a_training_stopped_with_ctrl_c_resumes_to_the_weights_of_an_uninterrupted_one
         log.lines().map(|l| l.split(',').enumerate().filter(|(i, _)| *i != 3).map(|(_, v)| v).collect()).collect()
     };
     assert_eq!(without_seconds(&whole), without_seconds(&stopped));
-}
-
-/// Copies the files of `from` and its folders into `to`.
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for entry in std::fs::read_dir(from).unwrap() {
-        let path = entry.unwrap().path();
-        let target = to.join(path.file_name().unwrap());
-        if path.is_dir() {
-            copy_dir(&path, &target);
-        } else {
-            std::fs::copy(&path, &target).unwrap();
-        }
-    }
 }

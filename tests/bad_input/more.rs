@@ -7,7 +7,7 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 
 use super::{s, Case};
-use crate::common::{load_config, mtlrp, random_data};
+use crate::common::{copy_dir, load_config, mtlrp, random_data};
 
 fn path_arg(p: &Path) -> String {
     p.to_string_lossy().into_owned()
@@ -155,20 +155,6 @@ fn train_case(name: &str, data: &Path, config: &str, out: &Path, expect: &[&str]
     let args = vec![s("train"), s("--config"), s(config), s("--data"), path_arg(data), s("--out"), path_arg(out)];
     let file = data.file_name().unwrap().to_string_lossy().into_owned();
     Case { name: s(name), args, expect: std::iter::once(file).chain(expect.iter().map(|e| s(e))).collect() }
-}
-
-/// Copies the folder `from` (and its subfolders) to `to`.
-pub fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for entry in std::fs::read_dir(from).unwrap() {
-        let path = entry.unwrap().path();
-        let target = to.join(path.file_name().unwrap());
-        if path.is_dir() {
-            copy_dir(&path, &target);
-        } else {
-            std::fs::copy(&path, &target).unwrap();
-        }
-    }
 }
 
 fn edit_json(path: &Path, edit: impl FnOnce(&mut Value)) {

@@ -56,3 +56,17 @@ pub fn write_dataset(path: &Path, obs: Array2<f32>, actions: Array1<i64>, reward
 pub fn other_backends() -> Vec<mtlrp_model::Backend> {
     mtlrp_model::device::backends_to_compare().unwrap_or_else(|e| panic!("{e}"))
 }
+
+/// Copies the folder `from` (and its subfolders) to `to`.
+pub fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let path = entry.unwrap().path();
+        let target = to.join(path.file_name().unwrap());
+        if path.is_dir() {
+            copy_dir(&path, &target);
+        } else {
+            std::fs::copy(&path, &target).unwrap();
+        }
+    }
+}
