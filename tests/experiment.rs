@@ -145,6 +145,20 @@ fn an_output_folder_of_another_config_is_refused() {
     let value: serde_json::Value = serde_json::from_str(&text).unwrap();
     std::fs::write(&claim, serde_json::to_string_pretty(&value["config"]).unwrap()).unwrap();
     assert!(experiment(&config, &out, 2).status().unwrap().success(), "an old folder of the same config resumes");
+
+    // A folder from before `train.final_lr` (this one's bare config, without the key) trained
+    // at a constant rate: refused under today's falling one, naming the key, and resumed by a
+    // config of that constant rate.
+    let mut value: serde_json::Value = serde_json::from_str(&read(&claim)).unwrap();
+    value["train"].as_object_mut().unwrap().remove("final_lr").expect("the claim has train.final_lr");
+    std::fs::write(&claim, value.to_string()).unwrap();
+    let stderr = refusal(&config, &out);
+    assert!(stderr.contains("another config") && stderr.contains("differs in train.final_lr"), "{stderr}");
+    let constant = SMALL
+        .replace("episodes_per_task = 6", "episodes_per_task = 2")
+        .replace("[train]\n", "[train]\nfinal_lr = 0.005\n");
+    std::fs::write(&config, constant).unwrap();
+    assert!(experiment(&config, &out, 2).status().unwrap().success(), "an old folder resumes at its constant rate");
 }
 
 #[test]

@@ -188,6 +188,29 @@ fn grouped(n: usize) -> String {
 /// observations. The episodes, steps and tasks that multiply to it are each bounded too.
 pub const MAX_ROWS: usize = 4_000_000;
 
+/// The dotted keys (`train.final_lr`) where two configs, as JSON, differ.
+pub fn differing_keys(a: &serde_json::Value, b: &serde_json::Value) -> Vec<String> {
+    keys_differing(a, b, "")
+}
+
+fn keys_differing(a: &serde_json::Value, b: &serde_json::Value, prefix: &str) -> Vec<String> {
+    match (a, b) {
+        (serde_json::Value::Object(a), serde_json::Value::Object(b)) => {
+            let mut names: Vec<&String> = a.keys().chain(b.keys()).collect();
+            names.sort();
+            names.dedup();
+            let null = serde_json::Value::Null;
+            let key = |name: &str| if prefix.is_empty() { name.to_string() } else { format!("{prefix}.{name}") };
+            names
+                .into_iter()
+                .flat_map(|n| keys_differing(a.get(n).unwrap_or(&null), b.get(n).unwrap_or(&null), &key(n)))
+                .collect()
+        }
+        _ if a == b => Vec::new(),
+        _ => vec![prefix.to_string()],
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

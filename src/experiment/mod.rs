@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::Instant;
 
-use crate::config::{Config, Figure};
+use crate::config::{differing_keys, Config, Figure};
 use crate::error::{Error, Result};
 use crate::io::{write_json, write_new_text, write_text};
 use job::{experiment_jobs, experiment_rows, run_jobs, ExperimentJob, StageRow};
@@ -210,7 +210,11 @@ fn claim_output_folder(cfg: &Config, backend: Backend, out: &Path) -> Result<()>
             "a run on backend {} (resume it on backend {}, or start afresh)",
             existing.backend, existing.backend
         ))),
-        Some(_) => Err(refuse(format!("a run of another config ({} differs)", path.display()))),
+        Some(existing) => Err(refuse(format!(
+            "a run of another config ({} differs in {})",
+            path.display(),
+            differing_keys(&existing.config, &claim.config).join(", ")
+        ))),
         None => Err(refuse(format!("an unreadable {} (not JSON)", path.display()))),
     }
 }

@@ -307,9 +307,10 @@ fn per_figure<T: PartialEq + std::fmt::Display>(
         .filter(|(_, cfg, _)| value(cfg) != first)
         .map(|(name, cfg, _)| format!("{name}: {}", value(cfg)))
         .collect();
-    match others.is_empty() {
-        true => first.to_string(),
-        false => format!("{first} ({})", others.join(", ")),
+    if others.is_empty() {
+        first.to_string()
+    } else {
+        format!("{first} ({})", others.join(", "))
     }
 }
 
@@ -354,7 +355,11 @@ fn deviations_table(outcomes: &[(&str, Config, Outcome)]) -> String {
         ),
         (
             "Adam's learning rate",
-            format!("{} at the first epoch, falling geometrically to {} at the last", t.lr, t.final_lr),
+            if t.lr == t.final_lr {
+                format!("{}, constant", t.lr)
+            } else {
+                format!("{} at the first epoch, falling geometrically to {} at the last", t.lr, t.final_lr)
+            },
             "the paper's constant 0.005 leaves the weights noisy: the dynamic cue's states were a jittering ring (affine R² 0.67–0.80) whose priors are 5–7 × those of its own affine image; falling to 0.0005, with 60 epochs, no kept encoder had a task below 0.8 on 30 final two-car datasets (2 restarts) and 12 three-car ones (4 restarts; README)",
         ),
         (
@@ -444,5 +449,10 @@ mod tests {
         let md = deviations_table(&outcomes);
         assert!(md.contains("| restarts | 2 (fig5-three-cars: 4) initialisations,"), "{md}");
         assert!(md.contains(&format!("| γ | {} |", Config::default().rl.gamma)), "{md}");
+        assert!(md.contains("| Adam's learning rate | 0.005 at the first epoch, falling geometrically to 0.0005"));
+        let mut constant = Config::default();
+        constant.train.final_lr = constant.train.lr;
+        let md = deviations_table(&[("fig3-static", constant, outcome(0))]);
+        assert!(md.contains("| Adam's learning rate | 0.005, constant |"), "{md}");
     }
 }

@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 use super::checkpoint::{self, DatasetMeta, Unfinished, RESUME_DIR};
 use super::train_log::log_csv;
 use super::training::{meta_of, resume_encoder, save_trained, train_encoder, EncoderTraining, Kept};
-use crate::config::{Config, EncoderKind};
+use crate::config::{differing_keys, Config, EncoderKind};
 use crate::error::{Error, Result};
 use crate::io::{read_json, write_json, write_text};
 use crate::progress::EpochBar;
@@ -162,30 +162,11 @@ fn check_same(out: &Path, stored: &ResumeKey, key: &ResumeKey) -> Result<()> {
     // Compared as JSON, whose numbers are the f32 values as written: a config read back from a
     // file equals the one it was written from.
     let json = |c: &Config| serde_json::to_value(c).expect("a config serialises");
-    let keys = differing_keys(&json(&stored.config), &json(&key.config), "");
+    let keys = differing_keys(&json(&stored.config), &json(&key.config));
     if !keys.is_empty() {
         return differs(format!("another config (keys {})", keys.join(", ")));
     }
     Ok(())
-}
-
-/// The dotted keys where two JSON configs differ.
-fn differing_keys(a: &serde_json::Value, b: &serde_json::Value, prefix: &str) -> Vec<String> {
-    match (a, b) {
-        (serde_json::Value::Object(a), serde_json::Value::Object(b)) => {
-            let mut names: Vec<&String> = a.keys().chain(b.keys()).collect();
-            names.sort();
-            names.dedup();
-            let null = serde_json::Value::Null;
-            let key = |name: &str| if prefix.is_empty() { name.to_string() } else { format!("{prefix}.{name}") };
-            names
-                .into_iter()
-                .flat_map(|n| differing_keys(a.get(n).unwrap_or(&null), b.get(n).unwrap_or(&null), &key(n)))
-                .collect()
-        }
-        _ if a == b => Vec::new(),
-        _ => vec![prefix.to_string()],
-    }
 }
 
 /// The observer of a resumable training: the progress bar, the stop flag, and the checkpoint of
