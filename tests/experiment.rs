@@ -1,5 +1,6 @@
 //! The experiment protocol end to end: `reproduce --quick` makes every figure, a run killed at
-//! any point resumes to the same results, and results do not depend on the thread count.
+//! any point resumes to the same results (also from the record `scripts/keep-run.sh` keeps), and
+//! results do not depend on the thread count.
 
 mod common;
 use common::{config_path, mtlrp};
@@ -211,6 +212,24 @@ fn reproduce_quick_writes_every_figure_and_sane_results() {
         }
         assert_eq!(!cells[final_reward].is_empty(), cells[round] == "10", "{line}");
     }
+
+    // What scripts/keep-run.sh keeps (claims, finished jobs' rows, Fig. 4/6's two jobs) is a run
+    // that resumes with nothing left to run and merges into the same results and figures.
+    let record = dir.path().join("record");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/keep-run.sh");
+    let kept = std::process::Command::new("bash").arg(script).arg(&out).arg(&record).output().unwrap();
+    assert!(kept.status.success(), "{}", String::from_utf8_lossy(&kept.stderr));
+    assert!(!record.join("fig3-static/jobs/pca-20/rep00/data-r10.npz").exists(), "only the rows of finished jobs");
+    let again = mtlrp().args(["reproduce", "--quick", "--out"]).arg(&record).output().unwrap();
+    assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
+    for file in ["fig3-static/results.csv", "fig5-three-cars/summary.json", "inspect-mtlrp/gates.json"] {
+        assert_eq!(read(&record.join(file)), read(&out.join(file)), "{file} of the kept run");
+    }
+    let resumed = read(&record.join("report.md"));
+    assert!(
+        resumed.contains("for the 0 of ") && resumed.contains("stages this run had left (resumed"),
+        "{resumed:.400}"
+    );
 }
 
 #[test]

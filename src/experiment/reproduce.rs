@@ -10,7 +10,7 @@ use std::time::Instant;
 use burn::tensor::Device;
 use mtlrp_model::Backend;
 
-use super::job::{collected_data, experiment_rows, ExperimentJob};
+use super::job::{collected_data, experiment_jobs, experiment_rows, stage_rounds, ExperimentJob};
 use super::report::render_report;
 use super::shard::{missing_jobs_error, Shard};
 use super::{claim_output_folders, claimed_run, merge_experiment, run_dealt, shard_jobs};
@@ -84,8 +84,33 @@ struct ShardRecord {
 /// returns its path. It is [`reproduce_shard`] of the whole run, then the merge.
 pub fn reproduce(scale: Scale, out: &Path, threads: Option<usize>, backend: Backend) -> Result<PathBuf> {
     let started = Instant::now();
+    let (left, total) = stages_left(scale, out)?;
     reproduce_shard(scale, out, threads, backend, Shard::ALL)?;
-    merge(out, false, Some(started.elapsed().as_secs_f64()))
+    let seconds = started.elapsed().as_secs_f64();
+    let wall = if left == total {
+        format!("{seconds:.0} s")
+    } else {
+        // A resumed run timed only what it ran: saying "3 s" of a run whose stages took hours
+        // before would mislead.
+        format!(
+            "{seconds:.0} s for the {left} of {total} stages this run had left (resumed: the stages finished \
+             before are not timed here; every stage's job time is in the figures' `timings.csv`)"
+        )
+    };
+    merge(out, false, Some(wall))
+}
+
+/// The stages of every figure at `scale` still to run in `out`, and all stages.
+fn stages_left(scale: Scale, out: &Path) -> Result<(usize, usize)> {
+    let (mut left, mut total) = (0, 0);
+    for (name, cfg) in figure_configs(scale, None)? {
+        let dir = out.join(name);
+        for job in experiment_jobs(&cfg, &dir) {
+            left += job.pending_stages()?;
+            total += stage_rounds(&cfg).len();
+        }
+    }
+    Ok((left, total))
 }
 
 /// Runs (or resumes) `shard`'s share of the jobs of every figure into `out`, one figure after
@@ -132,9 +157,9 @@ pub fn merge_reproduction(out: &Path, partial: bool) -> Result<PathBuf> {
     merge(out, partial, None)
 }
 
-/// The merge; `seconds` is the wall time of a run on one machine (none: a merge of shards,
-/// whose records give the wall time).
-fn merge(out: &Path, partial: bool, seconds: Option<f64>) -> Result<PathBuf> {
+/// The merge; `wall` is the wall time of a run on one machine, in words (none: a merge of
+/// shards, whose records give the wall time).
+fn merge(out: &Path, partial: bool, wall: Option<String>) -> Result<PathBuf> {
     let claim_path = out.join("reproduce.json");
     if !claim_path.exists() {
         return Err(Error::input(
@@ -156,13 +181,14 @@ fn merge(out: &Path, partial: bool, seconds: Option<f64>) -> Result<PathBuf> {
     }
     let mut outcomes = Vec::new();
     for (name, cfg, _, dir) in &runs {
-        let outcome = merge_experiment(cfg, dir, partial, seconds.unwrap_or(0.0))?;
+        // The report times the run as a whole (`wall`), not figure by figure.
+        let outcome = merge_experiment(cfg, dir, partial, 0.0)?;
         outcomes.push((*name, cfg.clone(), outcome));
     }
     let (_, static_cfg, backend, static_dir) = &runs[0];
     let figures = inspect_encoders(out, static_cfg, static_dir, &unfinished, &backend.open()?)?;
-    let wall = match seconds {
-        Some(s) => format!("{s:.0} s"),
+    let wall = match wall {
+        Some(wall) => wall,
         None => shards_wall_time(out)?,
     };
     let report = render_report(scale.describe(), out, &outcomes, &figures, &wall);
