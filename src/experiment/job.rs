@@ -260,22 +260,24 @@ pub fn run_jobs(jobs: &[ExperimentJob], device: &Device, on_stage: &(dyn Fn(&Sta
 }
 
 /// Trains the encoders of the due repetitions that have one (MT-LRP, LRP) on their `data`,
-/// one population per [`Repetition::training_key`], the populations side by side. Returns
-/// each repetition's share of its population's wall time (0 for those without an encoder).
+/// as populations of one [`Repetition::training_key`] each (see [`split_for_threads`]), side
+/// by side. Returns each repetition's share of its population's wall time (0 for those
+/// without an encoder).
 fn train_stage_populations(
     due: &[&mut Repetition],
     data: &[Dataset],
     round: usize,
     device: &Device,
 ) -> Result<Vec<f64>> {
-    let mut populations: Vec<(String, Vec<usize>)> = Vec::new();
+    let mut by_key: Vec<(String, Vec<usize>)> = Vec::new();
     for (i, rep) in due.iter().enumerate().filter(|(_, rep)| rep.job.method.trains_encoder()) {
         let key = rep.training_key(data[i].observation_len());
-        match populations.iter_mut().find(|(k, _)| *k == key) {
+        match by_key.iter_mut().find(|(k, _)| *k == key) {
             Some((_, members)) => members.push(i),
-            None => populations.push((key, vec![i])),
+            None => by_key.push((key, vec![i])),
         }
     }
+    let populations = split_for_threads(by_key, rayon::current_num_threads());
     let jobs: Vec<Vec<StageTraining>> = populations
         .iter()
         .map(|(_, members)| {
@@ -293,6 +295,24 @@ fn train_stage_populations(
         seconds[i] = share;
     }
     Ok(seconds)
+}
+
+/// Splits each key's repetitions into as many populations as there are worker threads,
+/// interleaved (the first share of every key, then the second, ...), so that rayon's halving
+/// gives each thread a share of every key. One population per key left a core idle once the
+/// cheaper key (LRP) had finished: the machine was 88 % busy in a Fig. 5 run. Beyond about 8
+/// members a population gains little per member (README, Populations), and a member trains to
+/// the same bits in any population, so the split changes no result.
+fn split_for_threads(by_key: Vec<(String, Vec<usize>)>, threads: usize) -> Vec<(String, Vec<usize>)> {
+    let shares: Vec<Vec<(String, Vec<usize>)>> = by_key
+        .into_iter()
+        .map(|(key, members)| {
+            let size = members.len().div_ceil(threads.max(1));
+            members.chunks(size).map(|chunk| (key.clone(), chunk.to_vec())).collect()
+        })
+        .collect();
+    let most = shares.iter().map(Vec::len).max().unwrap_or(0);
+    (0..most).flat_map(|s| shares.iter().filter_map(move |key| key.get(s).cloned())).collect()
 }
 
 /// All data a job has collected up to its last finished stage.
@@ -598,5 +618,28 @@ fn remove_older_than(dir: &Path, round: usize) {
             // Leftovers cost only disk space; failing to remove them is not an error.
             let _ = if path.is_dir() { std::fs::remove_dir_all(&path) } else { std::fs::remove_file(&path) };
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::split_for_threads;
+
+    #[test]
+    fn each_key_is_split_into_a_share_per_thread_and_the_shares_interleave() {
+        let key = |k: &str, members: &[usize]| (k.to_string(), members.to_vec());
+        let by_key = vec![key("mtlrp", &[0, 1, 2, 3, 4]), key("lrp", &[5, 6, 7, 8, 9]), key("one", &[10])];
+        let split = split_for_threads(by_key.clone(), 2);
+        let expected = vec![
+            key("mtlrp", &[0, 1, 2]),
+            key("lrp", &[5, 6, 7]),
+            key("one", &[10]),
+            key("mtlrp", &[3, 4]),
+            key("lrp", &[8, 9]),
+        ];
+        assert_eq!(split, expected);
+        assert_eq!(split_for_threads(by_key.clone(), 1), by_key, "one thread: one population per key");
+        assert_eq!(split_for_threads(by_key.clone(), 0), by_key, "no thread count: as one thread");
+        assert!(split_for_threads(Vec::new(), 4).is_empty());
     }
 }
