@@ -6,8 +6,9 @@
 # encoders Fig. 4 and Fig. 6 draw (fig3-static's mtlrp and lrp-4 repetition 0). Unfinished jobs
 # are left out: they rerun from their start.
 #
-#   scripts/keep-run.sh artifacts/reproduce docs/results/run-record
-#   cp -r docs/results/run-record artifacts/reproduce && mtlrp reproduce --out artifacts/reproduce
+#   scripts/keep-run.sh artifacts/full docs/results/run-record
+#   mkdir -p artifacts/full && cp -r docs/results/run-record/. artifacts/full/
+#   mtlrp reproduce --backend flex --out artifacts/full     # the backend the run claimed
 set -euo pipefail
 if (($# != 2)); then
     echo "usage: $0 SRC DEST (SRC: a reproduce folder)" >&2
@@ -15,17 +16,24 @@ if (($# != 2)); then
 fi
 src=${1%/} dest=${2%/}
 [[ -f $src/reproduce.json ]] || { echo "$src holds no reproduction (no reproduce.json)" >&2; exit 2; }
+if [[ -f $dest/reproduce.json ]] && ! cmp -s "$src/reproduce.json" "$dest/reproduce.json"; then
+    echo "$dest holds a record of a reproduction at another scale; choose another DEST" >&2
+    exit 2
+fi
 mkdir -p "$dest"
 cp "$src/reproduce.json" "$dest/"
 [[ -d $src/shards ]] && cp -r "$src/shards" "$dest/"
+# A job's top-level "finished" (state.json is written pretty, two spaces deep), not a row's.
+finished() { grep -q '^  "finished": true,$' "$1"; }
 kept=0
 for claim in "$src"/*/experiment.json; do
+    [[ -f $claim ]] || continue
     figure=$(basename "$(dirname "$claim")")
     mkdir -p "$dest/$figure"
     cp "$claim" "$dest/$figure/"
     for state in "$src/$figure"/jobs/*/rep*/state.json; do
         [[ -f $state ]] || continue
-        grep -q '"finished": true' "$state" || continue
+        finished "$state" || continue
         job=${state#"$src/"}
         job=${job%/state.json}
         mkdir -p "$dest/$job"
@@ -35,7 +43,7 @@ for claim in "$src"/*/experiment.json; do
 done
 for method in mtlrp lrp-4; do
     job=fig3-static/jobs/$method/rep00
-    if [[ -f $src/$job/state.json ]] && grep -q '"finished": true' "$src/$job/state.json"; then
+    if [[ -f $src/$job/state.json ]] && finished "$src/$job/state.json"; then
         rm -rf "${dest:?}/$job"
         mkdir -p "$dest/$job"
         cp -r "$src/$job"/{state.json,data-r*.npz,agent-r*} "$dest/$job/"

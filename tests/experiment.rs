@@ -213,23 +213,26 @@ fn reproduce_quick_writes_every_figure_and_sane_results() {
         assert_eq!(!cells[final_reward].is_empty(), cells[round] == "10", "{line}");
     }
 
-    // What scripts/keep-run.sh keeps (claims, finished jobs' rows, Fig. 4/6's two jobs) is a run
-    // that resumes with nothing left to run and merges into the same results and figures.
-    let record = dir.path().join("record");
+    a_kept_record_continues_to_the_same_results(&out, &dir.path().join("record"));
+}
+
+/// What scripts/keep-run.sh keeps of the finished run `out` (claims, finished jobs' rows, Fig.
+/// 4/6's two jobs), less one job, continues in `record` to the same results and figures,
+/// running only that job, and its report says it timed only that.
+fn a_kept_record_continues_to_the_same_results(out: &Path, record: &Path) {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/keep-run.sh");
-    let kept = std::process::Command::new("bash").arg(script).arg(&out).arg(&record).output().unwrap();
+    let kept = std::process::Command::new("bash").arg(script).arg(out).arg(record).output().unwrap();
     assert!(kept.status.success(), "{}", String::from_utf8_lossy(&kept.stderr));
     assert!(!record.join("fig3-static/jobs/pca-20/rep00/data-r10.npz").exists(), "only the rows of finished jobs");
-    let again = mtlrp().args(["reproduce", "--quick", "--out"]).arg(&record).output().unwrap();
+    std::fs::remove_dir_all(record.join("fig7-task-coherence/jobs/mtlrp/rep01")).unwrap();
+    let again = mtlrp().args(["reproduce", "--quick", "--out"]).arg(record).output().unwrap();
     assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
-    for file in ["fig3-static/results.csv", "fig5-three-cars/summary.json", "inspect-mtlrp/gates.json"] {
-        assert_eq!(read(&record.join(file)), read(&out.join(file)), "{file} of the kept run");
+    let files = ["fig3-static/results.csv", "fig5-three-cars/summary.json", "fig7-task-coherence/summary.json"];
+    for file in files.iter().chain(&["inspect-mtlrp/gates.json"]) {
+        assert_eq!(read(&record.join(file)), read(&out.join(file)), "{file} of the continued run");
     }
-    let resumed = read(&record.join("report.md"));
-    assert!(
-        resumed.contains("for the 0 of ") && resumed.contains("stages this run had left (resumed"),
-        "{resumed:.400}"
-    );
+    let report = read(&record.join("report.md"));
+    assert!(report.contains("for the 1 of ") && report.contains("stages this run had left (resumed"), "{report:.400}");
 }
 
 #[test]

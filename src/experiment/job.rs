@@ -297,23 +297,30 @@ fn train_stage_populations(
     Ok(seconds)
 }
 
-/// Splits each key's repetitions into as many populations as there are worker threads,
-/// interleaved (the first share of every key, then the second, ...), so that rayon's halving
-/// gives each thread a share of every key. One population per key left a core idle once the
-/// cheaper key (LRP) had finished: the machine was 88 % busy in a Fig. 5 run. Beyond about 8
-/// members a population gains little per member (README, Populations), and a member trains to
-/// the same bits in any population, so the split changes no result.
+/// Splits each key's repetitions into up to one population per worker thread, of at least
+/// [`MIN_SHARE`] repetitions, in balanced shares, interleaved (the first share of every key,
+/// then the second, ...) so that rayon's halving gives each thread a share of every key. One
+/// population per key left a core idle once the cheaper key (LRP) had finished: the machine
+/// was 88 % busy in a Fig. 5 run, and a stage of MT-LRP and LRP-4 took 0.90 of the time split
+/// (README, "Where the time goes"). A member trains to the same bits in any population, so the
+/// split changes no result.
 fn split_for_threads(by_key: Vec<(String, Vec<usize>)>, threads: usize) -> Vec<(String, Vec<usize>)> {
     let shares: Vec<Vec<(String, Vec<usize>)>> = by_key
         .into_iter()
         .map(|(key, members)| {
-            let size = members.len().div_ceil(threads.max(1));
-            members.chunks(size).map(|chunk| (key.clone(), chunk.to_vec())).collect()
+            let n = (members.len() / MIN_SHARE).clamp(1, threads.max(1));
+            let bound = |t: usize| members.len() * t / n;
+            (0..n).map(|t| (key.clone(), members[bound(t)..bound(t + 1)].to_vec())).collect()
         })
         .collect();
     let most = shares.iter().map(Vec::len).max().unwrap_or(0);
     (0..most).flat_map(|s| shares.iter().filter_map(move |key| key.get(s).cloned())).collect()
 }
+
+/// The fewest repetitions a population of a stage is split to: below about 8 members a
+/// population pays Burn's cost per operation for fewer of them (README, Populations), and on a
+/// GPU many small populations would only queue on one device.
+const MIN_SHARE: usize = 4;
 
 /// All data a job has collected up to its last finished stage.
 pub fn collected_data(job_dir: &Path) -> Result<Dataset> {
@@ -627,17 +634,14 @@ mod tests {
 
     #[test]
     fn each_key_is_split_into_a_share_per_thread_and_the_shares_interleave() {
-        let key = |k: &str, members: &[usize]| (k.to_string(), members.to_vec());
-        let by_key = vec![key("mtlrp", &[0, 1, 2, 3, 4]), key("lrp", &[5, 6, 7, 8, 9]), key("one", &[10])];
-        let split = split_for_threads(by_key.clone(), 2);
-        let expected = vec![
-            key("mtlrp", &[0, 1, 2]),
-            key("lrp", &[5, 6, 7]),
-            key("one", &[10]),
-            key("mtlrp", &[3, 4]),
-            key("lrp", &[8, 9]),
-        ];
-        assert_eq!(split, expected);
+        let key = |k: &str, members: std::ops::Range<usize>| (k.to_string(), members.collect::<Vec<_>>());
+        let by_key = vec![key("mtlrp", 0..10), key("lrp", 10..20), key("few", 20..25)];
+        let expected =
+            vec![key("mtlrp", 0..5), key("lrp", 10..15), key("few", 20..25), key("mtlrp", 5..10), key("lrp", 15..20)];
+        assert_eq!(split_for_threads(by_key.clone(), 2), expected, "5 repetitions stay one population");
+        let many = split_for_threads(vec![key("fig7", 0..40)], 3);
+        assert_eq!(many, vec![key("fig7", 0..13), key("fig7", 13..26), key("fig7", 26..40)], "balanced shares");
+        assert_eq!(split_for_threads(vec![key("mtlrp", 0..10)], 16).len(), 2, "at least 4 repetitions a share");
         assert_eq!(split_for_threads(by_key.clone(), 1), by_key, "one thread: one population per key");
         assert_eq!(split_for_threads(by_key.clone(), 0), by_key, "no thread count: as one thread");
         assert!(split_for_threads(Vec::new(), 4).is_empty());

@@ -114,7 +114,8 @@ pub fn run_dealt(jobs: &[ExperimentJob], title: &str, threads: usize, backend: B
 }
 
 /// Gathers the jobs of the experiment `cfg` in `out` into `results.csv`, `timings.csv`,
-/// `summary.json` and the figure (`seconds`: the wall time to report). A job that has not
+/// `summary.json` and the figure (`seconds`: the wall time the outcome carries; 0 where the
+/// caller times the run as a whole, as `reproduce` does). A job that has not
 /// finished is an error naming it, unless `partial`, which gathers the stages finished so far.
 pub fn merge_experiment(cfg: &Config, out: &Path, partial: bool, seconds: f64) -> Result<Outcome> {
     let (rows, unfinished) = experiment_rows(cfg, out)?;

@@ -84,20 +84,24 @@ struct ShardRecord {
 /// returns its path. It is [`reproduce_shard`] of the whole run, then the merge.
 pub fn reproduce(scale: Scale, out: &Path, threads: Option<usize>, backend: Backend) -> Result<PathBuf> {
     let started = Instant::now();
-    let (left, total) = stages_left(scale, out)?;
+    // Counted before the run; a folder this run refuses (another scale or config) is refused
+    // by `reproduce_shard`'s claims with their own message, not here as damaged state.
+    let stages = stages_left(scale, out).ok();
     reproduce_shard(scale, out, threads, backend, Shard::ALL)?;
-    let seconds = started.elapsed().as_secs_f64();
-    let wall = if left == total {
-        format!("{seconds:.0} s")
-    } else {
-        // A resumed run timed only what it ran: saying "3 s" of a run whose stages took hours
-        // before would mislead.
-        format!(
+    merge(out, false, Some(wall_words(started.elapsed().as_secs_f64(), stages)))
+}
+
+/// The report's wall time of a run on one machine that had `stages` (left, all) to run. A
+/// resumed run timed only what it ran: "3 s" of a run whose stages took hours before would
+/// mislead.
+fn wall_words(seconds: f64, stages: Option<(usize, usize)>) -> String {
+    match stages {
+        Some((left, total)) if left < total => format!(
             "{seconds:.0} s for the {left} of {total} stages this run had left (resumed: the stages finished \
              before are not timed here; every stage's job time is in the figures' `timings.csv`)"
-        )
-    };
-    merge(out, false, Some(wall))
+        ),
+        _ => format!("{seconds:.0} s"),
+    }
 }
 
 /// The stages of every figure at `scale` still to run in `out`, and all stages.
