@@ -28,10 +28,12 @@ fn data_size(d: usize) -> String {
     }
 }
 
-/// The d at which to report "small data" and "all data" for a run.
+/// The d at which to report "small data" and "all data" for a run: the stage nearest 2 000
+/// samples and the last one (the same stage for a one-stage figure such as Fig. 7).
 fn checkpoints(summary: &Summary) -> (usize, usize) {
-    let last = summary.methods.iter().flat_map(|(_, c)| c.last()).map(|p| p.samples).max().unwrap_or(0);
-    (2000.min(last), last)
+    let stages = || summary.methods.iter().flat_map(|(_, c)| c.iter()).map(|p| p.samples);
+    let small = stages().min_by_key(|d| d.abs_diff(2000)).unwrap_or(0);
+    (small, stages().max().unwrap_or(0))
 }
 
 /// `report.md` for the `outcomes` of every figure config and the inspected encoders'
@@ -57,17 +59,22 @@ pub fn render_report(
             continue;
         }
         let low_noise = cfg.rl.final_test_episodes_per_task;
-        writeln!(
-            md,
-            "| method | d ≈ {small} | d = {full} | d = {full}, {low_noise} test episodes per task |\n| --- | --- | --- | --- |"
-        )
-        .unwrap();
+        // A one-stage figure has no small data: its column would repeat the full data's.
+        let small = (small < full).then_some(small);
+        let mut header = vec!["method".to_string()];
+        header.extend(small.map(|d| format!("d = {d}")));
+        header.extend([format!("d = {full}"), format!("d = {full}, {low_noise} test episodes per task")]);
+        md.push_str(&row(&header.iter().map(String::as_str).collect::<Vec<_>>()));
+        md.push_str(&row(&vec!["---"; header.len()]));
         for (m, _) in &o.summary.methods {
             let last = o.summary.at(m, full);
             let final_reward = last
                 .and_then(|p| Some(format!("{:.2} ± {:.2}", p.final_reward?, p.final_reward_sem?)))
                 .unwrap_or_else(|| "—".into());
-            md.push_str(&row(&[m, &fmt(o.summary.at(m, small)), &fmt(last), &final_reward]));
+            let mut cells = vec![m.clone()];
+            cells.extend(small.map(|d| fmt(o.summary.at(m, d))));
+            cells.extend([fmt(last), final_reward]);
+            md.push_str(&row(&cells.iter().map(String::as_str).collect::<Vec<_>>()));
         }
         let figure = match cfg.experiment.figure {
             Figure::Bars => "final-rewards.png",
@@ -435,6 +442,40 @@ mod tests {
         assert!(md.contains("(here no finished stage yet; the paper: 8 000)"), "{md}");
         assert!(md.contains("gap with three cars —, with two —"), "{md}");
         assert!(!md.contains("d = 0") && !md.contains("NaN") && !md.contains("d ≈ 0"), "{md}");
+    }
+
+    fn curve(ds: &[usize]) -> Outcome {
+        let point = |samples: usize| Point {
+            samples,
+            repetitions: 10,
+            reward: samples as f64 / 1000.0,
+            reward_sem: 0.0,
+            entropy: None,
+            purity: None,
+            gates_used: None,
+            worst_purity: None,
+            worst_position_r2: None,
+            encoders_tracking_every_task: None,
+            final_reward: None,
+            final_reward_sem: None,
+        };
+        let summary =
+            Summary { title: "t".into(), methods: vec![("mtlrp".into(), ds.iter().map(|&d| point(d)).collect())] };
+        Outcome { rows: Vec::new(), summary, seconds: 0.0, unfinished: 0 }
+    }
+
+    #[test]
+    fn the_small_data_column_names_its_stage_and_a_one_stage_figure_has_none() {
+        let cfg = Config::default();
+        let outcomes = [
+            ("fig5-three-cars", cfg.clone(), curve(&[1800, 2400, 12000])),
+            ("fig7-task-coherence", cfg, curve(&[8000])),
+        ];
+        let md = render_report("full", Path::new("out"), &outcomes, &[], "1 s");
+        assert!(md.contains("| method | d = 1800 | d = 12000 | d = 12000, 20 test episodes per task |"), "{md}");
+        assert!(md.contains("| mtlrp | 1.80 ± 0.00 | 12.00 ± 0.00 | — |"), "{md}");
+        assert!(md.contains("| method | d = 8000 | d = 8000, 20 test episodes per task |"), "{md}");
+        assert!(md.contains("| mtlrp | 8.00 ± 0.00 | — |"), "{md}");
     }
 
     #[test]
