@@ -29,7 +29,8 @@ fn data_size(d: usize) -> String {
 }
 
 /// The d at which to report "small data" and "all data" for a run: the stage nearest 2 000
-/// samples and the last one (the same stage for a one-stage figure such as Fig. 7).
+/// samples and the last one (the same stage where the last is the one nearest 2 000: Fig. 7's
+/// one stage, `--quick`).
 fn checkpoints(summary: &Summary) -> (usize, usize) {
     let stages = || summary.methods.iter().flat_map(|(_, c)| c.iter()).map(|p| p.samples);
     let small = stages().min_by_key(|d| d.abs_diff(2000)).unwrap_or(0);
@@ -59,20 +60,22 @@ pub fn render_report(
             continue;
         }
         let low_noise = cfg.rl.final_test_episodes_per_task;
-        // A one-stage figure has no small data: its column would repeat the full data's.
+        // Where the last stage is the one nearest 2 000, a small-data column would repeat it.
         let small = (small < full).then_some(small);
+        // Exactly at d: in a `--partial` merge a method may not have reached it yet.
+        let at = |m: &str, d: usize| o.summary.curve(m).and_then(|c| c.iter().find(|p| p.samples == d));
         let mut header = vec!["method".to_string()];
         header.extend(small.map(|d| format!("d = {d}")));
         header.extend([format!("d = {full}"), format!("d = {full}, {low_noise} test episodes per task")]);
         md.push_str(&row(&header.iter().map(String::as_str).collect::<Vec<_>>()));
         md.push_str(&row(&vec!["---"; header.len()]));
         for (m, _) in &o.summary.methods {
-            let last = o.summary.at(m, full);
+            let last = at(m, full);
             let final_reward = last
                 .and_then(|p| Some(format!("{:.2} ± {:.2}", p.final_reward?, p.final_reward_sem?)))
                 .unwrap_or_else(|| "—".into());
             let mut cells = vec![m.clone()];
-            cells.extend(small.map(|d| fmt(o.summary.at(m, d))));
+            cells.extend(small.map(|d| fmt(at(m, d))));
             cells.extend([fmt(last), final_reward]);
             md.push_str(&row(&cells.iter().map(String::as_str).collect::<Vec<_>>()));
         }
@@ -165,7 +168,7 @@ fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
             needs: &["fig3-static"],
         });
         let (mt, tp) = (s.at("mtlrp", small), s.at("true-position", small));
-        let holds = matches!((mt, tp), (Some(a), Some(b)) if a.reward >= 0.9 * b.reward);
+        let holds = small < 2500 && matches!((mt, tp), (Some(a), Some(b)) if a.reward >= 0.9 * b.reward);
         let measured = format!("{}: MT-LRP {}, true position {}", data_size(small), fmt(mt), fmt(tp));
         claims.push(Claim {
             claim: "static cue: MT-LRP close to true position already for d < 2 500".into(),
@@ -441,10 +444,14 @@ mod tests {
         assert!(md.contains("No finished stage yet (60 jobs unfinished)."), "{md}");
         assert!(md.contains("(here no finished stage yet; the paper: 8 000)"), "{md}");
         assert!(md.contains("gap with three cars —, with two —"), "{md}");
-        assert!(!md.contains("d = 0") && !md.contains("NaN") && !md.contains("d ≈ 0"), "{md}");
+        assert!(!md.contains("d = 0") && !md.contains("NaN"), "{md}");
     }
 
     fn curve(ds: &[usize]) -> Outcome {
+        curves(&[("mtlrp", ds)])
+    }
+
+    fn curves(methods: &[(&str, &[usize])]) -> Outcome {
         let point = |samples: usize| Point {
             samples,
             repetitions: 10,
@@ -459,8 +466,8 @@ mod tests {
             final_reward: None,
             final_reward_sem: None,
         };
-        let summary =
-            Summary { title: "t".into(), methods: vec![("mtlrp".into(), ds.iter().map(|&d| point(d)).collect())] };
+        let methods = methods.iter().map(|(m, ds)| (m.to_string(), ds.iter().map(|&d| point(d)).collect())).collect();
+        let summary = Summary { title: "t".into(), methods };
         Outcome { rows: Vec::new(), summary, seconds: 0.0, unfinished: 0 }
     }
 
@@ -476,6 +483,24 @@ mod tests {
         assert!(md.contains("| mtlrp | 1.80 ± 0.00 | 12.00 ± 0.00 | — |"), "{md}");
         assert!(md.contains("| method | d = 8000 | d = 8000, 20 test episodes per task |"), "{md}");
         assert!(md.contains("| mtlrp | 8.00 ± 0.00 | — |"), "{md}");
+        // No stage near 2 000: the smallest is shown under its own d. A method that has not
+        // reached a stage yet (a partial merge) shows "—" there, not another stage's reward.
+        let outcomes =
+            [("fig5-three-cars", Config::default(), curves(&[("mtlrp", &[2400, 12000]), ("lrp-4", &[2400])]))];
+        let md = render_report("full", Path::new("out"), &outcomes, &[], "1 s");
+        assert!(md.contains("| method | d = 2400 | d = 12000 |"), "{md}");
+        assert!(md.contains("| lrp-4 | 2.40 ± 0.00 | — | — |"), "{md}");
+    }
+
+    #[test]
+    fn the_small_data_claim_needs_a_stage_below_2500() {
+        let cfg = Config::default();
+        let small = |ds: &[usize]| {
+            let o = curves(&[("mtlrp", ds), ("true-position", ds)]);
+            verdict(&claims_table(&[("fig3-static", cfg.clone(), o)]), "static cue: MT-LRP close")
+        };
+        assert_eq!(small(&[2000, 8000]), "yes");
+        assert_eq!(small(&[3000, 8000]), "**no**", "judged at d = 3000, past the claim's 2 500");
     }
 
     #[test]
