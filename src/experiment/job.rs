@@ -317,9 +317,10 @@ fn split_for_threads(by_key: Vec<(String, Vec<usize>)>, threads: usize) -> Vec<(
     (0..most).flat_map(|s| shares.iter().filter_map(move |key| key.get(s).cloned())).collect()
 }
 
-/// The fewest repetitions a population of a stage is split to: below about 8 members a
-/// population pays Burn's cost per operation for fewer of them (README, Populations), and on a
-/// GPU many small populations would only queue on one device.
+/// The fewest repetitions a population of a stage is split to. Fewer members pay Burn's cost
+/// per operation for fewer of them (it is amortised up to about 8, README, Populations), and on
+/// a GPU many small populations would only queue on one device; 4 still splits a figure's 10
+/// repetitions in two for two cores.
 const MIN_SHARE: usize = 4;
 
 /// All data a job has collected up to its last finished stage.

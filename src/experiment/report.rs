@@ -62,20 +62,18 @@ pub fn render_report(
         let low_noise = cfg.rl.final_test_episodes_per_task;
         // Where the last stage is the one nearest 2 000, a small-data column would repeat it.
         let small = (small < full).then_some(small);
-        // Exactly at d: in a `--partial` merge a method may not have reached it yet.
-        let at = |m: &str, d: usize| o.summary.curve(m).and_then(|c| c.iter().find(|p| p.samples == d));
         let mut header = vec!["method".to_string()];
         header.extend(small.map(|d| format!("d = {d}")));
         header.extend([format!("d = {full}"), format!("d = {full}, {low_noise} test episodes per task")]);
         md.push_str(&row(&header.iter().map(String::as_str).collect::<Vec<_>>()));
         md.push_str(&row(&vec!["---"; header.len()]));
         for (m, _) in &o.summary.methods {
-            let last = at(m, full);
+            let last = o.summary.exactly(m, full);
             let final_reward = last
                 .and_then(|p| Some(format!("{:.2} ± {:.2}", p.final_reward?, p.final_reward_sem?)))
                 .unwrap_or_else(|| "—".into());
             let mut cells = vec![m.clone()];
-            cells.extend(small.map(|d| fmt(at(m, d))));
+            cells.extend(small.map(|d| fmt(o.summary.exactly(m, d))));
             cells.extend([fmt(last), final_reward]);
             md.push_str(&row(&cells.iter().map(String::as_str).collect::<Vec<_>>()));
         }

@@ -57,6 +57,12 @@ impl Summary {
     pub fn at(&self, method: &str, samples: usize) -> Option<&Point> {
         self.curve(method)?.iter().min_by_key(|p| p.samples.abs_diff(samples))
     }
+
+    /// The point of `method` at exactly `samples`: none where it has not reached that stage
+    /// (a `--partial` merge).
+    pub fn exactly(&self, method: &str, samples: usize) -> Option<&Point> {
+        self.curve(method)?.iter().find(|p| p.samples == samples)
+    }
 }
 
 /// Aggregates rows per method (in `order`) and d.
