@@ -45,8 +45,8 @@ step() { # NAME COMMAND...: runs it, logs to OUT/NAME.log, records its status an
     return 0
 }
 
-step agreement-model cargo test --release --workspace --features "$FEATURES" --test backends -- --nocapture
-step agreement-checkpoint cargo test --release --workspace --features "$FEATURES" --test encoder a_checkpoint_trained_on_another_backend -- --nocapture
+step agreement-model cargo test --release --workspace --features "$FEATURES" --test it -- backends:: --nocapture
+step agreement-checkpoint cargo test --release --workspace --features "$FEATURES" --test it -- encoder::a_checkpoint_trained_on_another_backend --nocapture
 step bench-single "$BIN" bench train --backend all --epochs "$EPOCHS"
 step bench-population-ndarray "$BIN" bench train --backend ndarray --population "$POPULATION" --epochs "$EPOCHS" --episodes "$EPISODES"
 step bench-population-wgpu "$BIN" bench train --backend wgpu --population "$POPULATION" --epochs "$EPOCHS" --episodes "$EPISODES"

@@ -2,7 +2,7 @@
 //! state representations for multiple tasks"), on a multi-task slot-car racing simulator.
 //!
 //! The library is built in layers; a module imports only from the layers below its own
-//! (`tests/layers.rs` checks it), so it can be read bottom-up:
+//! (`tests/it/layers.rs` checks it), so it can be read bottom-up:
 //!
 //! 1. **leaf** — [`error`], [`stats`], [`io`] (atomic writes, JSON, PNG), [`plot`], [`progress`]
 //!    and [`config`] (one file per section);

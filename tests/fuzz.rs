@@ -6,14 +6,12 @@
 //! CI runs a fixed seed for [`DEFAULT_CASES`] cases per reader. A longer run:
 //! `MTLRP_FUZZ_CASES=20000 MTLRP_FUZZ_SEED=7 cargo test --release --test fuzz -- --nocapture`.
 
-mod common;
-
 use ndarray::{ArrayD, IxDyn};
 use ndarray_npy::NpzWriter;
 use proptest::prelude::*;
 use proptest::test_runner::{Config as RunnerConfig, RngAlgorithm, TestRng, TestRunner};
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use mtlrp::config::{keys::MEANINGS, Config, MAX_ROWS};
@@ -176,10 +174,17 @@ fn generated_npz_files_are_read_or_refused_by_name() {
     fuzz("generated npz", "generated.npz", members, |p, m: &Vec<Member>| write_members(p, m), read_dataset);
 }
 
+/// `configs/two-cars-static.toml`, the config the valid inputs are made with. (This binary has
+/// none of `tests/it/common.rs`: it would leave most of it unused.)
+fn shipped_config() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/two-cars-static.toml")
+}
+
 /// A valid small dataset with ground truth, as bytes.
 fn valid_npz() -> Vec<u8> {
-    let env = common::load_config("two-cars-static.toml").env;
-    let data = common::random_data(&mtlrp::config::EnvConfig { episode_steps: 6, ..env }, 0.3, 1, 3);
+    let env = mtlrp::config::EnvConfig { episode_steps: 6, ..Config::load(&shipped_config()).unwrap().env };
+    let random = mtlrp::sim::policy::RandomPolicy { n_actions: env.velocities.len() };
+    let data = mtlrp::sim::collect::collect(&env, random, 0.3, 1, 3, |_| {}).0;
     let file = tempfile::NamedTempFile::new().unwrap();
     data.write_npz(file.path()).unwrap();
     std::fs::read(file.path()).unwrap()
@@ -339,8 +344,9 @@ fn edited_checkpoint_metadata_is_loaded_or_refused_by_name() {
     let data = dir.path().join("data.npz");
     valid_npz_file(&data);
     let ckpt = dir.path().join("ckpt");
-    let config = common::config_path("two-cars-static.toml");
-    common::mtlrp()
+    let config = shipped_config();
+    assert_cmd::Command::cargo_bin("mtlrp")
+        .unwrap()
         .args(["train", "--epochs", "1", "--config"])
         .arg(&config)
         .arg("--data")

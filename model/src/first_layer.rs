@@ -23,7 +23,7 @@
 //! [`loss_and_grads_autodiff`] is the reference: the same loss, differentiated by autodiff
 //! through the whole network. The two give the same loss and the same gradients, up to
 //! float rounding, for every kind of encoder (the test
-//! `the_training_step_gradient_is_the_autodiff_gradient` in `model/tests/model.rs`).
+//! `the_training_step_gradient_is_the_autodiff_gradient` in `model/tests/it/model.rs`).
 
 use burn::module::Module;
 use burn::optim::GradientsParams;

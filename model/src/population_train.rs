@@ -8,7 +8,7 @@
 //! each member's slice on its own, so a member trains to the same bits whatever else is in
 //! its population; against [`crate::train::train`] of the same seed it differs by float
 //! rounding only (dense masks instead of listed pairs, sums in another order: the test
-//! `a_member_trains_like_a_lone_encoder` in `model/tests/population.rs` bounds it).
+//! `a_member_trains_like_a_lone_encoder` in `model/tests/it/population.rs` bounds it).
 //!
 //! All groups must have the same plan (training and validation transitions, hence steps and
 //! epochs), all members the same shape and ε of ‖Δs‖; a member whose loss stops being finite

@@ -10,7 +10,7 @@
 //!
 //! Everything else a training needs — the split, the minibatch order of the epochs still to
 //! come — follows from the seeds, so a resumed training takes the same steps as one that was
-//! never stopped and ends with the same bits (`model/tests/population.rs`).
+//! never stopped and ends with the same bits (`model/tests/it/population.rs`).
 
 use std::path::Path;
 

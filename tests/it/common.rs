@@ -1,9 +1,6 @@
 //! Helpers shared by the integration tests: paths of the shipped configs and fixtures, the
 //! `mtlrp` binary, random data and hand-made datasets.
 
-// Each test binary uses only some of these.
-#![allow(dead_code)]
-
 use assert_cmd::Command;
 use ndarray::{Array1, Array2};
 use std::path::{Path, PathBuf};

@@ -1,7 +1,6 @@
 //! Datasets: the `.npz` layout, numpy interoperability, transitions and determinism.
 
-mod common;
-use common::{fixture, mtlrp, random_data, write_dataset};
+use crate::common::{fixture, mtlrp, random_data, write_dataset};
 
 use std::process::Command;
 

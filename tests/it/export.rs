@@ -1,8 +1,7 @@
 //! `mtlrp export`: numpy alone, following the file's own description, computes from the
 //! safetensors file the states that `mtlrp encode` gives.
 
-mod common;
-use common::{fixture, load_config, mtlrp_ok, random_data};
+use crate::common::{fixture, load_config, mtlrp_ok, random_data};
 
 #[test]
 fn numpy_reproduces_the_states_of_an_exported_encoder() {

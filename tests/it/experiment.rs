@@ -2,8 +2,7 @@
 //! any point resumes to the same results (also from the record `scripts/keep-run.sh` keeps), and
 //! results do not depend on the thread count.
 
-mod common;
-use common::{config_path, mtlrp};
+use crate::common::{config_path, mtlrp};
 
 use std::path::Path;
 use std::time::Duration;

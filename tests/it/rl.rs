@@ -1,8 +1,7 @@
 //! The RL stage on the simulator: the true-position baseline against the oracle, and policies
 //! that survive a save and reload.
 
-mod common;
-use common::{load_config, random_data};
+use crate::common::{self, load_config, random_data};
 
 use mtlrp::representation::{EncoderInput, StateEncoder, TruePosition};
 use mtlrp::rl::{evaluate, Agent, TaskPolicies};

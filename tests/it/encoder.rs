@@ -1,8 +1,7 @@
 //! Training encoders on simulator data: the gate finds the tasks (§5.2), the task-coherence
 //! ablation shows the paper's pattern, and checkpoints reload bit for bit in another process.
 
-mod common;
-use common::{copy_dir, load_config, mtlrp, mtlrp_ok, random_data};
+use crate::common::{self, copy_dir, load_config, mtlrp, mtlrp_ok, random_data};
 
 use mtlrp::config::{Config, EncoderKind};
 use mtlrp::dataset::Dataset;

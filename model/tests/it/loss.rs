@@ -1,9 +1,7 @@
 //! Each loss term against numbers worked out by hand / by plain f64 loops.
 
-mod common;
-
+use crate::common::*;
 use burn::tensor::{Device, Tensor, TensorData};
-use common::*;
 use mtlrp_model::pairs::{ActionPairs, PairMasks};
 use mtlrp_model::priors::robotic_priors;
 use mtlrp_model::task_coherence::task_coherence as tc;

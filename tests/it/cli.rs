@@ -1,7 +1,6 @@
 //! The `mtlrp` binary end to end: collect, render, and clear errors on bad configs.
 
-mod common;
-use common::{config_path, mtlrp};
+use crate::common::{self, config_path, mtlrp};
 
 use std::path::{Path, PathBuf};
 
@@ -117,6 +116,21 @@ fn the_readme_key_table_is_what_mtlrp_config_markdown_prints() {
         readme.contains(table.trim_end()),
         "README.md's key table differs from `mtlrp config --markdown`: paste that output into the README"
     );
+}
+
+/// CI runs exactly the test command that README.md's "Tests" section gives, and nothing runs
+/// under a time cap that lets a step pass unfinished.
+#[test]
+fn ci_runs_the_readme_test_command_to_the_end() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    let tests = readme.split("\n## Tests\n").nth(1).expect("README.md has a '## Tests' section");
+    let command = tests.lines().find_map(|l| l.strip_prefix("    ")).expect("a command in README's Tests");
+    assert_eq!(command, "cargo test --release --workspace --features flex,wgpu");
+    let ci = std::fs::read_to_string(root.join(".ci/run")).unwrap();
+    let runs: Vec<&str> = ci.lines().filter(|l| l.contains("cargo test")).collect();
+    assert!(runs.len() == 1 && runs[0].trim_end().ends_with(command), ".ci/run's cargo test lines: {runs:?}");
+    assert!(!ci.contains("timeout "), ".ci/run must not cap a step's time");
 }
 
 /// `rl` without a representation names both ways of giving one.

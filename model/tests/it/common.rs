@@ -1,5 +1,4 @@
 //! Plain-f64 reference implementations (loops, no tensors) the tests check Burn against.
-#![allow(dead_code)]
 
 use burn::module::Param;
 use burn::nn::Linear;

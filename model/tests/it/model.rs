@@ -1,11 +1,9 @@
 //! The networks: Eq. 2, gradients, where L1 reaches, records.
 
-mod common;
-
+use crate::common::*;
 use burn::module::{Module, Param};
 use burn::optim::GradientsParams;
 use burn::tensor::{Tensor, TensorData};
-use common::*;
 use mtlrp_model::first_layer::{loss_and_grads, loss_and_grads_autodiff};
 use mtlrp_model::{
     loss_terms, ndarray_autodiff_device, ndarray_device, Batch, EncoderConfig, GatedConfig, LossConfig, LrpConfig, Net,

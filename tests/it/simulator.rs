@@ -1,8 +1,7 @@
 //! The slot-car simulator against its specification: calibration, the oracle, crash rule,
 //! velocity noise, cues, distractors and observations.
 
-mod common;
-use common::load_config;
+use crate::common::load_config;
 
 use mtlrp::config::{CornerConfig, Cue, EnvConfig, TrackConfig};
 use mtlrp::sim::calibrate::calibrate;

@@ -1,10 +1,9 @@
 //! Bad input of every kind: each case runs the CLI and asserts exit code 2, a message that
 //! names the file and the key or array, no panic, and no output left behind.
 
-mod common;
-#[path = "bad_input/more.rs"]
 mod more;
-use common::{config_path, mtlrp, write_dataset};
+
+use crate::common::{config_path, mtlrp, write_dataset};
 
 use ndarray::{Array1, Array2};
 use std::path::PathBuf;

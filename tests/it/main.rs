@@ -1,0 +1,17 @@
+//! The `mtlrp` crate's integration tests, one binary: a module per part of the product. One
+//! binary links Burn once, where a binary per file linked it ten times over. The fuzzer
+//! (`tests/fuzz.rs`) has a binary of its own: it installs a global allocator.
+//!
+//! Run one part with a name filter: `cargo test --release --test it -- bad_input::`.
+
+mod common;
+
+mod bad_input;
+mod cli;
+mod dataset;
+mod encoder;
+mod experiment;
+mod export;
+mod layers;
+mod rl;
+mod simulator;
