@@ -4,7 +4,8 @@
 //! [`LIMIT`] (the global allocator below refuses larger ones, which aborts the test).
 //!
 //! CI runs a fixed seed for [`DEFAULT_CASES`] cases per reader. A longer run:
-//! `MTLRP_FUZZ_CASES=20000 MTLRP_FUZZ_SEED=7 cargo test --release --test fuzz -- --nocapture`.
+//! `MTLRP_FUZZ_CASES=20000 MTLRP_FUZZ_SEED=7 cargo test --release --workspace --features flex,wgpu
+//! --test fuzz -- --nocapture`.
 
 use ndarray::{ArrayD, IxDyn};
 use ndarray_npy::NpzWriter;

@@ -2,7 +2,9 @@
 //! binary links Burn once, where a binary per file linked it ten times over. The fuzzer
 //! (`tests/fuzz.rs`) has a binary of its own: it installs a global allocator.
 //!
-//! Run one part with a name filter: `cargo test --release --test it -- bad_input::`.
+//! Run one part with a name filter:
+//! `cargo test --release --workspace --features flex,wgpu --test it -- bad_input::`
+//! (the README's feature set, so that the build is the suite's).
 
 mod common;
 

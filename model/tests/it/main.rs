@@ -2,7 +2,9 @@
 //! links Burn (and, with `--features wgpu`, the wgpu stack) once instead of once per file.
 //!
 //! Run one part with a name filter, e.g. the backend-agreement tests:
-//! `cargo test --release -p mtlrp-model --features flex,wgpu --test it -- backends::`.
+//! `cargo test --release --workspace --features flex,wgpu --test it -- backends::` (the README's
+//! command: `-p mtlrp-model` alone would resolve other features of Burn's dependencies and
+//! rebuild it).
 
 mod common;
 
