@@ -179,7 +179,7 @@ pub enum TrainError {
     /// [`crate::limits`].
     #[error("{0}")]
     TooLarge(String),
-    /// [`TrainObserver::stop_requested`] said so.
+    /// [`TrainObserver::stop_signal`] was set.
     #[error("stopped on request after {epochs} finished epochs")]
     Stopped {
         /// Epochs finished before the stop.
