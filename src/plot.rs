@@ -13,8 +13,8 @@ use crate::io::write_png;
 const WIDTH: u32 = 800;
 const HEIGHT: u32 = 520;
 
-/// Colours for series, gates and tasks, in order.
-pub const PALETTE: [RGBColor; 8] = [
+/// Colours for series, gates and tasks, in order (matplotlib's tab10).
+pub const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -23,7 +23,28 @@ pub const PALETTE: [RGBColor; 8] = [
     RGBColor(140, 86, 75),
     RGBColor(227, 119, 194),
     RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
 ];
+
+/// The palette index of a method, the same in every figure: MT-LRP blue, LRP orange (LRP-2
+/// brown), PCA green, raw pixels red, the true position purple, the random agent grey, and
+/// Fig. 7's variants pink, olive and cyan.
+pub fn method_colour(method: &str) -> usize {
+    match method {
+        "mtlrp" | "mtlrp-both" => 0,
+        "lrp-2" => 5,
+        "raw" => 3,
+        "true-position" => 4,
+        "mtlrp-none" => 6,
+        "random" | "oracle" => 7,
+        "mtlrp-consistency" => 8,
+        "mtlrp-separation" => 9,
+        m if m.starts_with("lrp-") => 1,
+        m if m.starts_with("pca-") => 2,
+        _ => 7,
+    }
+}
 
 fn colour(i: usize) -> RGBColor {
     PALETTE[i % PALETTE.len()]
@@ -40,24 +61,35 @@ fn init_fonts() {
 }
 
 /// One line of a line chart, with an optional ± band (e.g. the standard error) per point.
+#[derive(Default)]
 pub struct Series {
     pub name: String,
     pub points: Vec<(f64, f64)>,
     pub band: Option<Vec<f64>>,
+    /// Its palette index (none: the series' position).
+    pub colour: Option<usize>,
+    /// Thin lines beside it, one per repetition, say.
+    pub thin: Vec<Vec<(f64, f64)>>,
 }
 
-/// Axis labels and title, and a note under the chart (what it leaves out, say).
+/// Axis labels and title, a note under the chart (what it leaves out, say), and where a line
+/// chart's y axis starts.
 pub struct Labels<'a> {
     pub title: &'a str,
     pub x: &'a str,
     pub y: &'a str,
     pub note: Option<&'a str>,
+    /// The bottom of a line chart's y axis: values below it are drawn on it, marked ×.
+    pub y_floor: Option<f64>,
+    /// A line chart's legend in the lower right corner, rather than at the middle right (for
+    /// curves that rise).
+    pub legend_lower_right: bool,
 }
 
 impl<'a> Labels<'a> {
     /// Labels without a note.
     pub fn new(title: &'a str, x: &'a str, y: &'a str) -> Self {
-        Self { title, x, y, note: None }
+        Self { title, x, y, note: None, y_floor: None, legend_lower_right: false }
     }
 }
 
@@ -169,40 +201,71 @@ fn padded(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
     lo - pad..hi + pad
 }
 
-/// Lines (with bands) over a shared x axis.
+/// Lines (with bands and thin lines) over a shared x axis. With `labels.y_floor`, the y axis
+/// starts there and every value below it is drawn on the axis, its points marked ×.
 pub fn line_chart(path: &Path, labels: &Labels, series: &[Series]) -> Result<()> {
+    let floor = labels.y_floor.unwrap_or(f64::NEG_INFINITY);
+    let clip = |(x, y): (f64, f64)| (x, y.max(floor));
     let xs = padded(series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
-    let ys = padded(series.iter().flat_map(|s| {
-        s.points.iter().enumerate().flat_map(move |(i, p)| {
-            let b = s.band.as_ref().map_or(0.0, |b| b[i]);
-            [p.1 - b, p.1 + b]
-        })
-    }));
+    let values = series.iter().flat_map(|s| {
+        let thin = s.thin.iter().flatten().map(|p| p.1);
+        s.points
+            .iter()
+            .enumerate()
+            .flat_map(move |(i, p)| {
+                let b = s.band.as_ref().map_or(0.0, |b| b[i]);
+                [p.1 - b, p.1 + b]
+            })
+            .chain(thin)
+    });
+    let mut ys = padded(values.map(|v| v.max(floor)));
+    if labels.y_floor.is_some() {
+        ys.start = floor;
+    }
     render(path, (WIDTH, HEIGHT), |root| {
         let mut chart = chart_builder(&root, labels.title).build_cartesian_2d(xs, ys).map_err(e)?;
         let mut mesh = chart.configure_mesh();
         mesh.x_desc(labels.x).y_desc(labels.y).x_label_formatter(&tick).y_label_formatter(&tick);
         mesh.draw().map_err(e)?;
         for (i, s) in series.iter().enumerate() {
-            let c = colour(i);
+            let c = colour(s.colour.unwrap_or(i));
+            for line in &s.thin {
+                chart
+                    .draw_series(LineSeries::new(line.iter().map(|&p| clip(p)), c.mix(0.3).stroke_width(1)))
+                    .map_err(e)?;
+            }
             if let Some(band) = &s.band {
-                let upper = s.points.iter().zip(band).map(|(p, b)| (p.0, p.1 + b));
-                let lower = s.points.iter().zip(band).rev().map(|(p, b)| (p.0, p.1 - b));
+                let upper = s.points.iter().zip(band).map(|(p, b)| clip((p.0, p.1 + b)));
+                let lower = s.points.iter().zip(band).rev().map(|(p, b)| clip((p.0, p.1 - b)));
                 chart
                     .draw_series(std::iter::once(Polygon::new(upper.chain(lower).collect::<Vec<_>>(), c.mix(0.2))))
                     .map_err(e)?;
             }
             chart
-                .draw_series(LineSeries::new(s.points.clone(), c.stroke_width(2)))
+                .draw_series(LineSeries::new(s.points.iter().map(|&p| clip(p)), c.stroke_width(2)))
                 .map_err(e)?
                 .label(&s.name)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+            let shown = s.points.iter().filter(|p| p.1 >= floor);
             if s.points.len() <= MARKED_POINTS {
-                chart.draw_series(s.points.iter().map(|&p| Circle::new(p, 3, c.filled()))).map_err(e)?;
+                chart.draw_series(shown.map(|&p| Circle::new(p, 3, c.filled()))).map_err(e)?;
             }
+            let clipped = s.points.iter().filter(|p| p.1 < floor);
+            chart.draw_series(clipped.map(|&p| Cross::new(clip(p), 5, c.stroke_width(2)))).map_err(e)?;
         }
         if series.len() > 1 || series.iter().any(|s| !s.name.is_empty()) {
-            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(e)?;
+            let corner = if labels.legend_lower_right {
+                SeriesLabelPosition::LowerRight
+            } else {
+                SeriesLabelPosition::MiddleRight
+            };
+            chart
+                .configure_series_labels()
+                .position(corner)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()
+                .map_err(e)?;
         }
         draw_note(&root, labels)
     })
@@ -303,36 +366,63 @@ fn draw_scatter(
     Ok(())
 }
 
-/// Bars with ± error whiskers, one per named category.
-pub fn bar_chart(path: &Path, labels: &Labels, bars: &[(String, f64, f64)]) -> Result<()> {
-    let ys = padded(bars.iter().flat_map(|b| [b.1 - b.2, b.1 + b.2, 0.0]));
-    let n = bars.len().max(1) as i32;
+/// One group of a bar chart: a category (a method), its palette index, and its bars.
+pub struct BarGroup {
+    pub name: String,
+    pub colour: usize,
+    pub bars: Vec<Bar>,
+}
+
+/// A bar: a mean ± a whisker (the standard error), and the values it is the mean of, drawn
+/// as dots.
+pub struct Bar {
+    pub mean: f64,
+    pub whisker: f64,
+    pub values: Vec<f64>,
+}
+
+/// Bars with ± whiskers and a dot per value, grouped per named category: the i-th bar of
+/// every group is shaded alike, lightest first (say what each is in `labels.note`).
+pub fn bar_chart(path: &Path, labels: &Labels, groups: &[BarGroup]) -> Result<()> {
+    let bars = || groups.iter().flat_map(|g| &g.bars);
+    let ys = padded(bars().flat_map(|b| {
+        b.values.iter().copied().chain([b.mean - b.whisker, b.mean + b.whisker, 0.0]).collect::<Vec<_>>()
+    }));
+    let (y_low, n) = (ys.start, groups.len().max(1) as f64);
     render(path, (WIDTH, HEIGHT), |root| {
-        let mut chart =
-            chart_builder(&root, labels.title).build_cartesian_2d((0..n - 1).into_segmented(), ys).map_err(e)?;
-        let name = |v: &SegmentValue<i32>| match v {
-            SegmentValue::CenterOf(i) | SegmentValue::Exact(i) => {
-                bars.get(*i as usize).map(|b| b.0.clone()).unwrap_or_default()
-            }
-            SegmentValue::Last => String::new(),
-        };
+        let mut chart = chart_builder(&root, labels.title).build_cartesian_2d(0.0..n, ys).map_err(e)?;
+        let none = |_: &f64| String::new();
         chart
             .configure_mesh()
             .disable_x_mesh()
-            .x_label_formatter(&name)
+            .x_label_formatter(&none)
             .y_label_formatter(&tick)
             .y_desc(labels.y)
             .x_desc(labels.x)
             .draw()
             .map_err(e)?;
-        for (i, (_, mean, sem)) in bars.iter().enumerate() {
-            let i = i as i32;
-            let corners = [(SegmentValue::Exact(i), 0.0), (SegmentValue::Exact(i + 1), *mean)];
-            let mut bar = Rectangle::new(corners, colour(i as usize).mix(0.8).filled());
-            bar.set_margin(0, 0, 12, 12);
-            chart.draw_series(std::iter::once(bar)).map_err(e)?;
-            let whisker = vec![(SegmentValue::CenterOf(i), mean - sem), (SegmentValue::CenterOf(i), mean + sem)];
-            chart.draw_series(std::iter::once(PathElement::new(whisker, BLACK.stroke_width(2)))).map_err(e)?;
+        let font = ("sans-serif", 15).into_font().color(&BLACK);
+        for (i, group) in groups.iter().enumerate() {
+            let k = group.bars.len().max(1) as f64;
+            let width = 0.8 / k;
+            for (j, bar) in group.bars.iter().enumerate() {
+                let left = i as f64 + 0.1 + j as f64 * width;
+                let centre = left + width / 2.0;
+                let shade = 0.35 + 0.55 * (j as f64 + 1.0) / k;
+                let body = Rectangle::new(
+                    [(left + 0.02, 0.0), (left + width - 0.02, bar.mean)],
+                    colour(group.colour).mix(shade).filled(),
+                );
+                chart.draw_series(std::iter::once(body)).map_err(e)?;
+                let whisker = vec![(centre, bar.mean - bar.whisker), (centre, bar.mean + bar.whisker)];
+                chart.draw_series(std::iter::once(PathElement::new(whisker, BLACK.stroke_width(2)))).map_err(e)?;
+                chart
+                    .draw_series(bar.values.iter().map(|&v| Circle::new((centre, v), 3, BLACK.mix(0.7).filled())))
+                    .map_err(e)?;
+            }
+            let (x, y) = chart.backend_coord(&(i as f64 + 0.5, y_low));
+            let (w, _) = root.estimate_text_size(&group.name, &font).map_err(e)?;
+            root.draw_text(&group.name, &font, (x - w as i32 / 2, y + 6)).map_err(e)?;
         }
         draw_note(&root, labels)
     })

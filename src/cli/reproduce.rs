@@ -40,8 +40,8 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<(), Error> {
     if let Some(dir) = &args.merge {
-        let report = merge_reproduction(dir, args.partial)?;
-        say!("wrote {}", report.display());
+        let done = merge_reproduction(dir, args.partial)?;
+        say!("wrote {}: {}", done.report.display(), done.verdicts);
         return Ok(());
     }
     let (scale, default) =
@@ -54,8 +54,8 @@ pub fn run(args: Args) -> Result<(), Error> {
             say!("shard {shard}: its {jobs} job(s) finished in {}; merge with --merge", out.display());
         }
         None => {
-            let report = reproduce(scale, &out, threads, args.backend.name)?;
-            say!("wrote {}", report.display());
+            let done = reproduce(scale, &out, threads, args.backend.name)?;
+            say!("wrote {}: {}", done.report.display(), done.verdicts);
         }
     }
     Ok(())

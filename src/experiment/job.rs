@@ -41,7 +41,7 @@ use crate::sim::rollout::run_episode;
 use crate::stats::derive_seed;
 
 /// One row of results: a method's agent after a stage.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct StageRow {
     pub method: String,
     pub repetition: usize,

@@ -4,12 +4,15 @@
 //! (of one experiment or several) go from stage to stage together, so that the encoders of a
 //! stage train as populations (see [`job::run_jobs`]).
 
+pub mod claims;
+pub mod figure_rows;
 pub mod job;
 pub mod report;
 pub mod reproduce;
 pub mod results;
 pub mod shard;
 pub mod sweep;
+pub mod verdict;
 
 use mtlrp_model::Backend;
 use serde::{Deserialize, Serialize};
@@ -153,8 +156,10 @@ fn write_outcome(cfg: &Config, out: &Path, rows: Vec<StageRow>, unfinished: usiz
     write_text(&out.join("timings.csv"), &timings_csv(&rows))?;
     write_json(&out.join("summary.json"), &summary)?;
     match e.figure {
-        Figure::Curve => learning_curves(&out.join("learning-curves.png"), &summary)?,
-        Figure::Bars => final_bars(&out.join("final-rewards.png"), &summary)?,
+        Figure::Curve => learning_curves(&out.join("learning-curves.png"), &summary, &rows)?,
+        Figure::Bars => {
+            final_bars(&out.join("final-rewards.png"), &summary, &rows, cfg.rl.final_test_episodes_per_task)?
+        }
     }
     Ok(Outcome { rows, summary, seconds, unfinished })
 }

@@ -5,27 +5,15 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use super::claims::{calibration, claims, tracking_table};
 use super::results::{Point, Summary};
+use super::verdict::Verdict;
 use super::Outcome;
 use crate::config::{Config, Figure};
 use crate::progress::count;
 
 fn fmt(p: Option<&Point>) -> String {
     p.map_or("—".into(), |p| format!("{:.2} ± {:.2}", p.reward, p.reward_sem))
-}
-
-/// `x` to two decimals, or "—" where it could not be measured (a figure with no finished stage).
-fn fmt_number(x: Option<f64>) -> String {
-    x.map_or("—".into(), |x| format!("{x:.2}"))
-}
-
-/// "d = 8000", or, for a figure with no finished stage yet (a `--partial` merge), says so.
-fn data_size(d: usize) -> String {
-    if d == 0 {
-        "no finished stage yet".into()
-    } else {
-        format!("d = {d}")
-    }
 }
 
 /// The d at which to report "small data" and "all data" for a run: the stage nearest 2 000
@@ -37,8 +25,25 @@ fn checkpoints(summary: &Summary) -> (usize, usize) {
     (small, stages().max().unwrap_or(0))
 }
 
+/// How the claims are judged, above the table.
+const CLAIMS_INTRO: &str = "Each claim of the paper's §5 with the rule it is judged by. Methods share each \
+repetition's data and seeds, so two methods are compared on the per-repetition paired difference: its mean ± s.e., \
+its 90 % t interval and how many repetitions go each way. \"Above\" needs the interval above 0; \"on par\" is an \
+equivalence test (the interval inside ±10 % of the reference method's mean); \"as good as\" and \"close to\" are \
+non-inferiority tests (the interval above −10 %). A claim **holds** when its interval passes at every part, reads \
+**partly** when only the point estimate passes somewhere, and **no** when the point estimate fails. Claims over a \
+range of data are judged at every stage from where the curves have risen (the true position has reached half its \
+final reward), with the worst stage shown. Fewer than 5 repetitions are not judged by an interval.";
+
+/// What the tracking table counts, above it.
+const TRACKING_INTRO: &str = "A stage-encoder tracks every task where each task's controlled car's position is \
+fitted from the states with R² ≥ 0.8 (`representation::position_fit`). Rows below 2 500 samples start where the \
+curves have risen; rows above end before the last stage, whose encoders the Fig. 4 claim judges. The last column \
+is (1 − rate)^n: how likely n final encoders all track at the rate above 2 500 samples.";
+
 /// `report.md` for the `outcomes` of every figure config and the inspected encoders'
-/// `figures`; `scale` describes the run's scale in words, `wall_time` how long it took.
+/// `figures`; `scale` is the report's first paragraph (its scale and what that means),
+/// `wall_time` how long it took.
 pub fn render_report(
     scale: &str,
     out: &Path,
@@ -48,9 +53,18 @@ pub fn render_report(
 ) -> String {
     let mut md = String::new();
     writeln!(md, "# mtlrp: reproduction of Raffin et al., multi-task state representation learning\n").unwrap();
-    writeln!(md, "Scale: {scale}. Wall time: {wall_time}. Output folder: `{}`.\n", out.display()).unwrap();
+    writeln!(md, "{scale}\n").unwrap();
+    writeln!(md, "Wall time: {wall_time}. Output folder: `{}`.\n", out.display()).unwrap();
     writeln!(md, "## Claims\n").unwrap();
+    writeln!(md, "{}\n", CLAIMS_INTRO).unwrap();
     md.push_str(&claims_table(outcomes));
+    md.push_str(&weak_claims(outcomes));
+    if let Some(line) = calibration(outcomes) {
+        writeln!(md, "\n{line}").unwrap();
+    }
+    writeln!(md, "\n### Tracking at every stage\n").unwrap();
+    writeln!(md, "{TRACKING_INTRO}\n").unwrap();
+    md.push_str(&tracking_table(outcomes));
     writeln!(md, "\n## Results at small and full data\n").unwrap();
     for (name, cfg, o) in outcomes {
         let (small, full) = checkpoints(&o.summary);
@@ -95,212 +109,70 @@ pub fn render_report(
 
 /// A Markdown table row of `cells`, each escaped: a `|` inside a cell (as in the rule
 /// "|mean + 84.9| ≤ …") would otherwise end it, and a line break would end the row.
-fn row(cells: &[&str]) -> String {
+pub(super) fn row(cells: &[&str]) -> String {
     let escaped: Vec<String> = cells.iter().map(|c| c.replace('|', "\\|").replace('\n', " ")).collect();
     format!("| {} |\n", escaped.join(" | "))
 }
 
-/// One row: the claim, what was measured, the rule and whether it holds, judged on the
-/// figures it `needs`.
-struct Claim {
-    claim: String,
-    measured: String,
-    rule: &'static str,
-    holds: bool,
-    needs: &'static [&'static str],
-}
-
-impl Claim {
-    /// "yes", "**no**", or — where a figure it needs has unfinished jobs (a `--partial`
-    /// merge), so that its last stage is not the final one — "not final" and why.
-    fn verdict(&self, outcomes: &[(&str, Config, Outcome)]) -> String {
+/// The claims table: every claim of [`claims`], its measurement, its test and its verdict —
+/// or, where a figure it needs has unfinished jobs (a `--partial` merge), so that its last
+/// stage is not the final one, "not final" and why.
+fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
+    let mut md = String::from(
+        "| claim (paper) | measured (per repetition, paired) | test | verdict |\n| --- | --- | --- | --- |\n",
+    );
+    for c in claims(outcomes) {
         let pending: Vec<String> = outcomes
             .iter()
-            .filter(|(name, _, o)| self.needs.contains(name) && o.unfinished > 0)
+            .filter(|(name, _, o)| c.needs.contains(name) && o.unfinished > 0)
             .map(|(name, _, o)| format!("{name}: {} unfinished", count(o.unfinished, "job")))
             .collect();
-        match (pending.is_empty(), self.holds) {
-            (false, _) => format!("not final ({})", pending.join("; ")),
-            (true, true) => "yes".into(),
-            (true, false) => "**no**".into(),
-        }
+        let verdict = if pending.is_empty() { c.verdict.cell() } else { format!("not final ({})", pending.join("; ")) };
+        md.push_str(&row(&[&c.claim, &c.measured, &c.test, &verdict]));
     }
-}
-
-/// The figures whose final MT-LRP encoders the tracking claim judges.
-const TRACKING: &[&str] = &["fig3-static", "fig3-dynamic", "fig5-three-cars"];
-const FIG7: &[&str] = &["fig7-task-coherence"];
-
-fn claims_table(outcomes: &[(&str, Config, Outcome)]) -> String {
-    let find = |name: &str| outcomes.iter().find(|(n, _, _)| *n == name).map(|(_, _, o)| &o.summary);
-    let mut claims = Vec::new();
-    if let Some(s) = find("fig3-static") {
-        let (small, full) = checkpoints(s);
-        if let Some(r) = s.at("random", full) {
-            let holds = (r.reward + 84.9).abs() <= 3.0 + 2.0 * r.reward_sem;
-            claims.push(Claim {
-                claim: "random agent ≈ −84.9 per episode".into(),
-                measured: fmt(Some(r)),
-                rule: "|mean + 84.9| ≤ 3 + 2 s.e.",
-                holds,
-                needs: &["fig3-static"],
-            });
-        }
-        let mt = s.at("mtlrp", full);
-        let others: Vec<(&str, Option<&Point>)> =
-            ["lrp-4", "pca-20", "raw"].iter().map(|m| (*m, s.at(m, full))).collect();
-        let holds = mt.is_some_and(|mt| others.iter().all(|(_, o)| o.is_some_and(|o| mt.reward > o.reward)));
-        let measured = format!(
-            "MT-LRP {}; {}",
-            fmt(mt),
-            others.iter().map(|(m, o)| format!("{m} {}", fmt(*o))).collect::<Vec<_>>().join("; ")
-        );
-        claims.push(Claim {
-            claim: format!(
-                "static cue: MT-LRP above LRP-4, PCA-20 and raw with all data (here {}; the paper: 8 000)",
-                data_size(full)
-            ),
-            measured,
-            rule: "MT-LRP mean > each",
-            holds,
-            needs: &["fig3-static"],
-        });
-        let (mt, tp) = (s.at("mtlrp", small), s.at("true-position", small));
-        let holds = small < 2500 && matches!((mt, tp), (Some(a), Some(b)) if a.reward >= 0.9 * b.reward);
-        let measured = format!("{}: MT-LRP {}, true position {}", data_size(small), fmt(mt), fmt(tp));
-        claims.push(Claim {
-            claim: "static cue: MT-LRP close to true position already for d < 2 500".into(),
-            measured,
-            rule: "MT-LRP ≥ 0.9 × true position",
-            holds,
-            needs: &["fig3-static"],
-        });
-    }
-    if let Some(s) = find("fig3-dynamic") {
-        let (_, full) = checkpoints(s);
-        let (mt, l4, l2) = (s.at("mtlrp", full), s.at("lrp-4", full), s.at("lrp-2", full));
-        let on_par = |a: Option<&Point>, b: Option<&Point>| match (a, b) {
-            (Some(a), Some(b)) => {
-                (a.reward - b.reward).abs()
-                    <= (2.0 * (a.reward_sem.powi(2) + b.reward_sem.powi(2)).sqrt()).max(0.1 * a.reward.abs())
-            }
-            _ => false,
-        };
-        let measured = format!("MT-LRP {}, LRP-4 {}, LRP-2 {}", fmt(mt), fmt(l4), fmt(l2));
-        claims.push(Claim {
-            claim: "dynamic cue: LRP-4 (and LRP-2) on par with MT-LRP".into(),
-            measured,
-            rule: "|difference| ≤ max(2 s.e., 10 %)",
-            holds: on_par(mt, l4) && on_par(mt, l2),
-            needs: &["fig3-dynamic"],
-        });
-    }
-    if let (Some(two), Some(three)) = (find("fig3-static"), find("fig5-three-cars")) {
-        let gap = |s: &Summary| {
-            let (_, full) = checkpoints(s);
-            Some(s.at("mtlrp", full)?.reward - s.at("lrp-4", full)?.reward)
-        };
-        let (g2, g3) = (gap(two), gap(three));
-        let holds = matches!((g2, g3), (Some(a), Some(b)) if b > a);
-        let measured = format!("gap with three cars {}, with two {}", fmt_number(g3), fmt_number(g2));
-        claims.push(Claim {
-            claim: "three cars: the MT-LRP − LRP-4 gap larger than with two".into(),
-            measured,
-            rule: "gap₃ > gap₂ at full data",
-            holds,
-            needs: &["fig3-static", "fig5-three-cars"],
-        });
-    }
-    if let Some(s) = find("fig3-static") {
-        let (_, full) = checkpoints(s);
-        if let Some(p) = s.at("mtlrp", full) {
-            let (purity, entropy, used) =
-                (p.purity.unwrap_or(0.0), p.entropy.unwrap_or(f64::NAN), p.gates_used.unwrap_or(0.0));
-            let holds = purity >= 0.95 && entropy <= 0.1 && (used - 2.0).abs() < 1e-9;
-            let measured =
-                format!(
-                    "purity {purity:.3} (worst repetition {:.3}), entropy {entropy:.4} nats, gates used {used:.1} (mean over repetitions)",
-                    p.worst_purity.unwrap_or(f64::NAN)
-                );
-            claims.push(Claim {
-                claim: "Fig. 4: one gate per task, χ entropy near zero".into(),
-                measured,
-                rule: "purity ≥ 0.95, entropy ≤ 0.1, 2 gates",
-                holds,
-                needs: &["fig3-static"],
-            });
-        }
-    }
-    claims.push(tracking_claim(outcomes));
-    if let Some(s) = find("fig7-task-coherence") {
-        let last = |m: &str| s.curve(m).and_then(|c| c.last());
-        let (none, con, sep, both) =
-            (last("mtlrp-none"), last("mtlrp-consistency"), last("mtlrp-separation"), last("mtlrp"));
-        let reward = |p: Option<&Point>| p.map_or(f64::NAN, |p| p.reward);
-        let entropy = |p: Option<&Point>| p.and_then(|p| p.entropy).unwrap_or(f64::NAN);
-        let used = |p: Option<&Point>| p.and_then(|p| p.gates_used).unwrap_or(f64::NAN);
-        let holds_none = entropy(none) > 0.5 && reward(none) < reward(both);
-        claims.push(Claim {
-            claim: "Fig. 7: without task coherence poor, χ high-entropy".into(),
-            measured: format!("reward {}, entropy {:.3} nats (both: {})", fmt(none), entropy(none), fmt(both)),
-            rule: "entropy > 0.5 and reward < both",
-            holds: holds_none,
-            needs: FIG7,
-        });
-        claims.push(Claim {
-            claim: "Fig. 7: separation only poor, every gate used".into(),
-            measured: format!("reward {}, gates used {:.1} (both: {})", fmt(sep), used(sep), fmt(both)),
-            rule: "all 5 gates used and reward < both",
-            holds: used(sep) >= 5.0 - 1e-9 && reward(sep) < reward(both),
-            needs: FIG7,
-        });
-        let close = (reward(con) - reward(both)).abs() <= 0.1 * reward(both).abs().max(1.0);
-        claims.push(Claim {
-            claim: "Fig. 7: consistency only about as good as both".into(),
-            measured: format!("consistency {}, both {}", fmt(con), fmt(both)),
-            rule: "within 10 %",
-            holds: close,
-            needs: FIG7,
-        });
-    }
-    let mut md = String::from(
-        "| claim (paper) | measured (mean ± s.e. over repetitions) | rule | holds |\n| --- | --- | --- | --- |\n",
-    );
-    for c in claims {
-        md.push_str(&row(&[&c.claim, &c.measured, c.rule, &c.verdict(outcomes)]));
+    let empty: Vec<&str> = outcomes.iter().filter(|(_, _, o)| o.rows.is_empty()).map(|(n, _, _)| *n).collect();
+    if !empty.is_empty() {
+        writeln!(md, "\nLeft out: the claims on {} (no finished stage yet).", empty.join(", ")).unwrap();
     }
     md
 }
 
-/// Fig. 4's "the states trace the circuit", judged per encoder and per task: every final
-/// MT-LRP encoder of the two- and three-car figures must give every task's car with R² ≥ 0.8.
-fn tracking_claim(outcomes: &[(&str, Config, Outcome)]) -> Claim {
-    let (mut tracking, mut encoders, mut worst, mut parts) = (0, 0, f64::INFINITY, Vec::new());
-    for name in TRACKING {
-        let Some((_, _, o)) = outcomes.iter().find(|(n, _, _)| *n == *name) else { continue };
-        let Some(p) = o.summary.curve("mtlrp").and_then(|c| c.last()) else { continue };
-        let (k, w) = (p.encoders_tracking_every_task.unwrap_or(0), p.worst_position_r2.unwrap_or(f64::NAN));
-        tracking += k;
-        encoders += p.repetitions;
-        worst = if w.is_nan() || worst.is_nan() { f64::NAN } else { worst.min(w) };
-        let stage = if o.unfinished > 0 { " (its last stage so far, not final)" } else { "" };
-        parts.push(format!("{name} {k} of {}{stage}, worst {w:.3}", p.repetitions));
-    }
-    let measured = if parts.is_empty() {
-        "no MT-LRP encoder gathered".into()
-    } else {
-        format!(
-            "{tracking} of {encoders} final MT-LRP encoders have every task's position R² ≥ 0.8 ({}; worst {worst:.3})",
-            parts.join("; ")
-        )
+/// The claims that read partly or no, said plainly under the table.
+fn weak_claims(outcomes: &[(&str, Config, Outcome)]) -> String {
+    let claims = claims(outcomes);
+    let named = |v: Verdict| -> Vec<String> {
+        claims.iter().filter(|c| c.verdict == v).map(|c| format!("“{}”", c.claim)).collect()
     };
-    Claim {
-        claim: "Fig. 4: the states trace the circuit, for every task".into(),
-        measured,
-        rule: "every encoder, every task: R² ≥ 0.8",
-        holds: encoders > 0 && tracking == encoders,
-        needs: TRACKING,
+    let mut md = String::new();
+    for (verdict, words) in [(Verdict::Partly, "partly"), (Verdict::No, "no")] {
+        let names = named(verdict);
+        if !names.is_empty() {
+            writeln!(
+                md,
+                "\n{} {} **{words}**: {}.",
+                names.len(),
+                if names.len() == 1 { "claim reads" } else { "claims read" },
+                names.join("; ")
+            )
+            .unwrap();
+        }
     }
+    md
+}
+
+/// "N hold, N partly, N no, N not judged" of the claims of `outcomes`: the last line of the
+/// terminal output of `reproduce`.
+pub fn claims_summary(outcomes: &[(&str, Config, Outcome)]) -> String {
+    let claims = claims(outcomes);
+    let n = |f: &dyn Fn(&Verdict) -> bool| claims.iter().filter(|c| f(&c.verdict)).count();
+    format!(
+        "{} claims: {} hold, {} partly, {} no, {} not judged",
+        claims.len(),
+        n(&|v| *v == Verdict::Holds),
+        n(&|v| *v == Verdict::Partly),
+        n(&|v| *v == Verdict::No),
+        n(&|v| matches!(v, Verdict::NotJudged(_)))
+    )
 }
 
 /// `value` of the first figure's config, followed by the figures whose value differs:
@@ -407,10 +279,31 @@ fn deviations_table(outcomes: &[(&str, Config, Outcome)]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::experiment::job::StageRow;
     use crate::experiment::results::summarise;
 
     fn outcome(unfinished: usize) -> Outcome {
         Outcome { rows: Vec::new(), summary: summarise("t", &[], &[]), seconds: 0.0, unfinished }
+    }
+
+    /// Rows of `method` at stage `d`, one per reward (repetition 0, 1, …).
+    fn rows(method: &str, d: usize, rewards: &[f64]) -> Vec<StageRow> {
+        rewards
+            .iter()
+            .enumerate()
+            .map(|(rep, &reward)| StageRow {
+                method: method.into(),
+                repetition: rep,
+                samples: d,
+                reward,
+                reward_per_task: vec![reward; 2],
+                ..StageRow::default()
+            })
+            .collect()
+    }
+
+    fn with_rows(rows: Vec<StageRow>, unfinished: usize) -> Outcome {
+        Outcome { rows, summary: summarise("t", &[], &[]), seconds: 0.0, unfinished }
     }
 
     /// The verdict cell of the claim row whose text starts with `claim`.
@@ -419,29 +312,74 @@ mod tests {
         line.trim_end_matches(" |").rsplit(" | ").next().unwrap().to_string()
     }
 
+    /// The measured cell of the claim row whose text starts with `claim`.
+    fn measured(table: &str, claim: &str) -> String {
+        let line = table.lines().find(|l| l.starts_with(&format!("| {claim}"))).expect(claim);
+        line.split(" | ").nth(1).unwrap().to_string()
+    }
+
+    /// The dynamic cue at one stage: MT-LRP earns 7 in each of 5 repetitions, LRP-4 7 minus
+    /// `gaps`.
+    fn dynamic(gaps: &[f64]) -> Outcome {
+        let lrp: Vec<f64> = gaps.iter().map(|g| 7.0 - g).collect();
+        with_rows([rows("mtlrp", 8000, &[7.0; 5]), rows("lrp-4", 8000, &lrp)].concat(), 0)
+    }
+
     #[test]
-    fn a_claim_on_a_figure_with_unfinished_jobs_is_not_final_rather_than_failed() {
+    fn on_par_is_an_equivalence_test_on_the_paired_interval_worked_out_by_hand() {
         let cfg = Config::default();
-        let done = claims_table(&[("fig3-static", cfg.clone(), outcome(0)), ("fig3-dynamic", cfg.clone(), outcome(0))]);
-        let partial = claims_table(&[("fig3-static", cfg.clone(), outcome(0)), ("fig3-dynamic", cfg, outcome(3))]);
-        let dynamic = "dynamic cue: LRP-4";
-        assert_eq!(verdict(&done, dynamic), "**no**", "no rows of a finished figure: the claim fails\n{done}");
-        assert_eq!(verdict(&partial, dynamic), "not final (fig3-dynamic: 3 jobs unfinished)", "{partial}");
-        let tracking = "Fig. 4: the states trace";
-        assert_eq!(verdict(&partial, tracking), "not final (fig3-dynamic: 3 jobs unfinished)");
-        assert!(partial.contains("| no MT-LRP encoder gathered |"), "{partial}");
-        // A claim on a finished figure keeps its verdict beside an unfinished one.
-        assert_eq!(verdict(&partial, "static cue: MT-LRP above"), "**no**");
+        let claim = "dynamic cue: lrp-4 on par";
+        // lrp-4 − mtlrp = −0.4 … −0.8: mean −0.6, s.e. sqrt(0.025 / 5) = 0.0707, t(0.95, 4) =
+        // 2.132, 90 % [−0.751, −0.449]. The margin is 10 % of MT-LRP's 7: 0.7. The point
+        // estimate is inside, the interval is not: partly.
+        let table = claims_table(&[("fig3-dynamic", cfg.clone(), dynamic(&[0.4, 0.5, 0.6, 0.7, 0.8]))]);
+        assert_eq!(verdict(&table, claim), "**partly**", "{table}");
+        assert_eq!(
+            measured(&table, claim),
+            "fig3-dynamic: lrp-4 − mtlrp at d = 8000: -0.60 ± 0.07, 90 % [-0.75, -0.45], higher in 0 of 5"
+        );
+        // −0.1 … −0.5: 90 % [−0.451, −0.149], inside ±0.7: holds. −0.6 … −1.0: mean −0.8: no.
+        let table = claims_table(&[("fig3-dynamic", cfg.clone(), dynamic(&[0.1, 0.2, 0.3, 0.4, 0.5]))]);
+        assert_eq!(verdict(&table, claim), "holds", "{table}");
+        let table = claims_table(&[("fig3-dynamic", cfg, dynamic(&[0.6, 0.7, 0.8, 0.9, 1.0]))]);
+        assert_eq!(verdict(&table, claim), "**no**", "{table}");
+    }
+
+    #[test]
+    fn two_repetitions_are_not_judged_by_an_interval() {
+        let rows = [rows("mtlrp", 2000, &[7.0, 7.0]), rows("lrp-4", 2000, &[1.0, 9.0])].concat();
+        let table = claims_table(&[("fig3-dynamic", Config::default(), with_rows(rows, 0))]);
+        assert_eq!(
+            verdict(&table, "dynamic cue: lrp-4 on par"),
+            "not judged (at this scale: 2 repetitions; a 90 % interval needs at least 5)"
+        );
+    }
+
+    #[test]
+    fn a_claim_on_a_figure_with_unfinished_jobs_is_not_final_rather_than_judged() {
+        let cfg = Config::default();
+        let gaps = [0.1, 0.2, 0.3, 0.4, 0.5];
+        let done = claims_table(&[("fig3-dynamic", cfg.clone(), dynamic(&gaps))]);
+        let unfinished = with_rows(dynamic(&gaps).rows, 3);
+        let partial =
+            claims_table(&[("fig3-static", cfg.clone(), static_cue(&[2000, 8000])), ("fig3-dynamic", cfg, unfinished)]);
+        let on_par = "dynamic cue: lrp-4 on par";
+        assert_eq!(verdict(&done, on_par), "holds", "{done}");
+        assert_eq!(verdict(&partial, on_par), "not final (fig3-dynamic: 3 jobs unfinished)", "{partial}");
+        // A finished figure without the methods a claim compares: not judged, and why.
+        let above = "static cue: MT-LRP above";
+        assert_eq!(verdict(&partial, above), "not judged (nothing to compare)", "{partial}");
+        let upper = "Fig. 3: no method reaches";
+        assert_eq!(verdict(&partial, upper), "not final (fig3-dynamic: 3 jobs unfinished)");
     }
 
     #[test]
     fn a_figure_with_no_finished_stage_says_so_rather_than_d_0_or_nan() {
         let cfg = Config::default();
         let outcomes = [("fig3-static", cfg.clone(), outcome(60)), ("fig5-three-cars", cfg, outcome(60))];
-        let md = render_report("full", Path::new("out"), &outcomes, &[], "1 s");
+        let md = render_report("Scale: full.", Path::new("out"), &outcomes, &[], "1 s");
         assert!(md.contains("No finished stage yet (60 jobs unfinished)."), "{md}");
-        assert!(md.contains("(here no finished stage yet; the paper: 8 000)"), "{md}");
-        assert!(md.contains("gap with three cars —, with two —"), "{md}");
+        assert!(md.contains("Left out: the claims on fig3-static, fig5-three-cars (no finished stage yet)."), "{md}");
         assert!(!md.contains("d = 0") && !md.contains("NaN"), "{md}");
     }
 
@@ -476,7 +414,7 @@ mod tests {
             ("fig5-three-cars", cfg.clone(), curve(&[1800, 2400, 12000])),
             ("fig7-task-coherence", cfg, curve(&[8000])),
         ];
-        let md = render_report("full", Path::new("out"), &outcomes, &[], "1 s");
+        let md = render_report("Scale: full.", Path::new("out"), &outcomes, &[], "1 s");
         assert!(md.contains("| method | d = 1800 | d = 12000 | d = 12000, 20 test episodes per task |"), "{md}");
         assert!(md.contains("| mtlrp | 1.80 ± 0.00 | 12.00 ± 0.00 | — |"), "{md}");
         assert!(md.contains("| method | d = 8000 | d = 8000, 20 test episodes per task |"), "{md}");
@@ -485,20 +423,41 @@ mod tests {
         // reached a stage yet (a partial merge) shows "—" there, not another stage's reward.
         let outcomes =
             [("fig5-three-cars", Config::default(), curves(&[("mtlrp", &[2400, 12000]), ("lrp-4", &[2400])]))];
-        let md = render_report("full", Path::new("out"), &outcomes, &[], "1 s");
+        let md = render_report("Scale: full.", Path::new("out"), &outcomes, &[], "1 s");
         assert!(md.contains("| method | d = 2400 | d = 12000 |"), "{md}");
         assert!(md.contains("| lrp-4 | 2.40 ± 0.00 | — | — |"), "{md}");
     }
 
+    /// The static cue with MT-LRP at 95 % of the true position's 7 at `ds` (5 repetitions).
+    fn static_cue(ds: &[usize]) -> Outcome {
+        let at =
+            |d: usize| [rows("mtlrp", d, &[6.5, 6.6, 6.7, 6.6, 6.85]), rows("true-position", d, &[7.0; 5])].concat();
+        with_rows(ds.iter().flat_map(|&d| at(d)).collect(), 0)
+    }
+
     #[test]
-    fn the_small_data_claim_needs_a_stage_below_2500() {
+    fn the_small_data_claim_is_judged_at_every_stage_below_2500_from_where_the_curves_rose() {
         let cfg = Config::default();
-        let small = |ds: &[usize]| {
-            let o = curves(&[("mtlrp", ds), ("true-position", ds)]);
-            verdict(&claims_table(&[("fig3-static", cfg.clone(), o)]), "static cue: MT-LRP close")
-        };
-        assert_eq!(small(&[2000, 8000]), "yes");
-        assert_eq!(small(&[3000, 8000]), "**no**", "judged at d = 3000, past the claim's 2 500");
+        let small = |o: Outcome| verdict(&claims_table(&[("fig3-static", cfg.clone(), o)]), "static cue: MT-LRP close");
+        assert_eq!(small(static_cue(&[2000, 8000])), "holds");
+        assert_eq!(
+            small(static_cue(&[3000, 8000])),
+            "not judged (no stage between d = 3000 and 2500)",
+            "no stage below 2 500 at all"
+        );
+        // A first stage where the true position earns 1 (below half its final 7) is before the
+        // curves have risen: not judged. One at 1 400 where MT-LRP earns 3 fails the claim.
+        let mut early = static_cue(&[2000, 8000]);
+        early.rows.extend([rows("mtlrp", 600, &[-50.0; 5]), rows("true-position", 600, &[1.0; 5])].concat());
+        assert_eq!(small(early.clone()), "holds");
+        early.rows.extend([rows("mtlrp", 1400, &[3.0; 5]), rows("true-position", 1400, &[7.0; 5])].concat());
+        let table = claims_table(&[("fig3-static", cfg.clone(), early)]);
+        assert_eq!(verdict(&table, "static cue: MT-LRP close"), "**no**", "{table}");
+        assert!(
+            measured(&table, "static cue: MT-LRP close")
+                .starts_with("worst of 2 stages, d = 1400–2000: fig3-static: mtlrp − true-position at d = 1400: -4.00"),
+            "{table}"
+        );
     }
 
     #[test]

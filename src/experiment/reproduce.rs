@@ -11,8 +11,9 @@ use burn::tensor::Device;
 use mtlrp_model::Backend;
 
 use super::job::{collected_data, experiment_jobs, experiment_rows, stage_rounds, ExperimentJob};
-use super::report::render_report;
+use super::report::{claims_summary, render_report};
 use super::shard::{missing_jobs_error, Shard};
+use super::verdict::MIN_REPETITIONS;
 use super::{claim_output_folders, claimed_run, merge_experiment, run_dealt, shard_jobs};
 use crate::config::Config;
 use crate::error::{Error, Result};
@@ -40,14 +41,29 @@ pub enum Scale {
 }
 
 impl Scale {
-    /// The scale in words, for the report.
-    pub fn describe(self) -> &'static str {
+    /// The report's first paragraph: the scale and what its verdicts mean.
+    pub fn explain(self) -> String {
         match self {
-            Scale::Quick => "quick (2 repetitions, 10 episodes per task)",
-            Scale::Full => "full (the paper's protocol)",
+            Scale::Full => "Scale: **full**, the paper's protocol: 10 repetitions of every method, 40 episodes per \
+                task, the representations relearned at every round. Every claim is judged."
+                .into(),
+            Scale::Quick => format!(
+                "Scale: **quick**, a smoke test of every figure: {QUICK_REPETITIONS} repetitions, \
+                 {QUICK_EPISODES} episodes per task (2 000 samples with two cars, 3 000 with three), two \
+                 stages per learning curve (one for Fig. 7), and a small training budget. It shows that \
+                 everything runs, and what each claim measures; it judges none of them. The claims speak of \
+                 all data (the paper's 40 episodes per task), and those that compare methods need at least \
+                 {MIN_REPETITIONS} repetitions for their 90 % intervals, so each reads \"not judged\" with \
+                 its reason. The full run is `mtlrp reproduce` (its report: docs/results/report.md in the \
+                 repository)."
+            ),
         }
     }
 }
+
+/// The quick scale's repetitions and data (episodes per task).
+const QUICK_REPETITIONS: usize = 2;
+const QUICK_EPISODES: usize = 10;
 
 /// The config of figure `name` at `scale`.
 pub fn figure_config(name: &str, text: &str, scale: Scale) -> Result<Config> {
@@ -55,11 +71,14 @@ pub fn figure_config(name: &str, text: &str, scale: Scale) -> Result<Config> {
     if scale == Scale::Quick {
         let e = &mut cfg.experiment;
         let single_stage = e.retrain_every >= e.episodes_per_task;
-        e.repetitions = 2;
-        e.episodes_per_task = 10;
+        e.repetitions = QUICK_REPETITIONS;
+        e.episodes_per_task = QUICK_EPISODES;
         e.retrain_every = if single_stage { 10 } else { 5 };
         // A smoke test of the training too: restarts, but a small budget (about 400 steps
-        // at these data sizes; 60 epochs would give up to 1 800).
+        // at these data sizes; 60 epochs would give up to 1 800). The full budget makes the
+        // run 4 × longer (120 s against 28 s on 2 cores) and still leaves 2 of 6 final
+        // encoders off a car: at 2 000–3 000 samples the data, not the budget, is short
+        // (in the full run no three-car encoder tracks every car below 2 700 samples).
         cfg.train.epochs = 10;
         cfg.train.min_steps = 400;
     }
@@ -80,9 +99,15 @@ struct ShardRecord {
     seconds: f64,
 }
 
-/// Runs everything into `out`, training encoders on `backend`, and writes `out/report.md`;
-/// returns its path. It is [`reproduce_shard`] of the whole run, then the merge.
-pub fn reproduce(scale: Scale, out: &Path, threads: Option<usize>, backend: Backend) -> Result<PathBuf> {
+/// What a reproduction wrote: `report.md`, and its claims' verdicts counted in one line.
+pub struct Reproduced {
+    pub report: PathBuf,
+    pub verdicts: String,
+}
+
+/// Runs everything into `out`, training encoders on `backend`, and writes `out/report.md`.
+/// It is [`reproduce_shard`] of the whole run, then the merge.
+pub fn reproduce(scale: Scale, out: &Path, threads: Option<usize>, backend: Backend) -> Result<Reproduced> {
     let started = Instant::now();
     // Counted before the run; a folder this run refuses (another scale or config) is refused
     // by `reproduce_shard`'s claims with their own message, not here as damaged state.
@@ -157,13 +182,13 @@ pub fn reproduce_shard(
 /// Gathers the shards of the reproduction in `out` into every figure's results, Fig. 4 and 6
 /// and `report.md` (returns its path), as a run on one machine writes them. Jobs that have not
 /// finished are an error naming them, unless `partial`.
-pub fn merge_reproduction(out: &Path, partial: bool) -> Result<PathBuf> {
+pub fn merge_reproduction(out: &Path, partial: bool) -> Result<Reproduced> {
     merge(out, partial, None)
 }
 
 /// The merge; `wall` is the wall time of a run on one machine, in words (none: a merge of
 /// shards, whose records give the wall time).
-fn merge(out: &Path, partial: bool, wall: Option<String>) -> Result<PathBuf> {
+fn merge(out: &Path, partial: bool, wall: Option<String>) -> Result<Reproduced> {
     let claim_path = out.join("reproduce.json");
     if !claim_path.exists() {
         return Err(Error::input(
@@ -195,10 +220,10 @@ fn merge(out: &Path, partial: bool, wall: Option<String>) -> Result<PathBuf> {
         Some(wall) => wall,
         None => shards_wall_time(out)?,
     };
-    let report = render_report(scale.describe(), out, &outcomes, &figures, &wall);
+    let report = render_report(&scale.explain(), out, &outcomes, &figures, &wall);
     let path = out.join("report.md");
     write_text(&path, &report)?;
-    Ok(path)
+    Ok(Reproduced { report: path, verdicts: claims_summary(&outcomes) })
 }
 
 /// Records `scale` in `out/reproduce.json`, or checks that the folder holds a reproduction of

@@ -8,7 +8,7 @@ use std::path::Path;
 
 use super::job::StageRow;
 use crate::error::Result;
-use crate::plot::{bar_chart, line_chart, Labels, Series};
+use crate::plot::{bar_chart, line_chart, method_colour, Bar, BarGroup, Labels, Series};
 use crate::stats::mean_and_sem;
 
 /// Mean ± s.e. over repetitions of one method at one d.
@@ -165,41 +165,96 @@ pub fn timings_csv(rows: &[StageRow]) -> String {
     out
 }
 
-/// The learning curves (mean ± s.e. bands over d), like the paper's Fig. 3 and Fig. 5. The
-/// random agent is left out, as in the paper (its −85 would squash every other curve), and the
-/// note under the chart says so, with its reward; its figures are in `results.csv` and
-/// `summary.json`.
-pub fn learning_curves(path: &Path, summary: &Summary) -> Result<()> {
-    let series: Vec<Series> = summary
-        .methods
+/// The learning curves (mean ± s.e. bands over d, a thin line per repetition), like the
+/// paper's Fig. 3 and Fig. 5, in each method's fixed colour. The y axis starts below the
+/// lowest learned method's reward at the middle stage, where the methods differ; the first
+/// stages, far below (−100 to −300), are drawn on the axis and marked ×. The random agent is
+/// left out, as in the paper, and the note under the chart gives its reward pooled over every
+/// stage; its figures are in `results.csv` and `summary.json`.
+pub fn learning_curves(path: &Path, summary: &Summary, rows: &[StageRow]) -> Result<()> {
+    let learned: Vec<&(String, Vec<Point>)> = summary.methods.iter().filter(|(m, _)| m != "random").collect();
+    let series: Vec<Series> = learned
         .iter()
-        .filter(|(m, _)| m != "random")
         .map(|(m, points)| Series {
             name: m.clone(),
             points: points.iter().map(|p| (p.samples as f64, p.reward)).collect(),
             band: Some(points.iter().map(|p| p.reward_sem).collect()),
+            colour: Some(method_colour(m)),
+            thin: repetition_lines(rows, m),
         })
         .collect();
-    let note = summary.curve("random").and_then(|c| c.last()).map(|p| {
+    let random: Vec<f64> = rows.iter().filter(|r| r.method == "random").map(|r| r.reward).collect();
+    let note = (!random.is_empty()).then(|| {
+        let (mean, sem) = mean_and_sem(&random);
         format!(
-            "left out: the random agent, mean reward {:.2} ± {:.2} (results.csv, summary.json)",
-            p.reward, p.reward_sem
+            "The random agent is left out, as in the paper (its −84.9 ± 0.72): here {mean:.1} ± {sem:.1} over every stage. × : below the axis."
         )
     });
     let labels = Labels {
         note: note.as_deref(),
+        y_floor: curve_floor(&learned),
+        legend_lower_right: true,
         ..Labels::new(&summary.title, "training samples d", "mean reward per test episode")
     };
     line_chart(path, &labels, &series)
 }
 
-/// Bars of each method's final mean reward ± s.e., like the paper's Fig. 7.
-pub fn final_bars(path: &Path, summary: &Summary) -> Result<()> {
-    let bars: Vec<(String, f64, f64)> = summary
+/// Each repetition's rewards of `method` over d.
+fn repetition_lines(rows: &[StageRow], method: &str) -> Vec<Vec<(f64, f64)>> {
+    let mut lines: BTreeMap<usize, Vec<(f64, f64)>> = BTreeMap::new();
+    for r in rows.iter().filter(|r| r.method == method) {
+        lines.entry(r.repetition).or_default().push((r.samples as f64, r.reward));
+    }
+    lines.into_values().map(|mut l| (l.sort_by(|a, b| a.0.total_cmp(&b.0)), l).1).collect()
+}
+
+/// The bottom of the learning curves' axis: the lowest learned method's mean at the middle
+/// stage, less half the spread from there to the highest mean. None where that would clip
+/// nothing (every curve is above it) or there are fewer than three stages.
+fn curve_floor(curves: &[&(String, Vec<Point>)]) -> Option<f64> {
+    let stages: Vec<usize> = curves
+        .iter()
+        .flat_map(|(_, c)| c.iter().map(|p| p.samples))
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    if stages.len() < 3 {
+        return None;
+    }
+    let middle = stages[stages.len() / 2];
+    let at_middle = curves.iter().filter_map(|(_, c)| c.iter().find(|p| p.samples == middle)).map(|p| p.reward);
+    let low = at_middle.fold(f64::INFINITY, f64::min);
+    let high = curves.iter().flat_map(|(_, c)| c.iter().map(|p| p.reward)).fold(f64::NEG_INFINITY, f64::max);
+    let floor = low - 0.5 * (high - low).max(0.5);
+    let lowest =
+        curves.iter().flat_map(|(_, c)| c.iter().map(|p| p.reward - p.reward_sem)).fold(f64::INFINITY, f64::min);
+    (low.is_finite() && lowest < floor).then_some(floor)
+}
+
+/// Bars of each method's final mean reward ± s.e., like the paper's Fig. 7: beside the
+/// paper's evaluation (one test episode per task) the last stage's low-noise one, with a dot
+/// per repetition.
+pub fn final_bars(path: &Path, summary: &Summary, rows: &[StageRow], low_noise_episodes: usize) -> Result<()> {
+    let last = rows.iter().map(|r| r.samples).max().unwrap_or(0);
+    let groups: Vec<BarGroup> = summary
         .methods
         .iter()
-        .filter_map(|(m, points)| points.last().map(|p| (m.clone(), p.reward, p.reward_sem)))
+        .filter_map(|(m, points)| {
+            let p = points.last()?;
+            let at_last: Vec<&StageRow> = rows.iter().filter(|r| &r.method == m && r.samples == last).collect();
+            let mut bars =
+                vec![Bar { mean: p.reward, whisker: p.reward_sem, values: at_last.iter().map(|r| r.reward).collect() }];
+            if let (Some(mean), Some(sem)) = (p.final_reward, p.final_reward_sem) {
+                let values = at_last.iter().filter_map(|r| r.final_reward).collect();
+                bars.push(Bar { mean, whisker: sem, values });
+            }
+            Some(BarGroup { name: m.clone(), colour: method_colour(m), bars })
+        })
         .collect();
-    let labels = Labels::new(&summary.title, "method", "mean reward per test episode");
-    bar_chart(path, &labels, &bars)
+    let note = format!(
+        "light: 1 test episode per task (the paper's); dark: {low_noise_episodes} per task; whiskers ± s.e.; dots: repetitions"
+    );
+    let title = format!("{} (d = {last})", summary.title);
+    let labels = Labels { note: Some(&note), ..Labels::new(&title, "method", "mean reward per test episode") };
+    bar_chart(path, &labels, &groups)
 }

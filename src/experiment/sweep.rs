@@ -303,7 +303,7 @@ fn key_figure(path: &Path, key: &str, k: usize, finished: &[(&PointIndex, Summar
                 .collect();
             points.sort_by(|a, b| a.0.total_cmp(&b.0));
             let name = if others.is_empty() { m.clone() } else { format!("{m}, {}", others.join(", ")) };
-            (!points.is_empty()).then_some(Series { name, points, band: None })
+            (!points.is_empty()).then_some(Series { name, points, ..Series::default() })
         })
         .collect();
     let positions: Vec<String> =

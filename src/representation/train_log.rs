@@ -51,7 +51,7 @@ pub fn loss_curve(path: &Path, histories: &[Vec<EpochRecord>], kept: usize) -> R
                 (_, false) => format!("training loss, restart {r}"),
             },
             points: history.iter().map(|e| (e.epoch as f64, e.train.total)).collect(),
-            band: None,
+            ..Series::default()
         })
         .collect();
     let history = &histories[kept];
@@ -59,7 +59,7 @@ pub fn loss_curve(path: &Path, histories: &[Vec<EpochRecord>], kept: usize) -> R
         series.push(Series {
             name: "validation loss".into(),
             points: history.iter().map(|r| (r.epoch as f64, r.validation.as_ref().map_or(0.0, |v| v.total))).collect(),
-            band: None,
+            ..Series::default()
         });
     }
     line_chart(path, &Labels::new("MT-LRP training", "epoch", "weighted loss"), &series)

@@ -18,7 +18,7 @@ pub fn write_velocity_profile(path: &Path, agent: &Agent, env_cfg: &EnvConfig) -
     for task in 0..tasks {
         let profile = greedy_along_lap(agent, env_cfg, task, 200)?;
         let points = profile.rows().into_iter().map(|r| (r[0], r[1])).collect();
-        series.push(Series { name: format!("task {task}"), points, band: None });
+        series.push(Series { name: format!("task {task}"), points, ..Series::default() });
     }
     let title = format!("greedy velocity along the lap: {}", agent.encoder.name());
     let labels = Labels::new(&title, "lap progress of the controlled car", "commanded velocity");

@@ -192,8 +192,26 @@ fn reproduce_quick_writes_every_figure_and_sane_results() {
     assert!(
         report.contains("## Deviations from the paper") && report.contains("final MT-LRP encoders have every task")
     );
-    assert_tables_are_whole(&report);
-    assert!(report.contains("here d = 2000; the paper: 8 000"), "the quick run names its own data size");
+    assert!(report.contains("with all data (d = 2000; the paper: 8 000)"), "the quick run names its own data size");
+    // The quick scale judges no claim, and says why: its data are a quarter of the paper's,
+    // and 2 repetitions give no interval. No "no" is an artefact of the scale.
+    let verdicts = assert_tables_are_whole(&report);
+    assert!(verdicts.len() >= 15, "every claim of the paper has a row: {verdicts:#?}");
+    assert!(verdicts.iter().all(|(_, v)| v.starts_with("not judged (at this scale: ")), "{verdicts:#?}");
+    let verdict = |claim: &str| &verdicts.iter().find(|(c, _)| c.starts_with(claim)).expect(claim).1;
+    assert_eq!(
+        verdict("Fig. 4: the states trace the circuit"),
+        "not judged (at this scale: fig3-static ends at d = 2000, the paper's all data is 8000; fig3-dynamic ends at d = 2000, the paper's all data is 8000; fig5-three-cars ends at d = 3000, the paper's all data is 12000)"
+    );
+    assert_eq!(
+        verdict("all scenarios: MT-LRP as good as"),
+        "not judged (at this scale: 2 repetitions; a 90 % interval needs at least 5)"
+    );
+    assert!(report.starts_with("# mtlrp") && report.contains("Scale: **quick**, a smoke test"), "{report:.600}");
+    // The terminal's last line counts the verdicts.
+    let said = String::from_utf8_lossy(&run.stdout);
+    let last = said.lines().last().unwrap_or_default();
+    assert!(last.contains("report.md: ") && last.contains(" claims: 0 hold, 0 partly, 0 no, "), "{said}");
 
     // Per-task judgement of the learned encoders at every stage, the low-noise reward at the last.
     let csv = read(&out.join("fig3-static/results.csv"));
@@ -314,12 +332,13 @@ fn sweep_points_trained_as_one_population_get_what_each_gets_alone() {
 }
 
 /// Every table of `markdown`, parsed by a CommonMark parser with tables on, has as many cells in
-/// each row as in its header, and the claims table's last cell says whether the claim holds: a
-/// `|` left unescaped inside a cell (a rule such as "|mean + 84.9| ≤ …") would split it, and
-/// the parser drops a row's excess cells, so "holds" would read "mean + 84.9".
-fn assert_tables_are_whole(markdown: &str) {
+/// each row as in its header, and the claims table's last cell is a verdict: a `|` left
+/// unescaped inside a cell would split it, and the parser drops a row's excess cells, so the
+/// verdict would read part of the test. Returns each claim and its verdict.
+fn assert_tables_are_whole(markdown: &str) -> Vec<(String, String)> {
     use pulldown_cmark::{Event, Options, Parser, Tag, TagEnd};
     let (mut tables, mut header, mut row, mut cell, mut claims) = (0, 0, Vec::<String>::new(), String::new(), false);
+    let mut verdicts = Vec::new();
     for event in Parser::new_ext(markdown, Options::ENABLE_TABLES) {
         match event {
             Event::Start(Tag::Table(alignments)) => {
@@ -337,11 +356,16 @@ fn assert_tables_are_whole(markdown: &str) {
             Event::End(TagEnd::TableRow) => {
                 assert_eq!(row.len(), header, "a row of table {tables}: {row:?}");
                 if claims {
-                    assert!(["yes", "no"].contains(&row[header - 1].as_str()), "a claim's verdict: {row:?}");
+                    let verdict = &row[header - 1];
+                    let known =
+                        ["holds", "partly", "no"].contains(&verdict.as_str()) || verdict.starts_with("not judged (");
+                    assert!(known, "a claim's verdict: {row:?}");
+                    verdicts.push((row[0].clone(), verdict.clone()));
                 }
             }
             _ => {}
         }
     }
-    assert!(tables >= 3, "report.md has its claims, results and deviations tables ({tables} found)");
+    assert!(tables >= 4, "report.md has its claims, tracking, results and deviations tables ({tables} found)");
+    verdicts
 }
