@@ -18,7 +18,7 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<(), Error> {
     let (encoder, dataset) = args.input.load()?;
-    dataset.require_ground_truth(&args.input.data, "inspect (it compares χ with the true tasks)")?;
+    dataset.require_tasks(&args.input.data, "inspect (it compares χ with the true tasks)")?;
     for path in inspect(&encoder, &dataset, &args.out)? {
         say!("wrote {}", path.display());
     }

@@ -5,6 +5,7 @@
 mod act;
 mod bench;
 mod calibrate;
+mod check;
 mod collect;
 mod completions;
 mod config;
@@ -60,6 +61,9 @@ enum Command {
     Collect(collect::Args),
     /// Report what the random agent, every constant velocity and the oracle earn.
     Calibrate(calibrate::Args),
+    /// Say what the robotic priors will see in a dataset, and warn where one has nothing to
+    /// learn from (constant rewards, one action, one episode).
+    Check(check::Args),
     /// Train an MT-LRP (or LRP) encoder and write a checkpoint folder.
     Train(train::Args),
     /// Encode a dataset with a checkpoint: states [n, M], gates χ [n, T], gate (argmax) [n].
@@ -101,6 +105,7 @@ pub fn main() -> ExitCode {
         Command::Config(args) => config::run(args),
         Command::Collect(args) => collect::run(args),
         Command::Calibrate(args) => calibrate::run(args),
+        Command::Check(args) => check::run(args),
         Command::Train(args) => train::run(args),
         Command::Encode(args) => encode::run(args),
         Command::Export(args) => export::run(args),

@@ -16,7 +16,7 @@ use mtlrp_model::Backend;
 #[derive(clap::Args)]
 #[command(group = clap::ArgGroup::new("representation").args(["encoder", "baseline"]).required(true))]
 #[command(
-    after_help = "Examples:\n  mtlrp rl --data data/dataset.npz --encoder ckpt --out rl-mtlrp\n  mtlrp rl --data data/dataset.npz --baseline pca --out rl-pca\n  mtlrp rl --data my.npz --encoder my-ckpt --no-eval --actions 5 --out my-agent"
+    after_help = "Examples:\n  mtlrp rl --data data/dataset.npz --encoder ckpt --out rl-mtlrp\n  mtlrp rl --data data/dataset.npz --baseline pca --out rl-pca\n  mtlrp rl --data my.npz --encoder my-ckpt --no-eval --out my-agent"
 )]
 pub struct Args {
     #[command(flatten)]
@@ -38,7 +38,8 @@ pub struct Args {
     /// learn.json. For data of another robot or scenario; `mtlrp act` then applies the agent.
     #[arg(long)]
     no_eval: bool,
-    /// With --no-eval: the number of actions (default: the config's env.velocities).
+    /// With --no-eval: the number of actions (default: the highest action in the data + 1).
+    /// It may only raise that count; the policies never choose an action the data lack.
     #[arg(long, requires = "no_eval")]
     actions: Option<usize>,
     /// Seeds the prototype sampling and the test episodes.
@@ -61,18 +62,16 @@ pub fn run(args: Args) -> Result<(), Error> {
     let mut overrides = Overrides::default();
     overrides.set("--test-episodes", &mut cfg.rl.test_episodes_per_task, args.test_episodes);
     overrides.validate(&cfg, &source)?;
-    let evaluate = match (args.no_eval, args.actions) {
-        (false, _) => Evaluate::InSimulator,
-        (true, Some(0)) => {
-            return Err(Error::Argument { arg: "--actions".into(), message: "expected at least 1 action".into() })
-        }
-        (true, actions) => Evaluate::No { n_actions: actions.unwrap_or(cfg.env.velocities.len()) },
+    let dataset = Dataset::read_npz(&args.data)?;
+    let evaluate = if args.no_eval {
+        Evaluate::No { n_actions: actions_of_data(&dataset, args.actions)? }
+    } else {
+        Evaluate::InSimulator
     };
     let n_actions = match evaluate {
         Evaluate::No { n_actions } => n_actions,
         Evaluate::InSimulator => cfg.env.velocities.len(),
     };
-    let dataset = Dataset::read_npz(&args.data)?;
     let (outcome, written) = match (&args.encoder, &args.baseline) {
         (Some(path), _) => {
             dataset.require_actions_below(&args.data, n_actions)?;
@@ -82,7 +81,7 @@ pub fn run(args: Args) -> Result<(), Error> {
         (None, Some(name)) => {
             let method = baseline(name, &cfg)?;
             if method == Method::TruePosition {
-                dataset.require_ground_truth(&args.data, "--baseline true-position")?;
+                dataset.require_positions(&args.data, "--baseline true-position")?;
             }
             if method.learns() {
                 dataset.require_actions_below(&args.data, n_actions)?;
@@ -102,6 +101,29 @@ pub fn run(args: Args) -> Result<(), Error> {
         print_outcome(&outcome, &written);
     }
     Ok(())
+}
+
+/// The action count of `--no-eval`: the highest action in `data` + 1, or `requested` where
+/// given (at least 1, and raising it only), with a warning naming the actions the data lack.
+fn actions_of_data(data: &Dataset, requested: Option<usize>) -> Result<usize, Error> {
+    let seen = data.actions.iter().map(|&a| a.max(0) as usize + 1).max().unwrap_or(0);
+    let n = match requested {
+        Some(0) => {
+            return Err(Error::Argument { arg: "--actions".into(), message: "expected at least 1 action".into() })
+        }
+        Some(n) => n,
+        None => seen.max(1),
+    };
+    let missing: Vec<String> =
+        (0..n).filter(|&a| !data.actions.iter().any(|&b| b == a as i64)).map(|a| a.to_string()).collect();
+    if !missing.is_empty() && n >= seen {
+        eprintln!(
+            "warning: the data hold no transition with action {}: the policies will never choose {}",
+            missing.join(", "),
+            if missing.len() == 1 { "it" } else { "them" }
+        );
+    }
+    Ok(n)
 }
 
 /// The method `--baseline NAME` names.

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use super::{say, BackendArg, ConfigArg, Overrides};
 use mtlrp::config::EncoderKind;
+use mtlrp::dataset::check::DataCheck;
 use mtlrp::dataset::Dataset;
 use mtlrp::progress::count;
 use mtlrp::representation::checkpoint;
@@ -62,6 +63,9 @@ pub fn run(args: Args) -> Result<(), Error> {
     }
     let dataset = Dataset::read_npz(&args.data)?;
     dataset.require_pairs(&args.data)?;
+    let check = DataCheck::of(&dataset);
+    eprintln!("{}: {check}", args.data.display());
+    check.warnings().iter().for_each(|w| eprintln!("warning: {w}"));
     let device = args.backend.open()?;
     stop_on_ctrl_c();
     let input = EncoderTraining { cfg: &cfg, data: &dataset, seed: args.seed };

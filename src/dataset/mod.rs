@@ -8,15 +8,17 @@
 //! | `rewards` | float32 | [n] | the reward that followed the action at t − 1 (`rewards[t+1]` follows `actions[t]`); 0 on an episode's first row |
 //! | `episode_starts` | bool | [n] | whether row t begins an episode |
 //! | `positions` | float32 | [n, 2] | ground truth, optional: the controlled car's (x, y) on the image plane |
-//! | `tasks` | int64 | [n] | ground truth, optional: the episode's task |
+//! | `tasks` | int64 | [n] | ground truth, optional (each array of the ground truth is): the episode's task |
 //! | `progress` | float32 | [n] | ground truth, optional: the controlled car's lap progress |
 //! | `distractor_positions` | float32 | [n, 2k] | ground truth, optional: the (x, y) of each of the k uncontrolled cars, in car order |
 //!
 //! A transition (o_t, a_t, r_{t+1}, o_{t+1}) exists for every row t whose successor is in the
-//! same episode. Files written by numpy (`np.savez`, `np.savez_compressed`) load; int32 actions
-//! or tasks and float64 observations or rewards are accepted and converted.
+//! same episode. Files written by numpy (`np.savez`, `np.savez_compressed`) load. Accepted and
+//! converted: float64 for any float array; integers of any width for `actions` and `tasks`;
+//! bool or 0/1 integers for `episode_starts`; uint8 observations (scaled to [0, 1]) and
+//! observations shaped [n, H, W, C] or [n, H, W], flattened row-major.
 
-use ndarray::{Array1, Array2, ArrayView1, Ix1, Ix2};
+use ndarray::{Array1, Array2, ArrayD, ArrayView1, IxDyn};
 use ndarray_npy::{NpzReader, NpzWriter};
 use std::fs::File;
 use std::io::{BufReader, Read, Seek};
@@ -26,6 +28,7 @@ use crate::error::{Error, Result};
 use crate::io::write_atomic;
 use mtlrp_model::limits::MAX_INPUTS;
 
+pub mod check;
 mod npz_guard;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -64,11 +67,14 @@ impl GroundTruth {
     }
 }
 
-/// Ground truth kept for evaluation; absent from a user's own data.
+/// Ground truth kept for evaluation, each array optional: the simulator's data hold all of it,
+/// a user's own data often only `tasks` (which `inspect`'s purity needs) or nothing.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GroundTruthArrays {
-    pub positions: Array2<f32>,
-    pub tasks: Array1<i64>,
+    /// [n, 2]: the controlled car's (x, y), where known.
+    pub positions: Option<Array2<f32>>,
+    /// [n]: each row's task, where known.
+    pub tasks: Option<Array1<i64>>,
     pub progress: Option<Array1<f32>>,
     /// [n, 2k]: the k uncontrolled cars' (x, y), where known (see the module docs).
     pub distractors: Option<Array2<f32>>,
@@ -116,14 +122,31 @@ impl Dataset {
         self.len() == 0
     }
 
-    /// The ground truth, or an error naming `path` (the file this dataset came from) and
-    /// what needs it.
-    pub fn require_ground_truth(&self, path: &Path, needed_by: &str) -> Result<&GroundTruthArrays> {
-        self.ground_truth.as_ref().ok_or_else(|| {
+    /// The true tasks, where the file has them.
+    pub fn tasks(&self) -> Option<&Array1<i64>> {
+        self.ground_truth.as_ref()?.tasks.as_ref()
+    }
+
+    /// The controlled car's true positions, where the file has them.
+    pub fn positions(&self) -> Option<&Array2<f32>> {
+        self.ground_truth.as_ref()?.positions.as_ref()
+    }
+
+    /// The true tasks, or an error naming `path` (the file this dataset came from) and what
+    /// needs them.
+    pub fn require_tasks(&self, path: &Path, needed_by: &str) -> Result<&Array1<i64>> {
+        self.tasks().ok_or_else(|| {
+            Error::dataset(path, "tasks", format!("{needed_by} needs the true tasks (`tasks`), which this file lacks"))
+        })
+    }
+
+    /// The true positions, or an error naming `path` and what needs them.
+    pub fn require_positions(&self, path: &Path, needed_by: &str) -> Result<&Array2<f32>> {
+        self.positions().ok_or_else(|| {
             Error::dataset(
                 path,
                 "positions",
-                format!("{needed_by} needs the ground truth (`positions`, `tasks`), which this file lacks"),
+                format!("{needed_by} needs the true positions (`positions`), which this file lacks"),
             )
         })
     }
@@ -231,8 +254,12 @@ impl Dataset {
         npz.add_array("rewards", &self.rewards).map_err(e)?;
         npz.add_array("episode_starts", &self.episode_starts).map_err(e)?;
         if let Some(gt) = &self.ground_truth {
-            npz.add_array("positions", &gt.positions).map_err(e)?;
-            npz.add_array("tasks", &gt.tasks).map_err(e)?;
+            if let Some(positions) = &gt.positions {
+                npz.add_array("positions", positions).map_err(e)?;
+            }
+            if let Some(tasks) = &gt.tasks {
+                npz.add_array("tasks", tasks).map_err(e)?;
+            }
             if let Some(progress) = &gt.progress {
                 npz.add_array("progress", progress).map_err(e)?;
             }
@@ -255,14 +282,15 @@ impl Dataset {
         let mut npz = NpzReader::new(BufReader::new(file)).map_err(npz_err)?;
         let names = npz.names().map_err(npz_err)?;
         let mut reader = ArrayReader { npz: &mut npz, names: &names, path };
-        let observations = reader.float_2d("observations")?;
+        let observations = reader.images("observations")?;
         let actions = reader.int_1d("actions")?;
         let rewards = reader.float_1d("rewards")?;
         let episode_starts = reader.bool_1d("episode_starts")?;
-        let ground_truth = if reader.has("positions") || reader.has("tasks") {
+        let truth = ["positions", "tasks", "progress", "distractor_positions"];
+        let ground_truth = if truth.iter().any(|name| reader.has(name)) {
             Some(GroundTruthArrays {
-                positions: reader.float_2d("positions")?,
-                tasks: reader.int_1d("tasks")?,
+                positions: if reader.has("positions") { Some(reader.float_2d("positions")?) } else { None },
+                tasks: if reader.has("tasks") { Some(reader.int_1d("tasks")?) } else { None },
                 progress: if reader.has("progress") { Some(reader.float_1d("progress")?) } else { None },
                 distractors: if reader.has("distractor_positions") {
                     Some(reader.float_2d("distractor_positions")?)
@@ -346,16 +374,18 @@ impl Dataset {
 /// The ground truth's shapes, task ids and values against the `n` rows of its dataset.
 fn check_ground_truth(gt: &GroundTruthArrays, n: usize, path: &Path) -> Result<()> {
     let err = |array: &str, message: String| Err(Error::dataset(path, array, message));
-    if gt.positions.shape() != [n, 2] {
-        return err("positions", format!("has shape {:?}, expected [{n}, 2]", gt.positions.shape()));
+    if let Some(positions) = gt.positions.as_ref().filter(|p| p.shape() != [n, 2]) {
+        return err("positions", format!("has shape {:?}, expected [{n}, 2]", positions.shape()));
     }
-    if gt.tasks.len() != n {
-        return err("tasks", format!("has {} rows but `observations` has {n}", gt.tasks.len()));
-    }
-    // Task ids index tables (per task, per gate × task): a bound keeps them small.
-    if let Some(t) = gt.tasks.iter().position(|&k| !(0..MAX_TASK_ID).contains(&k)) {
-        let message = format!("row {t} holds task {}, expected a task id from 0 to {}", gt.tasks[t], MAX_TASK_ID - 1);
-        return err("tasks", message);
+    if let Some(tasks) = &gt.tasks {
+        if tasks.len() != n {
+            return err("tasks", format!("has {} rows but `observations` has {n}", tasks.len()));
+        }
+        // Task ids index tables (per task, per gate × task): a bound keeps them small.
+        if let Some(t) = tasks.iter().position(|&k| !(0..MAX_TASK_ID).contains(&k)) {
+            let message = format!("row {t} holds task {}, expected a task id from 0 to {}", tasks[t], MAX_TASK_ID - 1);
+            return err("tasks", message);
+        }
     }
     if gt.progress.as_ref().is_some_and(|p| p.len() != n) {
         return err("progress", format!("does not have {n} rows like `observations`"));
@@ -367,7 +397,7 @@ fn check_ground_truth(gt: &GroundTruthArrays, n: usize, path: &Path) -> Result<(
         }
     }
     let finite = [
-        ("positions", Some(gt.positions.view().into_dyn())),
+        ("positions", gt.positions.as_ref().map(|p| p.view().into_dyn())),
         ("progress", gt.progress.as_ref().map(|p| p.view().into_dyn())),
         ("distractor_positions", gt.distractors.as_ref().map(|d| d.view().into_dyn())),
     ];
@@ -401,54 +431,147 @@ impl<R: Read + Seek> ArrayReader<'_, R> {
         Err(Error::dataset(self.path, name, message))
     }
 
-    fn wrong_type(&self, name: &str, expected: &str, e: ndarray_npy::ReadNpzError) -> Error {
-        Error::dataset(self.path, name, format!("expected {expected}: {e}"))
+    /// `name` of whichever dtype it holds, of any shape.
+    fn numbers(&mut self, name: &str) -> Result<Numbers> {
+        self.require(name)?;
+        macro_rules! try_as {
+            ($t:ty, $variant:ident, $convert:expr) => {
+                if let Ok(a) = self.npz.by_name::<ndarray::OwnedRepr<$t>, IxDyn>(name) {
+                    return Ok(Numbers::$variant(a.as_standard_layout().mapv($convert)));
+                }
+            };
+        }
+        // float32, the usual case, is kept as it is: the observations may be gigabytes.
+        if let Ok(a) = self.npz.by_name::<ndarray::OwnedRepr<f32>, IxDyn>(name) {
+            return Ok(Numbers::Float32(a.as_standard_layout().into_owned()));
+        }
+        try_as!(f64, Float, |v| v);
+        try_as!(u8, Bytes, |v| v);
+        try_as!(i64, Int, |v| v);
+        try_as!(i32, Int, i64::from);
+        try_as!(i16, Int, i64::from);
+        try_as!(i8, Int, i64::from);
+        try_as!(u16, Int, i64::from);
+        try_as!(u32, Int, i64::from);
+        try_as!(u64, Int, |v| i64::try_from(v).unwrap_or(i64::MAX));
+        try_as!(bool, Bool, |v| v);
+        let message = "has a dtype this reader does not know; expected a numeric or bool array";
+        Err(Error::dataset(self.path, name, message))
+    }
+
+    fn shape_error(&self, name: &str, expected: &str, shape: &[usize]) -> Error {
+        Error::dataset(self.path, name, format!("expected {expected}, got shape {shape:?}"))
+    }
+
+    /// `name` as [n, d] floats. With `images`, also uint8 (scaled to [0, 1]) and [n, H, W, C]
+    /// or [n, H, W] images, flattened row-major: index (y·W + x)·C + c.
+    fn floats(&mut self, name: &str, images: bool) -> Result<Array2<f32>> {
+        let (values, shape) = match self.numbers(name)? {
+            Numbers::Float32(a) => {
+                let shape = a.shape().to_vec();
+                (a.into_raw_vec_and_offset().0, shape)
+            }
+            Numbers::Float(a) => (a.iter().map(|&v| v as f32).collect::<Vec<_>>(), a.shape().to_vec()),
+            Numbers::Bytes(a) if images => (a.iter().map(|&v| f32::from(v) / 255.0).collect(), a.shape().to_vec()),
+            other => {
+                let expected = if images { "float32, float64 or uint8" } else { "float32 or float64" };
+                return Err(Error::dataset(
+                    self.path,
+                    name,
+                    format!("expected {expected} values, got {}", other.dtype()),
+                ));
+            }
+        };
+        match shape.as_slice() {
+            [n, d] => Ok(Array2::from_shape_vec((*n, *d), values).expect("shape")),
+            [n, rest @ ..] if images && rest.len() >= 2 => {
+                let d = rest.iter().product();
+                Ok(Array2::from_shape_vec((*n, d), values).expect("shape"))
+            }
+            _ => {
+                let expected = if images { "[n, d], [n, H, W] or [n, H, W, C]" } else { "a 2-D array [n, k]" };
+                Err(self.shape_error(name, expected, &shape))
+            }
+        }
     }
 
     fn float_2d(&mut self, name: &str) -> Result<Array2<f32>> {
-        self.require(name)?;
-        // A Fortran-ordered array (numpy's `order="F"`) is copied into row-major order, the
-        // layout the learners borrow.
-        if let Ok(a) = self.npz.by_name::<ndarray::OwnedRepr<f32>, Ix2>(name) {
-            return Ok(a.as_standard_layout().into_owned());
-        }
-        let a: Array2<f64> =
-            self.npz.by_name(name).map_err(|e| self.wrong_type(name, "a 2-D float32 or float64 array", e))?;
-        Ok(a.as_standard_layout().mapv(|v| v as f32))
+        self.floats(name, false)
+    }
+
+    fn images(&mut self, name: &str) -> Result<Array2<f32>> {
+        self.floats(name, true)
     }
 
     fn float_1d(&mut self, name: &str) -> Result<Array1<f32>> {
-        self.require(name)?;
-        if let Ok(a) = self.npz.by_name::<_, Ix1>(name) {
-            return Ok(a);
+        match self.numbers(name)? {
+            Numbers::Float32(a) if a.ndim() == 1 => Ok(a.iter().copied().collect()),
+            Numbers::Float(a) if a.ndim() == 1 => Ok(a.iter().map(|&v| v as f32).collect()),
+            Numbers::Float32(a) => Err(self.shape_error(name, "a 1-D array [n]", a.shape())),
+            Numbers::Float(a) => Err(self.shape_error(name, "a 1-D array [n]", a.shape())),
+            other => Err(Error::dataset(
+                self.path,
+                name,
+                format!("expected float32 or float64 values, got {}", other.dtype()),
+            )),
         }
-        let a: Array1<f64> =
-            self.npz.by_name(name).map_err(|e| self.wrong_type(name, "a 1-D float32 or float64 array", e))?;
-        Ok(a.mapv(|v| v as f32))
     }
 
+    /// `name` as [n] integers of any width (bool refused).
     fn int_1d(&mut self, name: &str) -> Result<Array1<i64>> {
-        self.require(name)?;
-        if let Ok(a) = self.npz.by_name::<_, Ix1>(name) {
-            return Ok(a);
+        let a = match self.numbers(name)? {
+            Numbers::Int(a) => a,
+            Numbers::Bytes(a) => a.mapv(i64::from),
+            other => {
+                return Err(Error::dataset(self.path, name, format!("expected integer values, got {}", other.dtype())))
+            }
+        };
+        match a.ndim() {
+            1 => Ok(a.iter().copied().collect()),
+            _ => Err(self.shape_error(name, "a 1-D array [n]", a.shape())),
         }
-        let a: Array1<i32> =
-            self.npz.by_name(name).map_err(|e| self.wrong_type(name, "a 1-D int64 or int32 array", e))?;
-        Ok(a.mapv(i64::from))
     }
 
+    /// `name` as [n] bools, from bools or 0/1 integers of any width.
     fn bool_1d(&mut self, name: &str) -> Result<Array1<bool>> {
-        self.require(name)?;
-        if let Ok(a) = self.npz.by_name::<_, Ix1>(name) {
-            return Ok(a);
+        let a = match self.numbers(name)? {
+            Numbers::Bool(a) if a.ndim() == 1 => return Ok(a.iter().copied().collect()),
+            Numbers::Bool(a) => return Err(self.shape_error(name, "a 1-D array [n]", a.shape())),
+            Numbers::Int(a) => a,
+            Numbers::Bytes(a) => a.mapv(i64::from),
+            Numbers::Float(_) | Numbers::Float32(_) => {
+                return Err(Error::dataset(self.path, name, "expected bool (or 0/1 integer) values, got float"))
+            }
+        };
+        if a.ndim() != 1 {
+            return Err(self.shape_error(name, "a 1-D array [n]", a.shape()));
         }
-        let a: Array1<i64> = self
-            .int_1d(name)
-            .map_err(|_| Error::dataset(self.path, name, "expected a 1-D bool (or 0/1 integer) array"))?;
         if let Some(t) = a.iter().position(|&v| v != 0 && v != 1) {
             return Err(Error::dataset(self.path, name, format!("row {t} holds {}, expected 0 or 1", a[t])));
         }
-        Ok(a.mapv(|v| v == 1))
+        Ok(a.iter().map(|&v| v == 1).collect())
+    }
+}
+
+/// An array as read, by kind of dtype.
+enum Numbers {
+    Float32(ArrayD<f32>),
+    /// float64, and float32 where converted.
+    Float(ArrayD<f64>),
+    /// uint8: images, or small integers.
+    Bytes(ArrayD<u8>),
+    Int(ArrayD<i64>),
+    Bool(ArrayD<bool>),
+}
+
+impl Numbers {
+    fn dtype(&self) -> &'static str {
+        match self {
+            Numbers::Float(_) | Numbers::Float32(_) => "float",
+            Numbers::Bytes(_) => "uint8",
+            Numbers::Int(_) => "integer",
+            Numbers::Bool(_) => "bool",
+        }
     }
 }
 
@@ -498,7 +621,9 @@ impl DatasetBuilder {
     /// whether it did.
     pub fn append(&mut self, d: &Dataset) -> bool {
         let Some(gt) = d.ground_truth.as_ref() else { return false };
-        let Some(progress) = gt.progress.as_ref() else { return false };
+        let (Some(positions), Some(tasks), Some(progress)) = (&gt.positions, &gt.tasks, &gt.progress) else {
+            return false;
+        };
         let distractors = gt.n_distractors();
         if !self.is_empty() && (d.observation_len() != self.width || distractors != self.n_distractors) {
             return false;
@@ -512,8 +637,8 @@ impl DatasetBuilder {
         self.actions.extend(d.actions.iter());
         self.rewards.extend(d.rewards.iter());
         self.episode_starts.extend(d.episode_starts.iter());
-        self.positions.extend(gt.positions.iter());
-        self.tasks.extend(gt.tasks.iter());
+        self.positions.extend(positions.iter());
+        self.tasks.extend(tasks.iter());
         self.progress.extend(progress.iter());
         true
     }
@@ -550,8 +675,8 @@ impl DatasetBuilder {
             rewards: Array1::from(self.rewards),
             episode_starts: Array1::from(self.episode_starts),
             ground_truth: Some(GroundTruthArrays {
-                positions: Array2::from_shape_vec((n, 2), self.positions).expect(shape_err),
-                tasks: Array1::from(self.tasks),
+                positions: Some(Array2::from_shape_vec((n, 2), self.positions).expect(shape_err)),
+                tasks: Some(Array1::from(self.tasks)),
                 progress: Some(Array1::from(self.progress)),
                 distractors: Some(
                     Array2::from_shape_vec((n, 2 * self.n_distractors), self.distractors).expect(shape_err),

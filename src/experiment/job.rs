@@ -606,7 +606,7 @@ fn judge_encoder(
     let (states, chi) = learned.states_and_gates(EncoderInput::of_dataset(data))?;
     let truth = data.ground_truth.as_ref().expect("an experiment's data keep their ground truth");
     let gates = matches!(method, Method::Mtlrp(_)).then(|| {
-        let m = gate_report(&chi, &truth.tasks.to_vec()).metrics;
+        let m = gate_report(&chi, &truth.tasks.as_ref().expect("collected data have tasks").to_vec()).metrics;
         (m.purity, m.mean_entropy_nats, m.gates_used)
     });
     Ok((

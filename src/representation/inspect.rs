@@ -64,7 +64,7 @@ pub fn gate_report(gates: &Array2<f32>, tasks: &[i64]) -> GateReport {
 /// Writes `fig4-states.png`, `fig6-weights.png` (where φ is linear in the pixels, see
 /// [`phi_weights`]) and `gates.json` into `out`; returns the paths written.
 pub fn inspect(encoder: &LearnedEncoder, data: &Dataset, out: &Path) -> Result<Vec<PathBuf>> {
-    let tasks = data.ground_truth.as_ref().map(|g| g.tasks.to_vec()).ok_or_else(|| {
+    let tasks = data.tasks().map(|t| t.to_vec()).ok_or_else(|| {
         Error::input(
             "the dataset",
             "has no ground-truth array `tasks`, which inspecting gates against true tasks needs",
@@ -72,7 +72,8 @@ pub fn inspect(encoder: &LearnedEncoder, data: &Dataset, out: &Path) -> Result<V
     })?;
     let (states, gates) = encoder.states_and_gates(EncoderInput::of_dataset(data))?;
     let mut report = gate_report(&gates, &tasks);
-    if let Some(truth) = &data.ground_truth {
+    // The position fits need the true positions too; purity and NMI only the tasks.
+    if let Some(truth) = data.ground_truth.as_ref().filter(|g| g.positions.is_some()) {
         report.per_task = task_fits(&states, truth);
         report.position_r2 = Some(mean_position_r2(&report.per_task));
         report.min_position_r2 = Some(min_position_r2(&report.per_task));

@@ -36,7 +36,7 @@ pub struct EncoderInput<'a> {
 
 impl<'a> EncoderInput<'a> {
     pub fn of_dataset(d: &'a Dataset) -> Self {
-        EncoderInput { pixels: d.observations.view(), positions: d.ground_truth.as_ref().map(|g| g.positions.view()) }
+        EncoderInput { pixels: d.observations.view(), positions: d.positions().map(|p| p.view()) }
     }
 }
 

@@ -35,8 +35,9 @@ impl TaskFit {
 }
 
 /// One [`TaskFit`] per task of the ground truth, in task order.
+/// None without true tasks and positions.
 pub fn task_fits(states: &Array2<f32>, truth: &GroundTruthArrays) -> Vec<TaskFit> {
-    let tasks = &truth.tasks;
+    let (Some(tasks), Some(positions)) = (&truth.tasks, &truth.positions) else { return Vec::new() };
     let n_tasks = tasks.iter().copied().max().map_or(0, |m| m.max(-1) + 1) as usize;
     (0..n_tasks)
         .map(|task| {
@@ -50,9 +51,9 @@ pub fn task_fits(states: &Array2<f32>, truth: &GroundTruthArrays) -> Vec<TaskFit
             TaskFit {
                 task,
                 rows: rows.len(),
-                position_r2: affine_r2(states, &rows, truth.positions.view()),
+                position_r2: affine_r2(states, &rows, positions.view()),
                 distractor_r2,
-                position_knn_r2: knn_r2(states, &rows, truth.positions.view()),
+                position_knn_r2: knn_r2(states, &rows, positions.view()),
             }
         })
         .collect()
@@ -149,7 +150,12 @@ mod tests {
             let source = if r < 50 { positions[[r, j]] } else { distractors[[r, j]] };
             2.0 * source - 0.5
         });
-        let truth = GroundTruthArrays { positions, tasks, progress: None, distractors: Some(distractors) };
+        let truth = GroundTruthArrays {
+            positions: Some(positions),
+            tasks: Some(tasks),
+            progress: None,
+            distractors: Some(distractors),
+        };
         let fits = task_fits(&states, &truth);
         assert_eq!(fits.len(), 2);
         assert!((fits[0].position_r2 - 1.0).abs() < 1e-9, "{fits:?}");
@@ -175,7 +181,12 @@ mod knn_tests {
         let states =
             Array2::from_shape_fn((n, 2), |(r, j)| if j == 0 { angle(r).cos() as f32 } else { angle(r).sin() as f32 });
         let positions = Array2::from_shape_fn((n, 2), |(r, j)| ((angle(r) + j as f64).sin().powi(2)) as f32);
-        let truth = GroundTruthArrays { positions, tasks: Array1::zeros(n), progress: None, distractors: None };
+        let truth = GroundTruthArrays {
+            positions: Some(positions),
+            tasks: Some(Array1::zeros(n)),
+            progress: None,
+            distractors: None,
+        };
         let fit = &task_fits(&states, &truth)[0];
         assert!(fit.position_r2 < 0.1, "{fit:?}");
         assert!(fit.position_knn_r2 > 0.99, "{fit:?}");

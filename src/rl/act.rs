@@ -8,7 +8,6 @@ use super::saved::SavedAgent;
 use crate::error::{Error, Result};
 use crate::io::write_atomic;
 use crate::representation::{EncoderInput, StateEncoder};
-use crate::stats::argmax;
 
 /// What the agent makes of each observation.
 #[derive(Debug, Clone, PartialEq)]
@@ -52,7 +51,7 @@ pub fn decide(agent: &SavedAgent, encoder: &dyn StateEncoder, input: EncoderInpu
         let q = policy.q_values_of(states.view());
         for (i, &r) in rows.iter().enumerate() {
             q_values.slice_mut(s![r, ..]).assign(&q.row(i));
-            actions[r] = argmax(q.row(i).as_slice().expect("contiguous rows")) as i64;
+            actions[r] = policy.best(q.row(i).as_slice().expect("contiguous rows")) as i64;
         }
     }
     let gates = encoded.gates.iter().map(|&g| g as i64).collect();

@@ -30,7 +30,7 @@ pub struct RlBenchRow {
 /// Learns policies for M = 2 (true position), 20 (PCA) and 768 (raw pixels) `repeats` times.
 pub fn bench_rl(cfg: &Config, repeats: usize) -> RlBench {
     let (data, _) = collect(&cfg.env, RandomPolicy { n_actions: cfg.env.velocities.len() }, 1.0, 40, 1, |_| {});
-    let positions = data.ground_truth.as_ref().expect("collected data has ground truth").positions.clone();
+    let positions = data.positions().expect("collected data has ground truth").clone();
     let pca =
         Pca::fit(data.observations.view(), 20).expect("8 000 rows of 768 fit").transform(data.observations.view());
     let transitions = data.transition_arrays();

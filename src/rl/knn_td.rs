@@ -47,6 +47,11 @@ pub struct KnnQ {
     pub scale: f32,
     /// Sweeps the learning took.
     pub sweeps: usize,
+    /// Whether each action occurs in the transitions Q was learned from. Greedy choices and the
+    /// TD target's max are over those only: an action never tried keeps Q = q₀ = 0, which
+    /// would beat every negative return. Empty: every action (agents saved before it was kept).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub tried: Vec<bool>,
 }
 
 impl KnnQ {
@@ -60,13 +65,15 @@ impl KnnQ {
         let near = k_nearest(from.view(), prototypes.view(), cfg.k, scale);
         let near_next = k_nearest(to.view(), prototypes.view(), cfg.k, scale);
         let mut q = Array2::<f32>::zeros((prototypes.nrows(), n_actions));
+        let tried: Vec<bool> = (0..n_actions).map(|a| exp.actions.contains(&a)).collect();
         let received = received_weight(&near, exp.actions, q.dim());
         let mut sweeps = 0;
         while sweeps < cfg.max_sweeps {
             sweeps += 1;
             let mut targets = Array2::<f64>::zeros(q.dim());
             for t in 0..exp.rows.len() {
-                let y = exp.rewards[t] as f64 + cfg.gamma * max_q(&q, &near_next, t) as f64;
+                let next = q_at(&q, &near_next, t);
+                let y = exp.rewards[t] as f64 + cfg.gamma * next[best_of(&next, &tried)] as f64;
                 let (idx, w) = near.of(t);
                 for (&i, &p) in idx.iter().zip(w) {
                     targets[[i as usize, exp.actions[t]]] += p as f64 * y;
@@ -82,7 +89,7 @@ impl KnnQ {
                 break;
             }
         }
-        KnnQ { prototypes, q, k: near.k, scale, sweeps }
+        KnnQ { prototypes, q, k: near.k, scale, sweeps, tried }
     }
 
     /// Q(s, ·) of one state.
@@ -106,7 +113,13 @@ impl KnnQ {
     /// The greedy action of each row of `states` (ties: the slower action).
     pub fn greedy(&self, states: ArrayView2<f32>) -> Vec<usize> {
         let near = k_nearest(states, self.prototypes.view(), self.k, self.scale);
-        (0..states.nrows()).map(|t| argmax(&q_at(&self.q, &near, t))).collect()
+        (0..states.nrows()).map(|t| self.best(&q_at(&self.q, &near, t))).collect()
+    }
+
+    /// The greedy action of the Q-values `q` of one state: the best of the tried actions
+    /// (ties: the first).
+    pub fn best(&self, q: &[f32]) -> usize {
+        best_of(q, &self.tried)
     }
 
     pub fn state_dim(&self) -> usize {
@@ -151,8 +164,17 @@ fn q_at(q: &Array2<f32>, near: &Neighbors, t: usize) -> Vec<f32> {
     out
 }
 
-fn max_q(q: &Array2<f32>, near: &Neighbors, t: usize) -> f32 {
-    q_at(q, near, t).into_iter().fold(f32::NEG_INFINITY, f32::max)
+/// The index of the largest of `q` among the `tried` actions (every action where none is
+/// marked tried, as for an agent saved before they were kept; ties: the first).
+fn best_of(q: &[f32], tried: &[bool]) -> usize {
+    let allowed = |a: usize| tried.get(a).copied().unwrap_or(true) || !tried.contains(&true);
+    (0..q.len())
+        .filter(|&a| allowed(a))
+        .fold(None, |best: Option<usize>, a| match best {
+            Some(b) if q[b] >= q[a] => Some(b),
+            _ => Some(a),
+        })
+        .unwrap_or_else(|| argmax(q))
 }
 
 #[cfg(test)]
@@ -208,5 +230,25 @@ mod tests {
         let right = 0.9f32.powi(8) / (1.0 - 0.9f32.powi(9));
         assert!((q0[1] - right).abs() < 1e-3, "{q0:?} vs {right}");
         assert!((q0[0] - 0.9 * right).abs() < 1e-3, "{q0:?}");
+    }
+
+    /// Data with actions 0 and 1 of 3: every return is negative, so the untried action 2 keeps
+    /// Q = 0, the largest. It is never chosen, nor bootstrapped from.
+    #[test]
+    fn an_action_never_tried_is_never_chosen_nor_bootstrapped() {
+        let states = Array2::from_shape_fn((5, 1), |(t, _)| t as f32);
+        let (rows, actions, rewards) = ([0, 1, 2, 3], [0, 1, 0, 1], [-1.0, -2.0, -1.0, -2.0]);
+        let exp = Experience { states: states.view(), rows: &rows, actions: &actions, rewards: &rewards };
+        let cfg = RlConfig { k: 1, prototypes: PrototypeKind::Sample, prior_weight: 0.0, ..Default::default() };
+        let q = KnnQ::learn(&exp, 3, &cfg, 0);
+        assert_eq!(q.tried, vec![true, true, false]);
+        let values = q.q_values(&[0.0]);
+        assert_eq!(values[2], 0.0, "{values:?}");
+        assert!(values[0] < 0.0, "{values:?}");
+        assert!(q.greedy(states.view()).iter().all(|&a| a < 2));
+        // A state's Q-values with a tie among tried actions: the first; without a record of
+        // the tried actions (an older agent): every action may be chosen.
+        assert_eq!(best_of(&[-1.0, -1.0, 0.0], &[true, true, false]), 0);
+        assert_eq!(best_of(&[-1.0, -1.0, 0.0], &[]), 2);
     }
 }

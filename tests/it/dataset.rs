@@ -61,7 +61,7 @@ fn transitions_borrow_observations_and_skip_episode_ends() {
     }
     let gt = d.ground_truth.as_ref().unwrap();
     // One episode per task per round.
-    assert_eq!(gt.tasks.iter().step_by(100).copied().collect::<Vec<_>>(), vec![0, 1, 0, 1, 0, 1]);
+    assert_eq!(gt.tasks.as_ref().unwrap().iter().step_by(100).copied().collect::<Vec<_>>(), vec![0, 1, 0, 1, 0, 1]);
 }
 
 #[test]
@@ -181,10 +181,56 @@ print(float(obs[7, 5]))
 #[test]
 fn task_ids_out_of_range_are_refused() {
     let mut d = small_dataset(1);
-    d.ground_truth.as_mut().unwrap().tasks[3] = 5000;
+    d.ground_truth.as_mut().unwrap().tasks.as_mut().unwrap()[3] = 5000;
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("tasks.npz");
     d.write_npz(&path).unwrap();
     let msg = Dataset::read_npz(&path).unwrap_err().to_string();
     assert!(msg.contains("tasks.npz") && msg.contains("`tasks`") && msg.contains("row 3 holds task 5000"), "{msg}");
+}
+
+/// The formats of a replay buffer: uint8 images [n, H, W, C], integer episode starts, int16
+/// tasks without positions, int32 actions; and an error that names the shape when it is wrong.
+#[test]
+fn uint8_images_integer_flags_and_tasks_without_positions_load() {
+    let dir = tempfile::tempdir().unwrap();
+    let n = 40;
+    let images =
+        ndarray::Array4::<u8>::from_shape_fn((n, 16, 16, 3), |(r, y, x, c)| ((r + y * 7 + x * 3 + c) % 256) as u8);
+    let actions = Array1::<i32>::from_shape_fn(n, |r| (r % 3) as i32);
+    let rewards = Array1::<f64>::from_shape_fn(n, |r| r as f64 * 0.5);
+    let starts = Array1::<i64>::from_shape_fn(n, |r| i64::from(r % 20 == 0));
+    let tasks = Array1::<i16>::from_shape_fn(n, |r| (r / 20) as i16);
+    let write = |path: &std::path::Path, actions_2d: bool| {
+        let mut npz = ndarray_npy::NpzWriter::new(std::fs::File::create(path).unwrap());
+        npz.add_array("observations", &images).unwrap();
+        if actions_2d {
+            npz.add_array("actions", &actions.clone().insert_axis(ndarray::Axis(1))).unwrap();
+        } else {
+            npz.add_array("actions", &actions).unwrap();
+        }
+        npz.add_array("rewards", &rewards).unwrap();
+        npz.add_array("episode_starts", &starts).unwrap();
+        npz.add_array("tasks", &tasks).unwrap();
+        npz.finish().unwrap();
+    };
+    let path = dir.path().join("buffer.npz");
+    write(&path, false);
+    let d = Dataset::read_npz(&path).unwrap();
+    assert_eq!(d.observations.dim(), (n, 768));
+    // Row-major, channel last: index (y·16 + x)·3 + c, scaled by 1/255.
+    let (r, y, x, c) = (5, 2, 9, 1);
+    assert_eq!(d.observations[[r, (y * 16 + x) * 3 + c]], f32::from(images[[r, y, x, c]]) / 255.0);
+    assert_eq!(d.actions.to_vec(), actions.iter().map(|&a| i64::from(a)).collect::<Vec<_>>());
+    assert_eq!(d.n_episodes(), 2);
+    assert_eq!(d.rewards[3], 1.5);
+    assert_eq!(d.tasks().unwrap().iter().filter(|&&t| t == 1).count(), 20);
+    assert!(d.positions().is_none(), "tasks without positions");
+    let err = d.require_positions(&path, "--baseline true-position").unwrap_err().to_string();
+    assert!(err.contains("positions") && err.contains("which this file lacks"), "{err}");
+
+    let bad = dir.path().join("bad.npz");
+    write(&bad, true);
+    let err = Dataset::read_npz(&bad).unwrap_err().to_string();
+    assert!(err.contains("`actions`") && err.contains("expected a 1-D array [n], got shape [40, 1]"), "{err}");
 }

@@ -21,7 +21,7 @@ fn gates_after_training(cfg: &Config, data: &Dataset) -> GateReport {
     let trained = train_encoder(cfg, EncoderKind::Mtlrp, data, 3, &ndarray_device(), &mut Silent).unwrap();
     let (_, chi) = trained.best.encoder.encode(data.observations.as_slice().unwrap(), 1000);
     let chi = ndarray::Array2::from_shape_vec((data.len(), cfg.model.gates), chi).unwrap();
-    gate_report(&chi, data.ground_truth.as_ref().unwrap().tasks.as_slice().unwrap())
+    gate_report(&chi, data.tasks().unwrap().as_slice().unwrap())
 }
 
 #[test]

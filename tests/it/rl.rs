@@ -47,13 +47,14 @@ fn policies_saved_and_reloaded_act_identically() {
     assert_eq!(a.per_task, b.per_task);
 }
 
-/// A robot's recorded data of width 300 (not the simulator's 768): 4 actions, two tasks, each
-/// a blob moving along a line, one of them with a bright band.
-fn own_robot_data(path: &std::path::Path) {
+/// A robot's recorded data of width 300 (not the simulator's 768): `n_actions` actions, two
+/// tasks, each a blob moving along a line, one of them with a bright band; the reward of action
+/// a is 0.1 a + `offset`.
+fn own_robot_data(path: &std::path::Path, n_actions: i64, offset: f32) {
     let (n, width) = (600, 300);
     let mut obs = ndarray::Array2::<f32>::zeros((n, width));
     let mut rng = <rand::rngs::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(5);
-    let actions: ndarray::Array1<i64> = (0..n).map(|_| rand::RngExt::random_range(&mut rng, 0..4)).collect();
+    let actions: ndarray::Array1<i64> = (0..n).map(|_| rand::RngExt::random_range(&mut rng, 0..n_actions)).collect();
     let mut position = 0usize;
     for r in 0..n {
         position = (position + actions[r] as usize) % (width - 40);
@@ -65,7 +66,7 @@ fn own_robot_data(path: &std::path::Path) {
             obs.slice_mut(ndarray::s![r, width - 30..]).fill(0.5);
         }
     }
-    let rewards = actions.mapv(|a| a as f32 * 0.1);
+    let rewards = actions.mapv(|a| a as f32 * 0.1 + offset);
     let starts = (0..n).map(|r| r % 50 == 0).collect();
     common::write_dataset(path, obs, actions, rewards, starts);
 }
@@ -74,7 +75,7 @@ fn own_robot_data(path: &std::path::Path) {
 fn policies_learnt_from_another_robots_data_act_on_it_after_their_folder_moved() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("own.npz");
-    own_robot_data(&data);
+    own_robot_data(&data, 4, 0.0);
     let (ckpt, rl) = (dir.path().join("ckpt"), dir.path().join("rl"));
     common::mtlrp_ok(&["train", "--data", p(&data), "--out", p(&ckpt), "--epochs", "2"]);
 
@@ -88,7 +89,7 @@ fn policies_learnt_from_another_robots_data_act_on_it_after_their_folder_moved()
         "{stderr}"
     );
 
-    let args = ["rl", "--data", p(&data), "--encoder", p(&ckpt), "--out", p(&rl), "--no-eval", "--actions", "4"];
+    let args = ["rl", "--data", p(&data), "--encoder", p(&ckpt), "--out", p(&rl), "--no-eval"];
     common::mtlrp_ok(&args);
     let learn: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(rl.join("learn.json")).unwrap()).unwrap();
@@ -135,6 +136,54 @@ fn policies_learnt_from_another_robots_data_act_on_it_after_their_folder_moved()
 }
 
 #[test]
+fn rl_without_evaluation_takes_the_action_count_from_the_data_and_never_acts_outside_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("three.npz");
+    // Three actions and only negative rewards: an action without data keeps Q = 0, the best.
+    own_robot_data(&data, 3, -1.0);
+    let ckpt = dir.path().join("ckpt");
+    common::mtlrp_ok(&["train", "--data", p(&data), "--out", p(&ckpt), "--epochs", "2"]);
+    let n_actions = |rl: &std::path::Path| {
+        let learn: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(rl.join("learn.json")).unwrap()).unwrap();
+        learn["n_actions"].as_u64().unwrap()
+    };
+    let inferred = dir.path().join("inferred");
+    common::mtlrp_ok(&["rl", "--data", p(&data), "--encoder", p(&ckpt), "--out", p(&inferred), "--no-eval"]);
+    assert_eq!(n_actions(&inferred), 3);
+
+    let raised = dir.path().join("raised");
+    let run = common::mtlrp()
+        .args(["rl", "--data", p(&data), "--encoder", p(&ckpt), "--out", p(&raised), "--no-eval", "--actions", "5"])
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let warned = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        warned.contains("warning: the data hold no transition with action 3, 4: the policies will never choose them"),
+        "{warned}"
+    );
+    assert_eq!(n_actions(&raised), 5);
+    let out = dir.path().join("actions.npz");
+    common::mtlrp_ok(&["act", "--agent", p(&raised.join("agent.json")), "--data", p(&data), "--out", p(&out)]);
+    let mut npz = ndarray_npy::NpzReader::new(std::fs::File::open(&out).unwrap()).unwrap();
+    let acted: ndarray::Array1<i64> = npz.by_name("actions").unwrap();
+    let q: ndarray::Array2<f32> = npz.by_name("q_values").unwrap();
+    assert!(acted.iter().all(|&a| (-1..3).contains(&a)), "an action outside the data: {acted:?}");
+    assert!(acted.iter().any(|&a| a >= 0));
+    // The untried actions' Q-values are the prior 0, above every tried one: not chosen anyway.
+    let row = acted.iter().position(|&a| a >= 0).unwrap();
+    assert!(q[[row, 3]] > q[[row, acted[row] as usize]], "{:?}", q.row(row));
+
+    let lowered = common::mtlrp()
+        .args(["rl", "--data", p(&data), "--encoder", p(&ckpt), "--out", p(&dir.path().join("low")), "--no-eval"])
+        .args(["--actions", "2"])
+        .output()
+        .unwrap();
+    assert_eq!(lowered.status.code(), Some(2), "{}", String::from_utf8_lossy(&lowered.stderr));
+}
+
+#[test]
 fn an_encoder_is_not_evaluated_in_a_scenario_it_was_not_trained_on() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = load_config("two-cars-static.toml");
@@ -160,4 +209,30 @@ fn an_encoder_is_not_evaluated_in_a_scenario_it_was_not_trained_on() {
 
 fn p(path: &std::path::Path) -> &str {
     path.to_str().unwrap()
+}
+
+#[test]
+fn check_and_train_warn_of_constant_rewards_and_name_the_remedy() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("constant.npz");
+    own_robot_data(&data, 3, 0.0);
+    let mut d = mtlrp::dataset::Dataset::read_npz(&data).unwrap();
+    d.rewards.fill(1.0); // CartPole's reward
+    d.write_npz(&data).unwrap();
+    let checked = common::mtlrp().args(["check", "--data", p(&data)]).output().unwrap();
+    assert!(checked.status.success());
+    let said = String::from_utf8_lossy(&checked.stdout);
+    assert!(said.contains("600 rows, 12 episodes, 588 transitions; transitions per action: 0: "), "{said}");
+    assert!(said.contains("warning: every reward is the same") && said.contains("shaped rewards"), "{said}");
+    assert!(said.contains("What the priors need from the data"), "{said}");
+    let trained = common::mtlrp()
+        .args(["train", "--data", p(&data), "--out", p(&dir.path().join("ckpt")), "--epochs", "1"])
+        .output()
+        .unwrap();
+    assert!(trained.status.success(), "{}", String::from_utf8_lossy(&trained.stderr));
+    assert!(String::from_utf8_lossy(&trained.stderr).contains("warning: every reward is the same"));
+    // Varied rewards: no warning.
+    own_robot_data(&data, 3, 0.0);
+    let said = common::mtlrp().args(["check", "--data", p(&data)]).output().unwrap().stdout;
+    assert!(String::from_utf8_lossy(&said).ends_with("every prior has pairs to learn from\n"));
 }

@@ -115,17 +115,21 @@ pub fn dataset_cases(d: &Path, config: &str, out: &Path) -> Vec<Case> {
         f(data.ground_truth.as_mut().unwrap());
         data
     };
-    add("nan-position", with(&|gt| gt.positions[[3, 1]] = f32::NAN), &["positions", "row 3", "non-finite"]);
+    add(
+        "nan-position",
+        with(&|gt| gt.positions.as_mut().unwrap()[[3, 1]] = f32::NAN),
+        &["positions", "row 3", "non-finite"],
+    );
     add("inf-progress", with(&|gt| gt.progress.as_mut().unwrap()[5] = f32::INFINITY), &["progress", "row 5"]);
     add(
         "nan-distractor",
         with(&|gt| gt.distractors.as_mut().unwrap()[[9, 0]] = f32::NAN),
         &["distractor_positions", "row 9"],
     );
-    add("task-negative", with(&|gt| gt.tasks[2] = -1), &["tasks", "row 2", "-1"]);
-    add("task-huge", with(&|gt| gt.tasks[4] = 1 << 40), &["tasks", "row 4"]);
-    add("positions-shape", with(&|gt| gt.positions = Array2::zeros((n, 3))), &["positions", "expected ["]);
-    add("tasks-short", with(&|gt| gt.tasks = Array1::zeros(n - 1)), &["tasks", "rows"]);
+    add("task-negative", with(&|gt| gt.tasks.as_mut().unwrap()[2] = -1), &["tasks", "row 2", "-1"]);
+    add("task-huge", with(&|gt| gt.tasks.as_mut().unwrap()[4] = 1 << 40), &["tasks", "row 4"]);
+    add("positions-shape", with(&|gt| gt.positions = Some(Array2::zeros((n, 3)))), &["positions", "expected ["]);
+    add("tasks-short", with(&|gt| gt.tasks = Some(Array1::zeros(n - 1))), &["tasks", "rows"]);
     add("progress-short", with(&|gt| gt.progress = Some(Array1::zeros(3))), &["progress", "rows"]);
     add("distractors-odd", with(&|gt| gt.distractors = Some(Array2::zeros((n, 3)))), &["distractor_positions", "2k"]);
     let mut nan_reward = good.clone();
