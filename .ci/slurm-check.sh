@@ -98,7 +98,7 @@ cd "$OLDPWD"
 compared=0
 while IFS= read -r file; do
     case $file in
-    report.md) cmp <(grep -v '^Scale: ' "$W/one/$file") <(grep -v '^Scale: ' "$W/work/sharded/$file") ;;
+    report.md) cmp <(grep -v '^Wall time: ' "$W/one/$file") <(grep -v '^Wall time: ' "$W/work/sharded/$file") ;;
     *) cmp "$W/one/$file" "$W/work/sharded/$file" ;;
     esac
     compared=$((compared + 1))
