@@ -5,6 +5,7 @@
 
 use super::figure_rows::{Evaluation, FigureRows};
 use super::job::StageRow;
+use super::results::nan_min;
 use super::verdict::{worst_of, Comparison, Test, Verdict, MARGIN};
 use super::Outcome;
 use crate::config::Config;
@@ -394,7 +395,7 @@ fn tracking(run: &Run) -> Option<Claim> {
             continue;
         }
         let k = r2.values().filter(|&&r| r >= TRACKS).count();
-        let worst = r2.values().copied().fold(f64::INFINITY, |a, b| if b.is_nan() { f64::NAN } else { a.min(b) });
+        let worst = r2.values().copied().fold(f64::INFINITY, nan_min);
         tracking += k;
         encoders += r2.len();
         parts.push(format!("{} {k} of {}, worst {worst:.3}", f.name, r2.len()));

@@ -107,7 +107,7 @@ fn point(samples: usize, rows: &[&StageRow]) -> Point {
 }
 
 /// The smaller of two values, NaN if either is.
-fn nan_min(a: f64, b: f64) -> f64 {
+pub(super) fn nan_min(a: f64, b: f64) -> f64 {
     if a.is_nan() || b.is_nan() {
         f64::NAN
     } else {
