@@ -341,8 +341,8 @@ fn draw_scatter(
         }
         .map_err(e)?;
     }
-    // Legend entries: colours as filled circles, markers in black.
-    for (i, name) in colour_names.iter().enumerate() {
+    // Legend entries for what this panel draws: colours as filled circles, markers in black.
+    for (i, name) in colour_names.iter().enumerate().filter(|(i, _)| points.iter().any(|p| p.colour == *i)) {
         let c = colour(i);
         chart
             .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
@@ -350,7 +350,7 @@ fn draw_scatter(
             .label(name)
             .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
     }
-    for (i, name) in marker_names.iter().enumerate() {
+    for (i, name) in marker_names.iter().enumerate().filter(|(i, _)| points.iter().any(|p| p.marker == *i)) {
         chart.draw_series(std::iter::empty::<Circle<(f64, f64), i32>>()).map_err(e)?.label(name).legend(
             move |(x, y)| -> DynElement<BitMapBackend, (i32, i32)> {
                 match i % 4 {

@@ -14,30 +14,37 @@ pub fn bar(len: u64, message: &str, unit: &str) -> ProgressBar {
     bar
 }
 
-/// A bar over training epochs that shows the latest loss.
-pub struct EpochBar(pub ProgressBar);
+/// A bar over training epochs that shows the latest loss; drawn from the first start, when
+/// the number of epochs is known.
+#[derive(Default)]
+pub struct EpochBar(pub Option<ProgressBar>);
 
 impl EpochBar {
     pub fn new() -> Self {
-        EpochBar(bar(0, "training", "epochs"))
+        EpochBar(None)
     }
-}
 
-impl Default for EpochBar {
-    fn default() -> Self {
-        Self::new()
+    pub fn finish_and_clear(&self) {
+        if let Some(bar) = &self.0 {
+            bar.finish_and_clear();
+        }
     }
 }
 
 impl TrainObserver for EpochBar {
     fn on_start(&mut self, plan: &TrainPlan) {
         // Restarts each start anew: the bar covers them all.
-        self.0.inc_length(plan.epochs as u64);
+        match &self.0 {
+            Some(bar) => bar.inc_length(plan.epochs as u64),
+            None => self.0 = Some(bar(plan.epochs as u64, "training", "epochs")),
+        }
     }
 
     fn on_epoch(&mut self, record: &EpochRecord) {
-        self.0.set_message(format!("training, loss {:.4}", record.train.total));
-        self.0.inc(1);
+        if let Some(bar) = &self.0 {
+            bar.set_message(format!("training, loss {:.4}", record.train.total));
+            bar.inc(1);
+        }
     }
 }
 

@@ -403,11 +403,16 @@ pub struct Split {
 }
 
 impl Split {
+    /// How many of `episodes` are held out for validation at `fraction`.
+    pub fn held_out_episodes(episodes: usize, fraction: f64) -> usize {
+        let wanted = (fraction.clamp(0.0, 1.0) * episodes as f64).floor() as usize;
+        wanted.min(episodes.saturating_sub(1))
+    }
+
     /// The split by whole episodes described in the module docs.
     pub fn new(data: &Transitions, config: &TrainConfig) -> Self {
         let mut episodes: Vec<i64> = data.episodes.iter().copied().collect::<BTreeSet<_>>().into_iter().collect();
-        let wanted = (config.validation_fraction.clamp(0.0, 1.0) * episodes.len() as f64).floor() as usize;
-        let n_val = wanted.min(episodes.len().saturating_sub(1));
+        let n_val = Self::held_out_episodes(episodes.len(), config.validation_fraction);
         episodes.shuffle(&mut StdRng::seed_from_u64(config.seed));
         let held_out: BTreeSet<i64> = episodes[..n_val].iter().copied().collect();
         let (mut validation, train): (Vec<usize>, Vec<usize>) =

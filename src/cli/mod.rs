@@ -46,7 +46,12 @@ pub(crate) use say;
 #[command(
     name = "mtlrp",
     version,
-    about = "Multi-task state representation learning with robotic priors (MT-LRP) on slot-car racing"
+    about = "Multi-task state representation learning with robotic priors (MT-LRP) on slot-car racing",
+    after_help = "Examples:\n  mtlrp reproduce --quick --out results          # every figure of the paper, in minutes\n  \
+                  mtlrp collect --out data && mtlrp train --data data/dataset.npz --out ckpt\n  \
+                  mtlrp check --data my.npz                      # what the priors will see in your own data\n  \
+                  mtlrp rl --data my.npz --encoder ckpt --no-eval --out agent\n\n\
+                  `mtlrp help COMMAND` gives the options and examples of each command."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -149,7 +154,7 @@ impl BackendArg {
 pub struct ConfigArg {
     /// Config (TOML); keys it leaves out keep their defaults (default: every default, the
     /// two-car static scenario).
-    #[arg(long, value_name = "C")]
+    #[arg(long, value_name = "CONFIG")]
     pub config: Option<PathBuf>,
 }
 

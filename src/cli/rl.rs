@@ -7,6 +7,7 @@ use super::{say, ConfigArg, Overrides};
 use mtlrp::config::{Config, Method};
 use mtlrp::dataset::Dataset;
 use mtlrp::progress::count;
+use mtlrp::representation::checkpoint::DataOrigin;
 use mtlrp::representation::learned::LearnedEncoder;
 use mtlrp::representation::pca::Pca;
 use mtlrp::rl::learn::{run_baseline, run_learned, Evaluate, RlOutcome};
@@ -42,6 +43,10 @@ pub struct Args {
     /// It may only raise that count; the policies never choose an action the data lack.
     #[arg(long, requires = "no_eval")]
     actions: Option<usize>,
+    /// Evaluate in the simulator even where the data (or the encoder's) were not collected
+    /// there, or in another scenario than the config's [env].
+    #[arg(long, conflicts_with = "no_eval")]
+    eval_anyway: bool,
     /// Seeds the prototype sampling and the test episodes.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -68,6 +73,7 @@ pub fn run(args: Args) -> Result<(), Error> {
     } else {
         Evaluate::InSimulator
     };
+    let in_simulator = evaluate == Evaluate::InSimulator && !args.eval_anyway;
     let n_actions = match evaluate {
         Evaluate::No { n_actions } => n_actions,
         Evaluate::InSimulator => cfg.env.velocities.len(),
@@ -75,7 +81,13 @@ pub fn run(args: Args) -> Result<(), Error> {
     let (outcome, written) = match (&args.encoder, &args.baseline) {
         (Some(path), _) => {
             dataset.require_actions_below(&args.data, n_actions)?;
+            if in_simulator {
+                require_simulator_data(&dataset, &args.data, &cfg)?;
+            }
             let encoder = LearnedEncoder::load(path, &args.backend.open()?)?;
+            if in_simulator {
+                require_simulator_checkpoint(&encoder, &cfg)?;
+            }
             run_learned(&encoder, &dataset, &cfg.env, &cfg.rl, args.seed, &args.out, evaluate)?
         }
         (None, Some(name)) => {
@@ -89,6 +101,9 @@ pub fn run(args: Args) -> Result<(), Error> {
             if let Method::Pca(_) = method {
                 let (n, d) = dataset.observations.dim();
                 Pca::check_size(n, d).map_err(|message| Error::dataset(&args.data, "observations", message))?;
+            }
+            if in_simulator && method.learns() {
+                require_simulator_data(&dataset, &args.data, &cfg)?;
             }
             run_baseline(method, &dataset, &cfg.env, &cfg.rl, args.seed, &args.out, evaluate)?
         }
@@ -124,6 +139,51 @@ fn actions_of_data(data: &Dataset, requested: Option<usize>) -> Result<usize, Er
         );
     }
     Ok(n)
+}
+
+const WAY_OUT: &str = "learn the policies from the data only with --no-eval (then `mtlrp act`), \
+    or evaluate in the simulator all the same with --eval-anyway";
+
+/// Refuses to evaluate in the simulator policies learnt from `data` that it did not collect,
+/// or collected in another scenario than `cfg`'s.
+fn require_simulator_data(data: &Dataset, path: &Path, cfg: &Config) -> Result<(), Error> {
+    let refuse = |message: String| Err(Error::dataset(path, "scenario", message));
+    let Some(scenario) = &data.scenario else {
+        return refuse(format!(
+            "is missing: the data were not collected by mtlrp's simulator, so its test episodes say nothing \
+             of policies learnt from them; {WAY_OUT}"
+        ));
+    };
+    match cfg.env.differences(scenario) {
+        Ok(keys) if keys.is_empty() => Ok(()),
+        Ok(keys) => refuse(format!(
+            "the data were collected in another scenario than the config's (they differ in {}): give \
+             the config they were collected with, or {WAY_OUT}",
+            keys.join(", ")
+        )),
+        Err(e) => refuse(format!("is not a scenario of this version of mtlrp ({e}); {WAY_OUT}")),
+    }
+}
+
+/// Refuses to evaluate in the simulator an encoder trained on data it did not collect.
+fn require_simulator_checkpoint(encoder: &LearnedEncoder, cfg: &Config) -> Result<(), Error> {
+    let dataset = &encoder.checkpoint.meta.dataset;
+    let refuse = |message: String| Err(Error::input(format!("encoder {}", encoder.path.display()), message));
+    match (&dataset.origin, &dataset.scenario) {
+        (Some(DataOrigin::OwnData), _) => refuse(format!(
+            "it was trained on data that mtlrp's simulator did not collect (its meta.json: dataset.origin \
+             \"own data\"); {WAY_OUT}"
+        )),
+        (_, Some(scenario)) => match cfg.env.differences(&scenario.to_string()) {
+            Ok(keys) if !keys.is_empty() => refuse(format!(
+                "it was trained on data of another scenario than the config's (they differ in {}): give \
+                 the config it was trained with, or {WAY_OUT}",
+                keys.join(", ")
+            )),
+            _ => Ok(()),
+        },
+        _ => Ok(()), // a checkpoint from before the origin was recorded
+    }
 }
 
 /// The method `--baseline NAME` names.

@@ -9,8 +9,10 @@ use mtlrp::dataset::Dataset;
 use mtlrp::progress::count;
 use mtlrp::representation::checkpoint;
 use mtlrp::representation::resumable::{train_into, Outcome, STOP};
+use mtlrp::representation::spread::StateSpread;
 use mtlrp::representation::training::{meta_for, EncoderTraining};
 use mtlrp::Error;
+use mtlrp_model::{LossValues, Split, TERM_NAMES};
 
 #[derive(clap::Args)]
 #[command(
@@ -28,7 +30,8 @@ pub struct Args {
     /// Encoder to train (default: the config's model.method).
     #[arg(long, value_enum)]
     method: Option<EncoderKind>,
-    /// Epochs (default: the config's train.epochs).
+    /// Epochs, at least (default: the config's train.epochs): train.min_steps raises them on
+    /// small datasets, and `--json` reports the epochs run.
     #[arg(long)]
     epochs: Option<usize>,
     /// Seeds the validation split, the minibatches and the initial weights.
@@ -77,6 +80,8 @@ pub fn run(args: Args) -> Result<(), Error> {
         }
     };
     let meta = meta_for(&trained, kind, &dataset, args.seed);
+    let spread = StateSpread::of(&trained.best.encoder, dataset.observations.view());
+    spread.warnings().iter().for_each(|w| eprintln!("warning: {w}"));
     if args.json {
         // What was written, checksum included.
         let path = args.out.join("meta.json");
@@ -98,9 +103,34 @@ pub fn run(args: Args) -> Result<(), Error> {
         say!("restarts' final losses {}; kept restart {}", losses.join(", "), meta.restart);
     }
     if let Some(v) = &last.validation {
-        say!("validation loss {:.4}", v.total);
+        let episodes = dataset.n_episodes();
+        let held_out = Split::held_out_episodes(episodes, cfg.train.validation_fraction);
+        say!("{}", validation_lines(v, &last.train, held_out, episodes));
     }
+    say!("{spread}");
     Ok(())
+}
+
+/// The validation loss beside the training loss, term by term, and why the two differ.
+fn validation_lines(validation: &LossValues, train: &LossValues, held_out: usize, episodes: usize) -> String {
+    let terms: Vec<String> = TERM_NAMES
+        .iter()
+        .zip(validation.as_array().iter().zip(train.as_array()))
+        .map(|(name, (v, t))| format!("{name} {v:.4} / {t:.4}"))
+        .collect();
+    let one = if held_out == 1 {
+        "; task separation compares rows of different episodes, so on one held-out episode it is 0"
+    } else {
+        ""
+    };
+    format!(
+        "validation loss {:.4} on {held_out} of {episodes} episodes held out (train.validation_fraction); \
+         per term, validation / training: {}\n  the validation loss is taken after the last epoch, the \
+         training loss is the mean during it, and the pair terms see only pairs within the held-out \
+         episodes{one}",
+        validation.total,
+        terms.join(", ")
+    )
 }
 
 /// Ctrl-C once: stop after the current Adam step, keeping the last finished epoch. Twice: quit

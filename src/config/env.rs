@@ -133,6 +133,26 @@ pub struct CornerConfig {
 }
 
 impl EnvConfig {
+    /// The scenario as one line of JSON: what the simulator writes into its datasets
+    /// (`scenario`) and checkpoints record of their data.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("an env config serialises")
+    }
+
+    /// The `env.` keys whose values differ between `self` and the scenario `json` (as
+    /// [`EnvConfig::to_json`] writes it), or why `json` is no scenario of this version.
+    pub fn differences(&self, json: &str) -> Result<Vec<String>, String> {
+        let theirs: serde_json::Value = serde_json::from_str(json).map_err(|e| e.to_string())?;
+        let ours = serde_json::to_value(self).expect("an env config serialises");
+        let (Some(ours), Some(theirs)) = (ours.as_object(), theirs.as_object()) else {
+            return Err("expected a JSON object".into());
+        };
+        let mut keys: Vec<&String> = ours.keys().chain(theirs.keys()).collect();
+        keys.sort();
+        keys.dedup();
+        Ok(keys.into_iter().filter(|k| ours.get(*k) != theirs.get(*k)).map(|k| format!("env.{k}")).collect())
+    }
+
     pub(super) fn validate(&self, check: &Checker) -> Result<(), Error> {
         let n = self.n_cars;
         check.require((1..=4).contains(&n), "env.n_cars", "an integer from 1 to 4", n)?;

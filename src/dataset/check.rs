@@ -8,7 +8,7 @@ use super::Dataset;
 use crate::progress::count;
 
 /// Where the README says what the priors need from the data.
-const REMEDY: &str = "see the README's section \"What the priors need from the data\"";
+pub const REMEDY: &str = "see the README's section \"What the priors need from the data\"";
 
 /// The dataset's statistics that the priors depend on.
 #[derive(Debug, Clone, PartialEq)]
@@ -28,6 +28,8 @@ pub struct DataCheck {
     pub distinct_rewards: usize,
     /// Rows per true task, where the file has tasks.
     pub per_task: Option<Vec<usize>>,
+    /// Whether `episode_starts[0]` is set (row 0 begins an episode either way).
+    pub first_row_marked: bool,
 }
 
 impl DataCheck {
@@ -61,6 +63,7 @@ impl DataCheck {
             same_action_different_reward: (same - same_reward) / pairs,
             distinct_rewards: rewards.len(),
             per_task,
+            first_row_marked: data.episode_starts.first().copied().unwrap_or(true),
         }
     }
 
@@ -90,6 +93,13 @@ impl DataCheck {
                 "the data are one episode: task separation compares rows of different episodes, and an \
                  episode is one task; mark the episodes in `episode_starts` ({REMEDY})"
             ));
+        }
+        if !self.first_row_marked {
+            out.push(
+                "row 0 is not marked as an episode start (`episode_starts[0]` is false): it is taken as one; \
+                 if the file was cut from a longer recording, check that the other starts are marked"
+                    .into(),
+            );
         }
         out
     }
@@ -133,6 +143,7 @@ mod tests {
             rewards: Array1::from(rewards.to_vec()),
             episode_starts: Array1::from(starts.to_vec()),
             ground_truth: None,
+            scenario: None,
         }
     }
 
@@ -159,5 +170,16 @@ mod tests {
         assert_eq!(w.len(), 2, "{w:?}");
         assert!(w[0].starts_with("every reward is the same") && w[0].contains("shaped rewards"));
         assert!(w[1].starts_with("every transition takes one action"));
+    }
+
+    #[test]
+    fn an_unmarked_first_row_is_warned_of_and_counted_as_a_start() {
+        let starts = [false, false, false, true, false, false];
+        let d = data(&[0, 1, 0, 1, 0, 0], &[0.0, 1.0, 2.0, 0.0, 1.0, 2.0], &starts);
+        let c = DataCheck::of(&d);
+        assert_eq!((c.episodes, c.transitions), (2, 4));
+        let w = c.warnings();
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(w[0].starts_with("row 0 is not marked as an episode start"));
     }
 }

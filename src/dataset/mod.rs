@@ -11,6 +11,7 @@
 //! | `tasks` | int64 | [n] | ground truth, optional (each array of the ground truth is): the episode's task |
 //! | `progress` | float32 | [n] | ground truth, optional: the controlled car's lap progress |
 //! | `distractor_positions` | float32 | [n, 2k] | ground truth, optional: the (x, y) of each of the k uncontrolled cars, in car order |
+//! | `scenario` | uint8 | [bytes] | written by the simulator only: the JSON of the `[env]` section the data were collected in (`json.loads(bytes(a))`) |
 //!
 //! A transition (o_t, a_t, r_{t+1}, o_{t+1}) exists for every row t whose successor is in the
 //! same episode. Files written by numpy (`np.savez`, `np.savez_compressed`) load. Accepted and
@@ -38,6 +39,9 @@ pub struct Dataset {
     pub rewards: Array1<f32>,
     pub episode_starts: Array1<bool>,
     pub ground_truth: Option<GroundTruthArrays>,
+    /// The JSON of the simulator's `[env]` the rows were collected in; `None` for data from
+    /// elsewhere (a robot, another simulator), whose policies cannot be evaluated here.
+    pub scenario: Option<String>,
 }
 
 /// The ground truth of one step, as the simulator knows it and a learner must not: for
@@ -267,6 +271,9 @@ impl Dataset {
                 npz.add_array("distractor_positions", distractors).map_err(e)?;
             }
         }
+        if let Some(scenario) = &self.scenario {
+            npz.add_array("scenario", &Array1::from(scenario.as_bytes().to_vec())).map_err(e)?;
+        }
         npz.finish().map_err(e)?;
         Ok(())
     }
@@ -301,7 +308,8 @@ impl Dataset {
         } else {
             None
         };
-        let dataset = Dataset { observations, actions, rewards, episode_starts, ground_truth };
+        let scenario = if reader.has("scenario") { Some(reader.text("scenario")?) } else { None };
+        let dataset = Dataset { observations, actions, rewards, episode_starts, ground_truth, scenario };
         dataset.check(path)?;
         Ok(dataset)
     }
@@ -533,6 +541,18 @@ impl<R: Read + Seek> ArrayReader<'_, R> {
     }
 
     /// `name` as [n] bools, from bools or 0/1 integers of any width.
+    /// A UTF-8 text stored as a 1-D uint8 array.
+    fn text(&mut self, name: &str) -> Result<String> {
+        match self.numbers(name)? {
+            Numbers::Bytes(a) if a.ndim() == 1 => String::from_utf8(a.iter().copied().collect())
+                .map_err(|_| Error::dataset(self.path, name, "expected UTF-8 text as uint8 bytes")),
+            Numbers::Bytes(a) => Err(self.shape_error(name, "a 1-D array of bytes", a.shape())),
+            other => {
+                Err(Error::dataset(self.path, name, format!("expected UTF-8 text as uint8, got {}", other.dtype())))
+            }
+        }
+    }
+
     fn bool_1d(&mut self, name: &str) -> Result<Array1<bool>> {
         let a = match self.numbers(name)? {
             Numbers::Bool(a) if a.ndim() == 1 => return Ok(a.iter().copied().collect()),
@@ -589,9 +609,16 @@ pub struct DatasetBuilder {
     /// 2k values per row.
     distractors: Vec<f32>,
     n_distractors: usize,
+    /// See [`Dataset::scenario`].
+    scenario: Option<String>,
 }
 
 impl DatasetBuilder {
+    /// A builder for rows of the simulator of `env`, which its datasets name as their scenario.
+    pub fn in_scenario(env: &crate::config::EnvConfig) -> Self {
+        DatasetBuilder { scenario: Some(env.to_json()), ..Default::default() }
+    }
+
     pub fn push(&mut self, pixels: &[f32], action: usize, reward: f64, episode_start: bool, truth: &GroundTruth) {
         if self.actions.is_empty() {
             self.width = pixels.len();
@@ -630,6 +657,7 @@ impl DatasetBuilder {
         }
         self.width = d.observation_len();
         self.n_distractors = distractors;
+        self.scenario = self.scenario.take().or_else(|| d.scenario.clone());
         if let Some(d) = &gt.distractors {
             self.distractors.extend(d.iter());
         }
@@ -657,6 +685,7 @@ impl DatasetBuilder {
             progress: self.progress[from..].to_vec(),
             distractors: self.distractors[from * 2 * self.n_distractors..].to_vec(),
             n_distractors: self.n_distractors,
+            scenario: self.scenario.clone(),
         }
         .finish()
     }
@@ -682,6 +711,7 @@ impl DatasetBuilder {
                     Array2::from_shape_vec((n, 2 * self.n_distractors), self.distractors).expect(shape_err),
                 ),
             }),
+            scenario: self.scenario,
         }
     }
 }

@@ -22,7 +22,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use crate::config::{Config, EncoderKind, Method};
+use crate::config::{Config, EncoderKind, EnvConfig, Method};
 use crate::dataset::{Dataset, DatasetBuilder, GroundTruthArrays};
 use crate::error::{Error, Result};
 use crate::io::{read_json, write_json};
@@ -181,7 +181,8 @@ impl<'a> Repetition<'a> {
         let (builder, current) = if state.finished {
             Default::default()
         } else {
-            restore(&dir, &state, Some((env.observation_len(), cfg.env.n_cars - 1)), job.method.learns(), device)?
+            let shape = Some((env.observation_len(), cfg.env.n_cars - 1));
+            restore(&dir, &state, &cfg.env, shape, job.method.learns(), device)?
         };
         Ok(Self { cfg, job, dir, state, builder, current, env })
     }
@@ -326,7 +327,7 @@ const MIN_SHARE: usize = 4;
 /// All data a job has collected up to its last finished stage.
 pub fn collected_data(job_dir: &Path) -> Result<Dataset> {
     let state = read_state(&job_dir.join("state.json"))?;
-    Ok(restore_data(job_dir, &state, None)?.snapshot())
+    Ok(restore_data(job_dir, &state, DatasetBuilder::default(), None)?.snapshot())
 }
 
 /// `state.json` at `path`; nothing finished where there is none.
@@ -379,11 +380,12 @@ impl JobState {
 fn restore(
     dir: &Path,
     state: &JobState,
+    env: &EnvConfig,
     shape: Option<(usize, usize)>,
     learns: bool,
     device: &Device,
 ) -> Result<(DatasetBuilder, Option<Current>)> {
-    let builder = restore_data(dir, state, shape)?;
+    let builder = restore_data(dir, state, DatasetBuilder::in_scenario(env), shape)?;
     let Some(round) = state.rows.last().map(|r| r.round) else { return Ok((builder, None)) };
     let agent_dir = dir.join(format!("agent-r{round}"));
     let current = if agent_dir.exists() {
@@ -401,10 +403,14 @@ fn restore(
     Ok((builder, current))
 }
 
-/// The rows of every finished stage, in order: as many as `state.json` counts, and where
-/// `shape` is given, of the env's observation width and distractor count.
-fn restore_data(dir: &Path, state: &JobState, shape: Option<(usize, usize)>) -> Result<DatasetBuilder> {
-    let mut builder = DatasetBuilder::default();
+/// The rows of every finished stage, in order, appended to `builder`: as many as `state.json`
+/// counts, and where `shape` is given, of the env's observation width and distractor count.
+fn restore_data(
+    dir: &Path,
+    state: &JobState,
+    mut builder: DatasetBuilder,
+    shape: Option<(usize, usize)>,
+) -> Result<DatasetBuilder> {
     for row in &state.rows {
         let data_path = dir.join(format!("data-r{}.npz", row.round));
         let data = Dataset::read_npz(&data_path)?;

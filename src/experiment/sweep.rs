@@ -28,7 +28,7 @@ pub use super::shard::Shard;
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::io::{read_json, write_new_text, write_text};
-use crate::plot::{line_chart, Labels, Series};
+use crate::plot::{line_chart, method_colour, Labels, Series};
 use mtlrp_model::Backend;
 
 #[derive(Debug, Deserialize)]
@@ -302,8 +302,13 @@ fn key_figure(path: &Path, key: &str, k: usize, finished: &[(&PointIndex, Summar
                 .filter_map(|(p, s)| s.curve(m).and_then(|c| c.last()).map(|last| (x_of(&p.values[k].1), last.reward)))
                 .collect();
             points.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let name = if others.is_empty() { m.clone() } else { format!("{m}, {}", others.join(", ")) };
-            (!points.is_empty()).then_some(Series { name, points, ..Series::default() })
+            // A method keeps its colour of every other figure where it has one line.
+            let (name, colour) = if others.is_empty() {
+                (m.clone(), Some(method_colour(m)))
+            } else {
+                (format!("{m}, {}", others.join(", ")), None)
+            };
+            (!points.is_empty()).then_some(Series { name, points, colour, ..Series::default() })
         })
         .collect();
     let positions: Vec<String> =

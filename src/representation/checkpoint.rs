@@ -87,11 +87,34 @@ pub struct DatasetMeta {
     pub transitions: usize,
     /// FNV-1a 64 of the observations, actions, rewards and episode starts.
     pub fingerprint: String,
+    /// Where the rows came from; absent in checkpoints from before it was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub origin: Option<DataOrigin>,
+    /// The simulator's `[env]` the rows were collected in (origin "simulator" only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scenario: Option<serde_json::Value>,
+}
+
+/// Whether an encoder's data came from mtlrp's simulator (the dataset's `scenario` array),
+/// and so whether its policies can be evaluated there.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum DataOrigin {
+    #[serde(rename = "simulator")]
+    Simulator,
+    #[serde(rename = "own data")]
+    OwnData,
 }
 
 impl DatasetMeta {
     pub fn of(data: &Dataset) -> Self {
-        DatasetMeta { rows: data.len(), transitions: data.transition_rows().len(), fingerprint: fingerprint(data) }
+        let scenario = data.scenario.as_deref().and_then(|json| serde_json::from_str(json).ok());
+        DatasetMeta {
+            rows: data.len(),
+            transitions: data.transition_rows().len(),
+            fingerprint: fingerprint(data),
+            origin: Some(if scenario.is_some() { DataOrigin::Simulator } else { DataOrigin::OwnData }),
+            scenario,
+        }
     }
 }
 

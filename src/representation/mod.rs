@@ -14,6 +14,7 @@ pub mod loss_report;
 pub mod pca;
 pub mod position_fit;
 pub mod resumable;
+pub mod spread;
 pub mod states;
 pub mod train_log;
 pub mod training;

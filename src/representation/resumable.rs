@@ -81,7 +81,7 @@ pub fn train_into(
         Some(snapshot) => resume_encoder(input, kind, device, &mut writer, snapshot),
         None => train_encoder(input.cfg, kind, input.data, input.seed, device, &mut writer),
     };
-    writer.bar.0.finish_and_clear();
+    writer.bar.finish_and_clear();
     if let Some(e) = writer.error.take() {
         return Err(e);
     }

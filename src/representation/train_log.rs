@@ -5,6 +5,7 @@ use std::path::Path;
 
 use mtlrp_model::{EpochRecord, TERM_NAMES};
 
+use crate::config::EncoderKind;
 use crate::error::Result;
 use crate::plot::{line_chart, Labels, Series};
 
@@ -39,8 +40,9 @@ pub fn log_csv(histories: &[Vec<EpochRecord>]) -> String {
     out
 }
 
-/// The training loss of every restart over the epochs (the kept one's validation loss too).
-pub fn loss_curve(path: &Path, histories: &[Vec<EpochRecord>], kept: usize) -> Result<()> {
+/// The training loss of every restart over the epochs (the kept one's validation loss too),
+/// of an encoder trained with `method`.
+pub fn loss_curve(path: &Path, histories: &[Vec<EpochRecord>], kept: usize, method: EncoderKind) -> Result<()> {
     let mut series: Vec<Series> = histories
         .iter()
         .enumerate()
@@ -62,5 +64,11 @@ pub fn loss_curve(path: &Path, histories: &[Vec<EpochRecord>], kept: usize) -> R
             ..Series::default()
         });
     }
-    line_chart(path, &Labels::new("MT-LRP training", "epoch", "weighted loss"), &series)
+    let note = "validation: after each epoch, on the held-out episodes (fewer pairs); training: the mean during it";
+    let title = match method {
+        EncoderKind::Mtlrp => "MT-LRP training",
+        EncoderKind::Lrp => "LRP training",
+    };
+    let labels = Labels { note: Some(note), ..Labels::new(title, "epoch", "weighted loss") };
+    line_chart(path, &labels, &series)
 }

@@ -165,6 +165,6 @@ pub fn meta_of(
 pub fn save_trained(dir: &Path, trained: &Restarts, meta: &Meta, cfg: &Config) -> Result<()> {
     checkpoint::save_with(dir, &trained.best.encoder, meta, cfg, |staged| {
         write_text(&staged.join("train_log.csv"), &log_csv(&trained.histories))?;
-        loss_curve(&staged.join("loss.png"), &trained.histories, trained.chosen)
+        loss_curve(&staged.join("loss.png"), &trained.histories, trained.chosen, meta.method)
     })
 }

@@ -33,7 +33,7 @@ pub fn collect(
     let mut env = SlotCarEnv::new(cfg);
     let n_actions = env.n_actions();
     let mut explorer = EpsilonGreedy { inner: policy, epsilon, n_actions };
-    let mut builder = DatasetBuilder::default();
+    let mut builder = DatasetBuilder::in_scenario(cfg);
     let episodes = run_rounds(&mut env, &mut explorer, episodes_per_task, seed, Some(&mut builder), on_episode);
     let dataset = builder.finish();
     let report = CollectReport {

@@ -43,7 +43,7 @@ pub fn random_data(env: &EnvConfig, epsilon: f64, episodes_per_task: usize, seed
 
 /// Writes a dataset of the given arrays, without ground truth, to `path`.
 pub fn write_dataset(path: &Path, obs: Array2<f32>, actions: Array1<i64>, rewards: Array1<f32>, starts: Array1<bool>) {
-    Dataset { observations: obs, actions, rewards, episode_starts: starts, ground_truth: None }
+    Dataset { observations: obs, actions, rewards, episode_starts: starts, ground_truth: None, scenario: None }
         .write_npz(path)
         .unwrap();
 }

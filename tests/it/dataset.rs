@@ -37,6 +37,22 @@ fn write_then_read_gives_the_same_dataset() {
 }
 
 #[test]
+fn collected_data_name_their_scenario_and_the_config_tells_which_keys_differ() {
+    let dynamic = crate::common::load_config("two-cars-dynamic.toml").env;
+    let d = random_data(&dynamic, 0.3, 1, 1);
+    let scenario = d.scenario.as_deref().expect("the simulator names its scenario");
+    assert_eq!(dynamic.differences(scenario).unwrap(), Vec::<String>::new());
+    assert_eq!(EnvConfig::default().differences(scenario).unwrap(), vec!["env.cue".to_string()]);
+    assert!(EnvConfig::default().differences("[1, 2]").is_err());
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("d.npz");
+    d.write_npz(&path).unwrap();
+    let script = "import json, numpy as np, sys\nprint(json.loads(bytes(np.load(sys.argv[1])['scenario']))['cue'])";
+    let out = Command::new("python3").args(["-c", script]).arg(&path).output().expect("python3 runs");
+    assert_eq!(String::from_utf8_lossy(&out.stdout).trim(), "dynamic", "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+#[test]
 fn the_same_seed_gives_a_byte_identical_file() {
     let dir = tempfile::tempdir().unwrap();
     let write = |seed: u64, name: &str| {

@@ -15,5 +15,6 @@ mod encoder;
 mod experiment;
 mod export;
 mod layers;
+mod own_data;
 mod rl;
 mod simulator;

@@ -79,15 +79,21 @@ fn policies_learnt_from_another_robots_data_act_on_it_after_their_folder_moved()
     let (ckpt, rl) = (dir.path().join("ckpt"), dir.path().join("rl"));
     common::mtlrp_ok(&["train", "--data", p(&data), "--out", p(&ckpt), "--epochs", "2"]);
 
-    // In the simulator the encoder cannot read a frame: refused before any episode, with the way out.
-    let refused =
-        common::mtlrp().args(["rl", "--data", p(&data), "--encoder", p(&ckpt), "--out", p(&rl)]).output().unwrap();
+    // The simulator did not collect these data: its test episodes would say nothing of them.
+    let in_simulator = ["rl", "--data", p(&data), "--encoder", p(&ckpt), "--out", p(&rl)];
+    let refused = common::mtlrp().args(in_simulator).output().unwrap();
+    assert_eq!(refused.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(stderr.contains("array `scenario`: is missing") && stderr.contains("--no-eval"), "{stderr}");
+    // Told to all the same, the encoder cannot read a frame: refused before any episode.
+    let refused = common::mtlrp().args(in_simulator).arg("--eval-anyway").output().unwrap();
     assert_eq!(refused.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&refused.stderr);
     assert!(
         stderr.contains("width 300") && stderr.contains("renders width 768") && stderr.contains("--no-eval"),
         "{stderr}"
     );
+    assert!(!rl.exists(), "nothing written");
 
     let args = ["rl", "--data", p(&data), "--encoder", p(&ckpt), "--out", p(&rl), "--no-eval"];
     common::mtlrp_ok(&args);
@@ -202,7 +208,8 @@ fn an_encoder_is_not_evaluated_in_a_scenario_it_was_not_trained_on() {
     };
     let refused = run(&dynamic);
     assert_eq!(refused.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&refused.stderr).contains("trained on another scenario"));
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(stderr.contains("collected in another scenario") && stderr.contains("env.cue"), "{stderr}");
     assert!(run(&config).status.success(), "its own scenario is evaluated");
     assert!(out.join("eval.json").exists());
 }

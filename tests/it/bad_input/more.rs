@@ -144,6 +144,7 @@ pub fn dataset_cases(d: &Path, config: &str, out: &Path) -> Vec<Case> {
         rewards: good.rewards.slice(ndarray::s![..2]).to_owned(),
         episode_starts: good.episode_starts.slice(ndarray::s![..2]).to_owned(),
         ground_truth: None,
+        scenario: None,
     };
     add("one-transition", one_transition, &["one-transition.npz"]);
 
