@@ -1,5 +1,5 @@
 //! `mtlrp config`: the complete config as commented TOML (every key, its value, its range and
-//! its meaning), or as the README's key table.
+//! its meaning), or as the key table of docs/config-keys.md.
 
 use super::{say, ConfigArg};
 use mtlrp::config::keys::{commented_toml, markdown_table, SCENARIOS};
@@ -16,7 +16,7 @@ pub struct Args {
     scenario: Option<String>,
     #[command(flatten)]
     config: ConfigArg,
-    /// The README's key table (key, default, range, meaning) instead of TOML.
+    /// The key table of docs/config-keys.md (key, default, range, meaning) instead of TOML.
     #[arg(long)]
     markdown: bool,
 }

@@ -1,5 +1,5 @@
 //! What every config key means, and the config written out as commented TOML (`mtlrp config`)
-//! or as the README's key table. The ranges come from validation itself (see
+//! or as the key table of docs/config-keys.md. The ranges come from validation itself (see
 //! [`Config::ranges`]), the defaults from the config, so only the meanings are written here;
 //! a test checks that every key has one and that no meaning names a key that is gone.
 
@@ -145,7 +145,7 @@ pub fn commented_toml(cfg: &Config, title: &str) -> String {
     out
 }
 
-/// The README's key table: key, default, range, meaning.
+/// The key table of docs/config-keys.md: key, default, range, meaning.
 pub fn markdown_table(cfg: &Config) -> String {
     let ranges = cfg.ranges();
     let mut out = String::from("| key | default | range | meaning |\n| --- | --- | --- | --- |\n");

@@ -107,14 +107,14 @@ fn mtlrp_config_prints_a_scenario_that_parses_back_to_it() {
 }
 
 #[test]
-fn the_readme_key_table_is_what_mtlrp_config_markdown_prints() {
+fn the_key_table_of_the_docs_is_what_mtlrp_config_markdown_prints() {
     let out = mtlrp().args(["config", "--markdown"]).output().unwrap();
     let table = String::from_utf8(out.stdout).unwrap();
     assert!(table.lines().count() > 60, "{table}");
-    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    let docs = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/config-keys.md")).unwrap();
     assert!(
-        readme.contains(table.trim_end()),
-        "README.md's key table differs from `mtlrp config --markdown`: paste that output into the README"
+        docs.contains(table.trim_end()),
+        "docs/config-keys.md's table differs from `mtlrp config --markdown`: paste that output into it"
     );
 }
 
