@@ -8,7 +8,7 @@ use burn::optim::AdamConfig;
 use mtlrp_model::bench::SyntheticData;
 use mtlrp_model::population::project;
 use mtlrp_model::population_batch::{GroupRows, PopulationBatch};
-use mtlrp_model::population_loss::{loss_and_grads, population_loss_of, MemberWeights};
+use mtlrp_model::population_loss::{loss_and_grads, population_loss_of, LossWeights};
 use mtlrp_model::*;
 use std::time::Instant;
 
@@ -29,7 +29,7 @@ fn main() {
     let cfg = EncoderConfig::Gated(GatedConfig::new());
     let seeds: Vec<u64> = (0..r as u64).collect();
     let mut model = Population::init(&cfg, &seeds, &device).unwrap();
-    let weights = MemberWeights::new(&vec![LossConfig::new(); r], 5, &device).unwrap();
+    let weights = LossWeights::new(&vec![LossConfig::new(); r], 5, &device).unwrap();
     let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
     let idx: Vec<usize> = (0..8000).collect();
     let mut t = [0.0f64; 4];

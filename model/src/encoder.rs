@@ -16,6 +16,7 @@ use crate::limits::{MAX_GATES, MAX_INPUTS, MAX_PARAMETERS, MAX_PHI_PRE_LAYERS, M
 use crate::linear::{Lrp, LrpConfig};
 use crate::normalization::{NormStats, Normalization};
 use crate::output::EncoderOutput;
+use crate::values::f32_values;
 
 /// File name of the encoder's burnpack record inside a checkpoint folder.
 pub const RECORD_FILE: &str = "encoder.bpk";
@@ -300,8 +301,8 @@ impl Encoder {
         for rows in observations.chunks(chunk.max(1) * n) {
             let x = Tensor::<2>::from_data(TensorData::new(rows.to_vec(), [rows.len() / n, n]), &device);
             let out = model.forward(x);
-            states.extend(out.states.into_data().try_to_vec::<f32>().expect("f32 states"));
-            gates.extend(out.gates.into_data().try_to_vec::<f32>().expect("f32 gates"));
+            states.extend(f32_values(out.states));
+            gates.extend(f32_values(out.gates));
         }
         (states, gates)
     }

@@ -56,6 +56,7 @@ pub mod restarts;
 pub mod snapshot;
 pub mod task_coherence;
 pub mod train;
+pub mod values;
 
 pub use batch::{Batch, Transitions};
 pub use device::{ndarray_autodiff_device, ndarray_device, Backend, BackendError};
@@ -74,3 +75,4 @@ pub use restarts::{
 };
 pub use snapshot::Snapshot;
 pub use train::{train, EpochRecord, Silent, Split, TrainConfig, TrainError, TrainObserver, TrainPlan, Trained};
+pub use values::{f32_values, f64_values};

@@ -22,6 +22,7 @@ use crate::encoder::Encoder;
 use crate::output::EncoderOutput;
 use crate::priors::robotic_priors;
 use crate::task_coherence::task_coherence;
+use crate::values::f64_values;
 
 /// Which task-coherence terms the loss trains with (the ablation of Fig. 7).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -215,15 +216,9 @@ impl LossValues {
 impl LossTerms {
     /// Read the terms back (one device read of the term vector, one of the total).
     pub fn values(&self) -> LossValues {
-        let terms = to_f64(self.vector.clone());
-        LossValues::from_parts(&terms, to_f64(self.total.clone())[0])
+        let terms = f64_values(self.vector.clone());
+        LossValues::from_parts(&terms, f64_values(self.total.clone())[0])
     }
-}
-
-/// A tensor's values as f64.
-pub(crate) fn to_f64<const D: usize>(t: Tensor<D>) -> Vec<f64> {
-    let data = t.into_data().convert::<f64>();
-    data.try_to_vec::<f64>().expect("f64 data")
 }
 
 /// The loss of one minibatch (Eq. 3). o_t and o_{t+1} go through the encoder in one pass.
@@ -267,5 +262,39 @@ pub fn loss_terms_of(out: EncoderOutput, encoder: &Encoder, batch: &Batch, confi
         l1,
         vector,
         total,
+    }
+}
+
+/// Running sums of the terms `[R, 7]` and totals `[R]` of R encoders' losses (R = 1: one
+/// encoder's `vector.unsqueeze()` and `total`), kept on the device: no read-back per step.
+#[derive(Default)]
+pub(crate) struct LossSum {
+    terms: Option<(Tensor<2>, Tensor<1>)>,
+    count: usize,
+}
+
+impl LossSum {
+    pub(crate) fn add(&mut self, terms: Tensor<2>, totals: Tensor<1>) {
+        let (t, s) = (terms.without_autodiff(), totals.without_autodiff());
+        self.terms = Some(match self.terms.take() {
+            None => (t, s),
+            Some((st, ss)) => (st + t, ss + s),
+        });
+        self.count += 1;
+    }
+
+    /// Each member's mean (all zero without a batch).
+    pub(crate) fn means(self, r: usize) -> Vec<LossValues> {
+        let Some((terms, totals)) = self.terms else {
+            return vec![LossValues::default(); r];
+        };
+        let n = self.count as f64;
+        let (terms, totals) = (f64_values(terms), f64_values(totals));
+        (0..r)
+            .map(|m| {
+                let row: Vec<f64> = terms[m * N_TERMS..(m + 1) * N_TERMS].iter().map(|x| x / n).collect();
+                LossValues::from_parts(&row, totals[m] / n)
+            })
+            .collect()
     }
 }

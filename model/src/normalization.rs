@@ -13,6 +13,8 @@
 use burn::module::{Module, Param};
 use burn::tensor::{Device, Tensor, TensorData};
 
+use crate::values::f32_values;
+
 /// A deviation below this is treated as "constant inputs": dividing by it would only amplify
 /// rounding noise, so the normalisation then only centres.
 const MIN_STD: f64 = 1e-8;
@@ -100,8 +102,8 @@ impl Normalization {
 
     /// The statistics as plain numbers.
     pub fn stats(&self) -> NormStats {
-        let mean = self.mean.val().into_data().try_to_vec::<f32>().expect("f32 mean");
-        let std = self.std.val().into_data().try_to_vec::<f32>().expect("f32 std")[0];
+        let mean = f32_values(self.mean.val());
+        let std = f32_values(self.std.val())[0];
         NormStats { mean, std }
     }
 

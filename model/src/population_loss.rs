@@ -31,14 +31,14 @@ pub struct PopulationLoss {
 /// The weights of every member's terms, `[R, 7]` ([`LossConfig::weights`] row by row), and
 /// the ε of ‖Δs‖, which members share.
 #[derive(Debug, Clone)]
-pub struct MemberWeights {
+pub struct LossWeights {
     /// `[R, 7]`.
-    pub weights: Tensor<2>,
+    pub coefficients: Tensor<2>,
     /// ε inside the square root of ‖Δs‖.
     pub norm_epsilon: f64,
 }
 
-impl MemberWeights {
+impl LossWeights {
     /// The weights of `losses` (one per member) for encoders of `n_gates` gates; `None` when
     /// the members' ε of ‖Δs‖ differ.
     pub fn new(losses: &[LossConfig], n_gates: usize, device: &burn::tensor::Device) -> Option<Self> {
@@ -47,8 +47,8 @@ impl MemberWeights {
             return None;
         }
         let values: Vec<f32> = losses.iter().flat_map(|l| l.weights(n_gates).map(|w| w as f32)).collect();
-        let weights = Tensor::from_data(TensorData::new(values, [losses.len(), N_TERMS]), device);
-        Some(Self { weights, norm_epsilon })
+        let coefficients = Tensor::from_data(TensorData::new(values, [losses.len(), N_TERMS]), device);
+        Some(Self { coefficients, norm_epsilon })
     }
 }
 
@@ -57,7 +57,7 @@ pub fn population_loss_of(
     out: PopulationOutput,
     model: &Population,
     batch: &PopulationBatch,
-    weights: &MemberWeights,
+    weights: &LossWeights,
 ) -> PopulationLoss {
     let b = batch.len();
     let r = model.len();
@@ -72,7 +72,7 @@ pub fn population_loss_of(
     let l1 = model.phi_l1().reshape([g, k, 1, 1]);
     let terms = Tensor::cat(vec![temporal, proportionality, causality, repeatability, consistency, separation, l1], 3)
         .reshape([r, N_TERMS]);
-    let totals = (terms.clone() * weights.weights.clone()).sum_dim(1).reshape([r]);
+    let totals = (terms.clone() * weights.coefficients.clone()).sum_dim(1).reshape([r]);
     PopulationLoss { terms, total: totals.clone().sum(), totals }
 }
 
@@ -137,7 +137,7 @@ fn neg_pairwise_sq_dist(x: Tensor<4>) -> Tensor<4> {
 pub fn loss_and_grads(
     model: &Population,
     batch: &PopulationBatch,
-    weights: &MemberWeights,
+    weights: &LossWeights,
 ) -> (PopulationLoss, GradientsParams) {
     let x = batch.inputs.clone().without_autodiff();
     let w = model.first.val().without_autodiff(); // [R, K_f, N]
@@ -155,7 +155,7 @@ pub fn loss_and_grads(
 pub fn loss_and_grads_autodiff(
     model: &Population,
     batch: &PopulationBatch,
-    weights: &MemberWeights,
+    weights: &LossWeights,
 ) -> (PopulationLoss, GradientsParams) {
     let loss = population_loss_of(model.forward(batch.inputs.clone()), model, batch, weights);
     let grads = GradientsParams::from_grads(loss.total.backward(), model);
@@ -163,7 +163,7 @@ pub fn loss_and_grads_autodiff(
 }
 
 /// Every member's loss on `batch`, without autodiff (for validation and the final loss).
-pub fn evaluate(model: &Population, batch: &PopulationBatch, weights: &MemberWeights) -> PopulationLoss {
+pub fn evaluate(model: &Population, batch: &PopulationBatch, weights: &LossWeights) -> PopulationLoss {
     let model = model.valid();
     population_loss_of(model.forward(batch.inputs.clone()), &model, batch, weights)
 }

@@ -19,18 +19,18 @@ use std::time::Instant;
 
 use burn::module::Module;
 use burn::optim::{AdamConfig, ModuleOptimizer};
-use burn::tensor::{Device, Tensor};
+use burn::tensor::Device;
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 
 use crate::batch::Transitions;
 use crate::encoder::EncoderConfig;
-use crate::loss::{to_f64, LossConfig, LossValues, N_TERMS};
+use crate::loss::{LossConfig, LossSum, LossValues};
 use crate::normalization::NormStats;
 use crate::population::Population;
 use crate::population_batch::{GroupRows, PopulationBatch};
-use crate::population_loss::{evaluate, loss_and_grads, MemberWeights};
+use crate::population_loss::{evaluate, loss_and_grads, LossWeights};
 use crate::snapshot::{Progress, Snapshot};
 use crate::train::{
     check_data, fold_prefetched, EpochRecord, Split, TrainConfig, TrainError, TrainObserver, TrainPlan, Trained,
@@ -111,9 +111,9 @@ fn run(
     let k = groups[0].members.len();
     let stats_of = |r: usize| &prepared[r / k].stats;
     let losses: Vec<LossConfig> = members.iter().map(|m| m.loss.clone()).collect();
-    let weights = MemberWeights::new(&losses, config.n_gates(), &device)
+    let weights = LossWeights::new(&losses, config.n_gates(), &device)
         .ok_or_else(|| TrainError::InvalidData("the members' loss.norm_epsilon differ".into()))?;
-    let eval_weights = MemberWeights::new(&losses, config.n_gates(), &inner).expect("checked above");
+    let eval_weights = LossWeights::new(&losses, config.n_gates(), &inner).expect("checked above");
     let adam = AdamConfig::new().with_epsilon(train_config.adam_epsilon).init();
     let mut state = match resume {
         None => State::new(config, &members, adam, plan.epochs, &device),
@@ -132,7 +132,7 @@ fn run(
         let start = Instant::now();
         let last_good = state.model.clone();
         shuffle(&mut orders, &mut rngs);
-        let mut sum = Sum::default();
+        let mut sum = LossSum::default();
         let gather = |j: usize| {
             let rows = group_rows(groups, &prepared, |g| &orders[g][j * b..(j + 1) * b]);
             PopulationBatch::gather(&rows, &device)
@@ -303,7 +303,7 @@ fn final_losses(
     groups: &[Group],
     prepared: &[Prepared],
     b: usize,
-    weights: &MemberWeights,
+    weights: &LossWeights,
 ) -> Vec<LossValues> {
     let orders: Vec<Vec<usize>> = groups
         .iter()
@@ -369,11 +369,11 @@ fn evaluate_all(
     prepared: &[Prepared],
     indices: &[&[usize]],
     b: usize,
-    weights: &MemberWeights,
+    weights: &LossWeights,
 ) -> Vec<LossValues> {
     let model = model.valid();
     let device = model.first.val().device();
-    let mut sum = Sum::default();
+    let mut sum = LossSum::default();
     for start in (0..indices[0].len()).step_by(b.max(1)) {
         let end = (start + b).min(indices[0].len());
         let rows = group_rows(groups, prepared, |g| &indices[g][start..end]);
@@ -381,37 +381,4 @@ fn evaluate_all(
         sum.add(loss.terms, loss.totals);
     }
     sum.means(model.len())
-}
-
-/// Running sums of every member's terms `[R, 7]` and totals `[R]`, kept on the device.
-#[derive(Default)]
-struct Sum {
-    terms: Option<(Tensor<2>, Tensor<1>)>,
-    count: usize,
-}
-
-impl Sum {
-    fn add(&mut self, terms: Tensor<2>, totals: Tensor<1>) {
-        let (t, s) = (terms.without_autodiff(), totals.without_autodiff());
-        self.terms = Some(match self.terms.take() {
-            None => (t, s),
-            Some((st, ss)) => (st + t, ss + s),
-        });
-        self.count += 1;
-    }
-
-    /// Each member's mean (all zero without a batch).
-    fn means(self, r: usize) -> Vec<LossValues> {
-        let Some((terms, totals)) = self.terms else {
-            return vec![LossValues::default(); r];
-        };
-        let n = self.count as f64;
-        let (terms, totals) = (to_f64(terms), to_f64(totals));
-        (0..r)
-            .map(|m| {
-                let row: Vec<f64> = terms[m * N_TERMS..(m + 1) * N_TERMS].iter().map(|x| x / n).collect();
-                LossValues::from_parts(&row, totals[m] / n)
-            })
-            .collect()
-    }
 }

@@ -171,12 +171,12 @@ pub fn resume_restarts(
 }
 
 /// How many trainings of `restarts` restarts of `config` one population may hold, at most
-/// `max_weights` weights in all (at least one training: else an error, as for an encoder
+/// `max_parameters` weights in all (at least one training: else an error, as for an encoder
 /// beyond [`EncoderConfig::check_shape`]'s bounds).
 pub fn trainings_per_population(
     config: &EncoderConfig,
     restarts: usize,
-    max_weights: usize,
+    max_parameters: usize,
 ) -> Result<usize, TrainError> {
     config.check_shape().map_err(|e| {
         TrainError::TooLarge(format!(
@@ -184,11 +184,11 @@ pub fn trainings_per_population(
         ))
     })?;
     let weights = config.n_parameters().expect("check_shape bounds the weights");
-    match restarts.checked_mul(weights).filter(|&w| w <= max_weights) {
-        Some(per_training) => Ok((max_weights / per_training.max(1)).max(1)),
+    match restarts.checked_mul(weights).filter(|&w| w <= max_parameters) {
+        Some(per_training) => Ok((max_parameters / per_training.max(1)).max(1)),
         None => Err(TrainError::TooLarge(format!(
             "{restarts} restarts of an encoder of {weights} weights train together, more than the \
-             {max_weights} weights a population may hold: use fewer restarts"
+             {max_parameters} weights a population may hold: use fewer restarts"
         ))),
     }
 }

@@ -21,7 +21,7 @@ use std::time::Instant;
 use burn::config::Config;
 use burn::module::Module;
 use burn::optim::AdamConfig;
-use burn::tensor::{Device, Tensor};
+use burn::tensor::Device;
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -30,7 +30,7 @@ use crate::batch::{Batch, Transitions};
 use crate::encoder::Encoder;
 use crate::first_layer;
 pub use crate::loss::EpochRecord;
-use crate::loss::{loss_terms, to_f64, LossConfig, LossValues, N_TERMS};
+use crate::loss::{loss_terms, LossConfig, LossSum, LossValues};
 
 /// Mixed into the seed of the shuffles, so that they do not replay the split's draws.
 pub(crate) const SHUFFLE_SEED: u64 = 0x5eed_0fba_7c4e_5a11;
@@ -214,7 +214,7 @@ pub fn train(
         let start = Instant::now();
         let last_good = model.clone();
         order.shuffle(&mut rng);
-        let mut sum = Sum::default();
+        let mut sum = LossSum::default();
         // On a rayon worker thread, burn-ndarray's many small `rayon::scope`s (one per matmul)
         // run inline instead of each handing a job to the pool and waiting for it (see
         // model/PERFORMANCE.md, "The gather thread").
@@ -225,14 +225,14 @@ pub fn train(
         (model, finished) = rayon::scope(|_| {
             fold_batches(data, &order, b, &stats, &device, model, stop, |model, batch| {
                 let (terms, grads) = first_layer::loss_and_grads(&model, &batch, loss);
-                sum.add(terms.vector, terms.total);
+                sum.add(terms.vector.unsqueeze(), terms.total);
                 optim.step(lr, model, grads)
             })
         });
         if !finished {
             return Err(TrainError::Stopped { epochs: epoch - 1 });
         }
-        let train_values = sum.mean();
+        let train_values = sum.means(1).remove(0);
         if !train_values.is_finite() {
             return Err(TrainError::NonFinite { epoch, values: train_values, last_good: Box::new(last_good), history });
         }
@@ -354,41 +354,13 @@ fn validate(
     }
     let model = model.valid();
     let device = model.normalization.mean.val().device();
-    let mut sum = Sum::default();
+    let mut sum = LossSum::default();
     for chunk in indices.chunks(b) {
         let batch = Batch::gather(data, chunk, stats, &device);
         let terms = loss_terms(&model, &batch, loss);
-        sum.add(terms.vector, terms.total);
+        sum.add(terms.vector.unsqueeze(), terms.total);
     }
-    Some(sum.mean())
-}
-
-/// Running sum of loss terms, kept on the device (no read-back per step).
-#[derive(Default)]
-struct Sum {
-    terms: Option<(Tensor<1>, Tensor<1>)>,
-    count: usize,
-}
-
-impl Sum {
-    fn add(&mut self, vector: Tensor<1>, total: Tensor<1>) {
-        let (v, t) = (vector.without_autodiff(), total.without_autodiff());
-        self.terms = Some(match self.terms.take() {
-            None => (v, t),
-            Some((sv, st)) => (sv + v, st + t),
-        });
-        self.count += 1;
-    }
-
-    fn mean(self) -> LossValues {
-        let Some((v, t)) = self.terms else {
-            return LossValues::default();
-        };
-        let n = self.count as f64;
-        let terms: Vec<f64> = to_f64(v).iter().map(|x| x / n).collect();
-        debug_assert_eq!(terms.len(), N_TERMS);
-        LossValues::from_parts(&terms, to_f64(t)[0] / n)
-    }
+    Some(sum.means(1).remove(0))
 }
 
 /// Transition indices for training and for validation.

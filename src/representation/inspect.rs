@@ -121,7 +121,7 @@ fn phi_weights(encoder: &Encoder) -> Option<(Vec<f32>, [usize; 3])> {
         Net::Lrp(l) => l.w.val().unsqueeze_dim(0),
     };
     let dims = tensor.dims();
-    Some((tensor.into_data().convert::<f32>().try_to_vec::<f32>().expect("f32 weights"), dims))
+    Some((mtlrp_model::f32_values(tensor), dims))
 }
 
 /// Margins of Fig. 6 for the row titles (left) and the column titles (top), in pixels.

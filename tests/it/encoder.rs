@@ -352,9 +352,8 @@ fn a_training_stopped_with_ctrl_c_resumes_to_the_weights_of_an_uninterrupted_one
     assert!(!stopped.join("resume").exists(), "a finished checkpoint keeps no resume state");
     let load = |p: &Path| mtlrp::representation::checkpoint::load(p, &ndarray_device()).unwrap();
     let (a, b) = (load(&whole), load(&stopped));
-    let weights = |c: &mtlrp::representation::checkpoint::Checkpoint| {
-        c.encoder.fused_weights().into_data().try_to_vec::<f32>().unwrap()
-    };
+    let weights =
+        |c: &mtlrp::representation::checkpoint::Checkpoint| mtlrp_model::f32_values(c.encoder.fused_weights());
     assert_eq!(weights(&a), weights(&b), "resumed after epoch {done}: the same weights, bit for bit");
     assert_eq!(a.meta.restart_final_losses, b.meta.restart_final_losses);
     assert_eq!((a.meta.epochs, a.meta.steps, a.meta.restart), (b.meta.epochs, b.meta.steps, b.meta.restart));

@@ -21,7 +21,7 @@ fn relative_difference(a: &[f32], b: &[f32]) -> f64 {
     (diff / norm.max(1e-30)).sqrt()
 }
 
-fn assert_close(a: &[f32], b: &[f32], what: &str, other: Backend) {
+fn assert_agree(a: &[f32], b: &[f32], what: &str, other: Backend) {
     let r = relative_difference(a, b);
     let max = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
     // Printed for the record (`--nocapture`): the figures of the backend comparison.
@@ -54,7 +54,7 @@ fn encoders(config: &EncoderConfig, data: &SyntheticData, autodiff: bool, other:
 }
 
 fn fused(encoder: &Encoder) -> Vec<f32> {
-    encoder.valid().fused_weights().into_data().try_to_vec::<f32>().unwrap()
+    mtlrp_model::f32_values(encoder.valid().fused_weights())
 }
 
 #[test]
@@ -65,8 +65,8 @@ fn forward_pass_agrees() {
         assert_eq!(fused(&e[0]), fused(&e[1]), "initial weights come from our own generator");
         let (s0, g0) = e[0].encode(&data.observations, 32);
         let (s1, g1) = e[1].encode(&data.observations, 32);
-        assert_close(&s0, &s1, "states", other);
-        assert_close(&g0, &g1, "gates", other);
+        assert_agree(&s0, &s1, "states", other);
+        assert_agree(&g0, &g1, "gates", other);
     }
 }
 
@@ -87,7 +87,7 @@ fn every_loss_term_agrees() {
             .collect();
         let names = TERM_NAMES.iter().chain(&["total"]);
         for (name, (a, b)) in names.zip(values[0].iter().zip(&values[1])) {
-            assert_close(&[*a], &[*b], name, other);
+            assert_agree(&[*a], &[*b], name, other);
         }
     }
 }
@@ -109,7 +109,7 @@ fn one_training_step_agrees() {
         let before = fused(&encoders(&config, &data, false, other)[0]);
         let (w0, w1) = (fused(&trained[0]), fused(&trained[1]));
         assert!(relative_difference(&before, &w0) > 1e-3, "the step changed the weights");
-        assert_close(&w0, &w1, "weights after one step", other);
+        assert_agree(&w0, &w1, "weights after one step", other);
     }
 }
 
@@ -123,7 +123,7 @@ fn a_record_saved_on_one_backend_loads_on_the_other() {
             e[saved].save(dir.path()).unwrap();
             let loaded = config.load(dir.path(), &devices(other)[loaded_on]).unwrap();
             assert_eq!(fused(&loaded), fused(&e[saved]), "the record's weights, bit for bit");
-            assert_close(
+            assert_agree(
                 &loaded.encode(&data.observations, 16).0,
                 &e[saved].encode(&data.observations, 16).0,
                 "states",
@@ -156,6 +156,6 @@ fn a_population_trains_alike_on_both_backends() {
                 trained.iter().flat_map(|t| fused(&t.as_ref().unwrap().encoder)).collect()
             })
             .collect();
-        assert_close(&runs[0], &runs[1], "population weights after 2 epochs", other);
+        assert_agree(&runs[0], &runs[1], "population weights after 2 epochs", other);
     }
 }

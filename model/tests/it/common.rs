@@ -190,9 +190,7 @@ pub fn full_loss(p: &Params, batch: &PlainBatch) -> ([f64; 7], f64) {
     (terms, total)
 }
 
-pub fn to_vec<const D: usize>(t: Tensor<D>) -> Vec<f64> {
-    t.into_data().convert::<f64>().try_to_vec::<f64>().unwrap()
-}
+pub use mtlrp_model::f64_values as to_vec;
 
 pub fn scalar(t: Tensor<1>) -> f64 {
     to_vec(t)[0]

@@ -1,10 +1,10 @@
 //! Populations: R encoders trained in one graph give each member what it would get alone.
 
 use burn::module::Module;
-use burn::tensor::{Device, Tensor};
+use burn::tensor::Device;
 use mtlrp_model::bench::SyntheticData;
 use mtlrp_model::population_batch::{GroupRows, PopulationBatch};
-use mtlrp_model::population_loss::{loss_and_grads, loss_and_grads_autodiff, population_loss_of, MemberWeights};
+use mtlrp_model::population_loss::{loss_and_grads, loss_and_grads_autodiff, population_loss_of, LossWeights};
 use mtlrp_model::{
     loss_terms, ndarray_autodiff_device, ndarray_device, train, train_population, Batch, Encoder, EncoderConfig,
     GatedConfig, Group, LossConfig, LrpConfig, Member, NormStats, Population, Silent, TrainConfig, Trained,
@@ -18,9 +18,7 @@ fn lrp() -> EncoderConfig {
     EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(48).with_state_dim(3))
 }
 
-fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
-    t.into_data().convert::<f32>().try_to_vec::<f32>().unwrap()
-}
+use mtlrp_model::f32_values as values;
 
 fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
     assert_eq!(a.len(), b.len());
@@ -75,7 +73,7 @@ fn each_members_loss_is_its_lone_encoders_loss() {
         let population = Population::init(&config, &seeds, &device).unwrap();
         let losses = [LossConfig::new(), LossConfig::new().with_l1(0.1).with_temporal(2.0)];
         let losses: Vec<LossConfig> = (0..4).map(|r| losses[r % 2].clone()).collect();
-        let weights = MemberWeights::new(&losses, config.n_gates(), &device).unwrap();
+        let weights = LossWeights::new(&losses, config.n_gates(), &device).unwrap();
         let batch = setup.batch(&idx, &device);
         let loss = population_loss_of(population.forward(batch.inputs.clone()), &population, &batch, &weights);
         let (terms, totals) = (values(loss.terms), values(loss.totals));
@@ -102,7 +100,7 @@ fn the_first_layer_gradient_is_the_autodiff_gradient() {
     for (config, groups) in [(gated(), 3), (gated(), 1), (lrp(), 3)] {
         let setup = Setup { data: setup.data[..groups].to_vec(), stats: setup.stats[..groups].to_vec() };
         let population = Population::init(&config, &[1, 2, 3, 4, 5, 6], &device).unwrap();
-        let weights = MemberWeights::new(&vec![LossConfig::new(); 6], config.n_gates(), &device).unwrap();
+        let weights = LossWeights::new(&vec![LossConfig::new(); 6], config.n_gates(), &device).unwrap();
         let batch = setup.batch(&idx, &device);
         let (by_hand, mut hand) = loss_and_grads(&population, &batch, &weights);
         let (reference, mut auto) = loss_and_grads_autodiff(&population, &batch, &weights);

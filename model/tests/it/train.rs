@@ -1,16 +1,11 @@
 //! The training loop on small synthetic problems.
 
-use std::sync::Mutex;
-
 use mtlrp_model::bench::SyntheticData;
 use mtlrp_model::{
     ndarray_autodiff_device, ndarray_device, restart_seed, train, train_new, train_population, train_restart,
     train_restarts, EncoderConfig, EpochRecord, GatedConfig, Group, LossConfig, LrpConfig, Member, NormStats, Silent,
     Split, TrainConfig, TrainError, TrainObserver, TrainPlan, Transitions,
 };
-
-/// Burn's ndarray generator is global: tests that seed it and draw take turns.
-static RNG: Mutex<()> = Mutex::new(());
 
 fn config() -> EncoderConfig {
     EncoderConfig::Gated(GatedConfig::new().with_n_inputs(48).with_n_gates(3))
@@ -37,7 +32,6 @@ impl TrainObserver for Log {
 
 #[test]
 fn a_short_run_lowers_the_loss_and_reports_every_epoch() {
-    let _rng = RNG.lock().unwrap();
     let data = SyntheticData::new(6, 50, 48, 1);
     let mut log = Log::default();
     let trained =
@@ -58,7 +52,6 @@ fn a_short_run_lowers_the_loss_and_reports_every_epoch() {
 
 #[test]
 fn same_seed_same_history() {
-    let _rng = RNG.lock().unwrap();
     let data = SyntheticData::new(6, 50, 48, 2);
     let run = || {
         train_new(
@@ -93,7 +86,6 @@ fn the_validation_split_keeps_episodes_whole() {
 
 #[test]
 fn a_non_finite_loss_stops_with_the_last_good_encoder() {
-    let _rng = RNG.lock().unwrap();
     let mut data = SyntheticData::new(2, 50, 8, 4);
     data.observations[8 * 10] = f32::NAN;
     let device = ndarray_autodiff_device();
@@ -140,7 +132,6 @@ fn bad_data_is_an_error() {
 
 #[test]
 fn an_encoder_loaded_for_inference_can_train_further() {
-    let _rng = RNG.lock().unwrap();
     let data = SyntheticData::new(4, 25, 16, 6);
     let lrp = EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(16));
     let encoder = lrp.init(&NormStats::identity(16), 1, &ndarray_device());
@@ -153,12 +144,11 @@ fn an_encoder_loaded_for_inference_can_train_further() {
 
 /// The encoder's weights as bits, for exact comparisons.
 fn weights(encoder: &mtlrp_model::Encoder) -> Vec<f32> {
-    encoder.fused_weights().into_data().convert::<f32>().try_to_vec::<f32>().unwrap()
+    mtlrp_model::f32_values(encoder.fused_weights())
 }
 
 #[test]
 fn one_restart_trains_like_a_plain_training() {
-    let _rng = RNG.lock().unwrap();
     let data = SyntheticData::new(6, 50, 48, 1);
     let (loss, train) = (LossConfig::new(), train_config());
     let plain =
@@ -181,7 +171,6 @@ fn one_restart_trains_like_a_plain_training() {
 
 #[test]
 fn restarts_differ_in_their_start_and_the_lowest_final_loss_is_kept() {
-    let _rng = RNG.lock().unwrap();
     let data = SyntheticData::new(6, 50, 48, 1);
     let (loss, train) = (LossConfig::new(), train_config().with_epochs(2));
     let mut log = Log::default();
@@ -209,7 +198,6 @@ fn restarts_differ_in_their_start_and_the_lowest_final_loss_is_kept() {
 
 #[test]
 fn a_step_budget_gives_small_data_more_epochs() {
-    let _rng = RNG.lock().unwrap();
     let data = SyntheticData::new(6, 50, 48, 1);
     // 200 training transitions, batches of 50: 4 steps an epoch; 21 steps need 6 epochs.
     let train = train_config().with_epochs(2).with_min_steps(21);
@@ -241,7 +229,6 @@ fn the_learning_rate_falls_geometrically_from_the_first_epoch_to_the_last() {
 
 #[test]
 fn a_falling_learning_rate_trains_alike_alone_and_as_a_population_and_changes_the_result() {
-    let _rng = RNG.lock().unwrap();
     let data = SyntheticData::new(6, 50, 48, 1);
     let loss = LossConfig::new();
     let falling = train_config().with_final_learning_rate(Some(0.0005));
