@@ -98,7 +98,8 @@ pub fn render_report(
         writeln!(md, "\n![{name}]({name}/{figure})\n").unwrap();
     }
     writeln!(md, "## Deviations from the paper\n").unwrap();
-    md.push_str(&deviations_table(outcomes));
+    let configs: Vec<(&str, &Config)> = outcomes.iter().map(|(name, cfg, _)| (*name, cfg)).collect();
+    md.push_str(&deviations_table(&configs));
     writeln!(md, "\n## Fig. 4 and Fig. 6 (repetition 0, static cue, all data)\n").unwrap();
     for (method, path) in figures.iter().filter(|(_, p)| p.extension().is_some_and(|e| e == "png")) {
         let rel = path.strip_prefix(out).unwrap_or(path);
@@ -177,15 +178,12 @@ pub fn claims_summary(outcomes: &[(&str, Config, Outcome)]) -> String {
 
 /// `value` of the first figure's config, followed by the figures whose value differs:
 /// "2 (fig5-three-cars: 4)".
-fn per_figure<T: PartialEq + std::fmt::Display>(
-    outcomes: &[(&str, Config, Outcome)],
-    value: impl Fn(&Config) -> T,
-) -> String {
-    let first = value(&outcomes[0].1);
-    let others: Vec<String> = outcomes
+fn per_figure<T: PartialEq + std::fmt::Display>(configs: &[(&str, &Config)], value: impl Fn(&Config) -> T) -> String {
+    let first = value(configs[0].1);
+    let others: Vec<String> = configs
         .iter()
-        .filter(|(_, cfg, _)| value(cfg) != first)
-        .map(|(name, cfg, _)| format!("{name}: {}", value(cfg)))
+        .filter(|(_, cfg)| value(cfg) != first)
+        .map(|(name, cfg)| format!("{name}: {}", value(cfg)))
         .collect();
     if others.is_empty() {
         first.to_string()
@@ -195,9 +193,10 @@ fn per_figure<T: PartialEq + std::fmt::Display>(
 }
 
 /// What mtlrp does that the paper does not fix, or does differently, and why (the values
-/// from the first figure's config, and where a figure sets another, that too).
-fn deviations_table(outcomes: &[(&str, Config, Outcome)]) -> String {
-    let cfg = &outcomes[0].1;
+/// from the first figure's config, and where a figure sets another, that too). The report's
+/// section, and docs/implementation.md's (a test checks that the two agree).
+pub fn deviations_table(configs: &[(&str, &Config)]) -> String {
+    let cfg = configs[0].1;
     let t = &cfg.train;
     let rl = &cfg.rl;
     let limited: Vec<String> =
@@ -226,12 +225,12 @@ fn deviations_table(outcomes: &[(&str, Config, Outcome)]) -> String {
         (
             "prototypes",
             format!("{:?}: {} per policy for every method", rl.prototypes, rl.n_prototypes).to_lowercase(),
-            "the paper does not say; one scheme for every representation, so that RL does not favour a state dimension",
+            "the paper does not say; one scheme for every representation, so that the RL favours no state dimension (the true-position policy reaches 93 % of the oracle with it, 92 % with a 16 × 16 grid)",
         ),
         (
             "causality weight ω_c",
             format!("{}", cfg.loss.causality),
-            "the paper's 1 lets most encoders on Fig. 5's three-car data, and many on the two-car data, settle on a state of an uncontrolled car, which only causality (a reward that differs under the same action) tells from the controlled one; 2 removed most of them on the final datasets of Fig. 3 and Fig. 5, 4 was worse (README)",
+            "the paper's 1 lets most encoders on Fig. 5's three-car data, and many on the two-car data, settle on a state of an uncontrolled car, which only causality (a reward that differs under the same action) tells from the controlled one; 2 removed most of them on the final datasets of Fig. 3 and Fig. 5, 4 was worse (docs/experiments.md)",
         ),
         (
             "Adam's learning rate",
@@ -240,20 +239,20 @@ fn deviations_table(outcomes: &[(&str, Config, Outcome)]) -> String {
             } else {
                 format!("{} at the first epoch, falling geometrically to {} at the last", t.lr, t.final_lr)
             },
-            "the paper's constant 0.005 leaves the weights noisy: the dynamic cue's states were a jittering ring (affine R² 0.67–0.80) whose priors are 5–7 × those of its own affine image; falling to 0.0005, with 60 epochs, no kept encoder had a task below 0.8 on 30 final two-car datasets (2 restarts) and 12 three-car ones (4 restarts; README)",
+            "the paper's constant 0.005 leaves the weights noisy: the dynamic cue's states were a jittering ring (affine R² 0.67–0.80) whose priors are 5–7 × those of its own affine image; falling to 0.0005, with 60 epochs, no kept encoder had a task below 0.8 on 30 final two-car datasets (2 restarts) and 12 three-car ones (4 restarts; docs/experiments.md)",
         ),
         (
             "training budget",
             format!("at least {} and {}", count(t.epochs, "epoch"), count(t.min_steps, "Adam step")),
-            "the paper gives no epoch count; a step floor gives small data as many steps as large, and 60 epochs (not 30) take three-car encoders off a mix of two cars (chosen by the failure-rate tables, README)",
+            "the paper gives no epoch count; a step floor gives small data as many steps as large, and 60 epochs (not 30) take three-car encoders off a mix of two cars (chosen by the failure-rate tables, docs/experiments.md)",
         ),
         (
             "restarts",
             format!(
                 "{} initialisations, the lowest final training loss kept (no labels)",
-                per_figure(outcomes, |c| c.train.restarts)
+                per_figure(configs, |c| c.train.restarts)
             ),
-            "not in the paper; at the paper's ω_c = 1 the lowest loss was often a wrong-car encoder's (9 of 10 of Fig. 5's final datasets); at ω_c = 2 and the falling rate every training on 10 final two-car datasets passed, but with three cars the lower loss of 2 restarts kept a state that mixes two cars on 2 of 10 fresh datasets (and 1 of 10 others), where the lowest of 4 kept the right state on all 12 retrained (README)",
+            "not in the paper; at the paper's ω_c = 1 the lowest loss was often a wrong-car encoder's (9 of 10 of Fig. 5's final datasets); at ω_c = 2 and the falling rate every training on 10 final two-car datasets passed, but with three cars the lower loss of 2 restarts kept a state that mixes two cars on 2 of 10 fresh datasets (and 1 of 10 others), where the lowest of 4 kept the right state on all 12 retrained (docs/experiments.md)",
         ),
         (
             "input normalisation",
@@ -464,18 +463,15 @@ mod tests {
     fn a_setting_that_differs_between_figures_is_shown_for_each() {
         let mut three_cars = Config::default();
         three_cars.train.restarts = 4;
-        let outcomes = [
-            ("fig3-static", Config::default(), outcome(0)),
-            ("fig5-three-cars", three_cars, outcome(0)),
-            ("fig7-task-coherence", Config::default(), outcome(0)),
-        ];
-        let md = deviations_table(&outcomes);
+        let default = Config::default();
+        let configs = [("fig3-static", &default), ("fig5-three-cars", &three_cars), ("fig7-task-coherence", &default)];
+        let md = deviations_table(&configs);
         assert!(md.contains("| restarts | 2 (fig5-three-cars: 4) initialisations,"), "{md}");
         assert!(md.contains(&format!("| γ | {} |", Config::default().rl.gamma)), "{md}");
         assert!(md.contains("| Adam's learning rate | 0.005 at the first epoch, falling geometrically to 0.0005"));
         let mut constant = Config::default();
         constant.train.final_lr = constant.train.lr;
-        let md = deviations_table(&[("fig3-static", constant, outcome(0))]);
+        let md = deviations_table(&[("fig3-static", &constant)]);
         assert!(md.contains("| Adam's learning rate | 0.005, constant |"), "{md}");
     }
 }

@@ -118,6 +118,19 @@ fn the_key_table_of_the_docs_is_what_mtlrp_config_markdown_prints() {
     );
 }
 
+/// docs/implementation.md's deviations table is the one every full report writes, with the
+/// values of the paper's figure configs.
+#[test]
+fn the_deviations_of_the_docs_are_those_the_report_writes() {
+    use mtlrp::experiment::reproduce::{figure_config, Scale, FIGURES};
+    let configs: Vec<(&str, mtlrp::config::Config)> =
+        FIGURES.iter().map(|(name, text)| (*name, figure_config(name, text, Scale::Full).unwrap())).collect();
+    let configs: Vec<(&str, &mtlrp::config::Config)> = configs.iter().map(|(name, cfg)| (*name, cfg)).collect();
+    let table = mtlrp::experiment::report::deviations_table(&configs);
+    let docs = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/implementation.md")).unwrap();
+    assert!(docs.contains(table.trim_end()), "docs/implementation.md's deviations differ from the report's:\n{table}");
+}
+
 /// CI runs exactly the test command that README.md's "Tests" section gives, and nothing runs
 /// under a time cap that lets a step pass unfinished.
 #[test]
