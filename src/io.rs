@@ -3,7 +3,7 @@
 //! file), as text, JSON or PNG, and reading the JSON back with errors that name the file.
 
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::Path;
 
 use image::RgbImage;
@@ -12,20 +12,90 @@ use serde::Serialize;
 
 use crate::error::{Error, Result};
 
+/// What [`write_atomic`] fills: the temporary file, buffered. After its first I/O error (a
+/// full disk, say) it takes whatever else is written without writing it, moving a cursor of its
+/// own, so that a writer wrapped around it that finishes itself on drop (a zip archive) fails
+/// once, with the error `fill` reports, and prints nothing of its own ("ZipWriter drop failed").
+pub struct Output<'a> {
+    file: BufWriter<&'a File>,
+    /// The first I/O error, which a writer wrapped around this one may not pass on whole.
+    failed: Option<String>,
+    /// Where the next byte goes, and the end of what was written (real or not).
+    position: u64,
+    end: u64,
+}
+
+impl Output<'_> {
+    fn failing<T>(&mut self, result: std::io::Result<T>) -> std::io::Result<T> {
+        if let Err(e) = &result {
+            self.failed.get_or_insert_with(|| e.to_string());
+        }
+        result
+    }
+
+    fn moved_to(&mut self, position: u64) {
+        self.position = position;
+        self.end = self.end.max(position);
+    }
+}
+
+impl Write for Output<'_> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = if self.failed.is_some() {
+            buf.len()
+        } else {
+            let written = self.file.write(buf);
+            self.failing(written)?
+        };
+        self.moved_to(self.position + n as u64);
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        if self.failed.is_some() {
+            return Ok(());
+        }
+        let flushed = self.file.flush();
+        self.failing(flushed)
+    }
+}
+
+impl Seek for Output<'_> {
+    fn seek(&mut self, pos: SeekFrom) -> std::io::Result<u64> {
+        let to = if self.failed.is_some() {
+            let from = |base: u64, offset: i64| base.checked_add_signed(offset).unwrap_or(0);
+            match pos {
+                SeekFrom::Start(n) => n,
+                SeekFrom::Current(d) => from(self.position, d),
+                SeekFrom::End(d) => from(self.end, d),
+            }
+        } else {
+            let moved = self.file.seek(pos);
+            self.failing(moved)?
+        };
+        self.moved_to(to);
+        Ok(to)
+    }
+}
+
 /// Writes `path` through `fill`, atomically. `fill`'s error message is reported with the path.
-pub fn write_atomic(
-    path: &Path,
-    fill: impl FnOnce(&mut BufWriter<&File>) -> std::result::Result<(), String>,
-) -> Result<()> {
+pub fn write_atomic(path: &Path, fill: impl FnOnce(&mut Output) -> std::result::Result<(), String>) -> Result<()> {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let prefix = temporary_prefix(path);
     remove_stale_temporaries(dir, &prefix);
     let tmp = tempfile::Builder::new().prefix(&prefix).tempfile_in(dir).map_err(|e| Error::io(path, e))?;
     {
-        let mut writer = BufWriter::new(tmp.as_file());
+        let mut writer = Output { file: BufWriter::new(tmp.as_file()), failed: None, position: 0, end: 0 };
         let failed = |message| Error::Write { path: path.to_path_buf(), message };
-        fill(&mut writer).map_err(failed)?;
+        let filled = fill(&mut writer);
+        match (filled, writer.failed.take()) {
+            (Ok(()), None) => {}
+            (Ok(()), Some(io)) => return Err(failed(io)),
+            // The writer's own message may have lost the cause ("zip file error: i/o error").
+            (Err(message), Some(io)) if !message.contains(&io) => return Err(failed(format!("{message}: {io}"))),
+            (Err(message), _) => return Err(failed(message)),
+        }
         writer.flush().map_err(|e| failed(e.to_string()))?;
     }
     tmp.as_file().sync_all().map_err(|e| Error::io(path, e))?;

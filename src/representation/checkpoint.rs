@@ -204,13 +204,27 @@ pub fn save_with(
     let prefix = crate::io::temporary_prefix(dir);
     crate::io::remove_stale_temporaries(parent, &prefix);
     let tmp = tempfile::Builder::new().prefix(&prefix).tempdir_in(parent).map_err(|e| Error::io(parent, e))?;
-    let record = encoder.save(tmp.path()).map_err(|e| bad(dir, format!("cannot write the record: {e}")))?;
+    let staging = tmp.path().to_path_buf();
+    let named = |e: Error| at_destination(e, &staging, dir);
+    let record =
+        encoder.save(tmp.path()).map_err(|e| Error::Write { path: dir.join(RECORD_FILE), message: e.to_string() })?;
     let meta = Meta { record_checksum: Some(checksum_of(&record)?), ..meta.clone() };
-    write_json(&tmp.path().join("meta.json"), &meta)?;
-    write_json(&tmp.path().join("config.json"), config)?;
-    extras(tmp.path())?;
+    write_json(&tmp.path().join("meta.json"), &meta).map_err(named)?;
+    write_json(&tmp.path().join("config.json"), config).map_err(named)?;
+    extras(tmp.path()).map_err(named)?;
     let staged = tmp.keep();
     replace_dir(&staged, dir)
+}
+
+/// `e`, naming the path in `dir` that it was staged for instead of the one in `staging` (a
+/// user knows the checkpoint's folder, not the hidden one it is written in first).
+fn at_destination(e: Error, staging: &Path, dir: &Path) -> Error {
+    let moved = |path: PathBuf| path.strip_prefix(staging).map_or(path.clone(), |rest| dir.join(rest));
+    match e {
+        Error::Write { path, message } => Error::Write { path: moved(path), message },
+        Error::Io { path, source } => Error::Io { path: moved(path), source },
+        other => other,
+    }
 }
 
 /// The files a checkpoint folder holds (the record, its metadata, the training's log and curve,

@@ -11,6 +11,7 @@ mod common;
 mod bad_input;
 mod cli;
 mod dataset;
+mod disk_faults;
 mod encoder;
 mod experiment;
 mod export;
