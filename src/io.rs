@@ -133,23 +133,51 @@ pub fn remove_stale_temporaries(dir: &Path, prefix: &str) {
 /// Writes `text` to `path` atomically unless `path` exists; returns whether it wrote. Of
 /// several processes that claim the same path at once (shards starting on a shared folder),
 /// exactly one writes it, and the others then read what it wrote. Its temporary is named
-/// apart from [`write_atomic`]'s, which a concurrent writer would remove as stale.
+/// apart from [`write_atomic`]'s, which a concurrent writer would remove as stale, and is
+/// locked while it lives, so that the temporary of a killed claim (unlocked) is removed by the
+/// next one, and a live claim's never.
 pub fn write_new_text(path: &Path, text: &str) -> Result<bool> {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let name = path.file_name().map_or_else(|| "output".into(), |n| n.to_string_lossy().into_owned());
-    let mut tmp =
-        tempfile::Builder::new().prefix(&format!(".{name}.claim-")).tempfile_in(dir).map_err(|e| Error::io(path, e))?;
-    tmp.write_all(text.as_bytes()).and_then(|()| tmp.as_file().sync_all()).map_err(|e| Error::io(path, e))?;
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        std::fs::set_permissions(tmp.path(), std::fs::Permissions::from_mode(0o644)).map_err(|e| Error::io(path, e))?;
+    let prefix = format!(".{name}.claim-");
+    remove_unlocked(dir, &prefix);
+    // A claim removed between its creation and its lock (by the line above, in another
+    // process) cannot be persisted: claim again.
+    for _ in 0..3 {
+        let tmp = tempfile::Builder::new().prefix(&prefix).tempfile_in(dir).map_err(|e| Error::io(path, e))?;
+        tmp.as_file().lock().map_err(|e| Error::io(path, e))?;
+        let mut file = tmp.as_file();
+        file.write_all(text.as_bytes()).and_then(|()| file.sync_all()).map_err(|e| Error::io(path, e))?;
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let readable = std::fs::Permissions::from_mode(0o644);
+            std::fs::set_permissions(tmp.path(), readable).map_err(|e| Error::io(path, e))?;
+        }
+        match tmp.persist_noclobber(path) {
+            Ok(_) => return Ok(true),
+            Err(e) if e.error.kind() == std::io::ErrorKind::AlreadyExists => return Ok(false),
+            Err(e) if e.error.kind() == std::io::ErrorKind::NotFound => continue,
+            Err(e) => return Err(Error::io(path, e.error)),
+        }
     }
-    match tmp.persist_noclobber(path) {
-        Ok(_) => Ok(true),
-        Err(e) if e.error.kind() == std::io::ErrorKind::AlreadyExists => Ok(false),
-        Err(e) => Err(Error::io(path, e.error)),
+    Err(Error::io(path, std::io::Error::other("its claim was removed three times over")))
+}
+
+/// Removes the files in `dir` whose names start with `prefix` and that no process holds
+/// locked: what killed claims left. Failing to remove one is not an error.
+fn remove_unlocked(dir: &Path, prefix: &str) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for entry in entries.flatten() {
+        if !entry.file_name().to_string_lossy().starts_with(prefix) {
+            continue;
+        }
+        if let Ok(file) = File::open(entry.path()) {
+            if file.try_lock().is_ok() {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
     }
 }
 
@@ -224,5 +252,20 @@ mod tests {
         let names: Vec<String> =
             std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into()).collect();
         assert_eq!(names, ["experiment.json"], "no temporary is left");
+    }
+
+    /// A kill between a claim's temporary and its rename leaves the temporary (unlocked, its
+    /// process gone): the next claim removes it, and leaves a live claim's (locked) alone.
+    #[test]
+    fn a_killed_claims_temporary_is_removed_and_a_live_ones_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        let (killed, live) = (dir.path().join(".s.json.claim-killed"), dir.path().join(".s.json.claim-live"));
+        std::fs::write(&killed, "0").unwrap();
+        std::fs::write(&live, "1").unwrap();
+        let held = File::open(&live).unwrap();
+        held.lock().unwrap();
+        assert!(write_new_text(&dir.path().join("s.json"), "2\n").unwrap());
+        assert!(!killed.exists(), "the killed claim's temporary is removed");
+        assert!(live.exists(), "a claim in progress keeps its temporary");
     }
 }

@@ -15,6 +15,7 @@ mod disk_faults;
 mod encoder;
 mod experiment;
 mod export;
+mod kill_points;
 mod layers;
 mod own_data;
 mod rl;
