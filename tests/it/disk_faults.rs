@@ -108,6 +108,57 @@ fn a_full_disk_gives_one_clean_error_and_keeps_the_earlier_outputs() {
     assert_eq!(contents(disk.dir.path()), before, "the earlier outputs as they were, nothing left behind");
 }
 
+const EXPERIMENT: &str = r#"
+[experiment]
+title = "disk faults"
+methods = ["mtlrp", "pca-20"]
+repetitions = 2
+episodes_per_task = 2
+retrain_every = 1
+
+[train]
+min_steps = 40
+"#;
+
+/// An experiment that runs out of disk half-way stops with one error naming a path of its
+/// folder; given the space back, it resumes to the results of a run that never lacked it.
+#[test]
+fn an_experiment_out_of_disk_stops_cleanly_and_resumes_to_the_same_results() {
+    let Some(disk) = Tmpfs::mount("4m", false) else { return };
+    let elsewhere = tempfile::tempdir().unwrap();
+    let config = elsewhere.path().join("experiment.toml");
+    std::fs::write(&config, EXPERIMENT).unwrap();
+    let experiment =
+        |out: &Path| run(&["experiment", "--config", config.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let reference = elsewhere.path().join("reference");
+    assert!(experiment(&reference).status.success());
+    let size: u64 = contents(&reference).iter().map(|(_, bytes)| bytes.len() as u64).sum();
+
+    let filler = disk.path("filler");
+    let free = fs_free_bytes(disk.dir.path());
+    std::fs::write(&filler, vec![0u8; free.saturating_sub(size / 2) as usize]).unwrap();
+    let out = disk.path("run");
+    let stopped = experiment(&out);
+    let stderr = String::from_utf8_lossy(&stopped.stderr);
+    assert_eq!(stopped.status.code(), Some(1), "{stderr}");
+    let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error: ")).collect();
+    assert_eq!(errors.len(), 1, "{stderr}");
+    assert!(errors[0].starts_with(&format!("error: {}", out.display())), "{stderr}");
+    assert!(errors[0].contains("No space left on device"), "{stderr}");
+    assert!(!stderr.contains("ZipWriter") && !stderr.contains("panicked"), "{stderr}");
+    for (path, _) in contents(&out) {
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        assert!(!name.contains(".tmp"), "a temporary was left: {}", path.display());
+    }
+
+    std::fs::remove_file(&filler).unwrap();
+    let resumed = experiment(&out);
+    assert!(resumed.status.success(), "{}", String::from_utf8_lossy(&resumed.stderr));
+    for name in ["results.csv", "summary.json"] {
+        assert!(std::fs::read(out.join(name)).unwrap() == std::fs::read(reference.join(name)).unwrap(), "{name}");
+    }
+}
+
 #[test]
 fn a_read_only_disk_gives_one_clean_error_naming_the_path() {
     let Some(disk) = Tmpfs::mount("100k", true) else { return };

@@ -23,6 +23,7 @@ const MTLRP: &[(&str, &str)] = &[
 
 /// The model crate's modules, bottom-up.
 const MODEL: &[(&str, &str)] = &[
+    ("values", "leaf"),
     ("device", "leaf"),
     ("init", "leaf"),
     ("limits", "leaf"),
