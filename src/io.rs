@@ -149,11 +149,12 @@ pub fn write_new_text(path: &Path, text: &str) -> Result<bool> {
         tmp.as_file().lock().map_err(|e| Error::io(path, e))?;
         let mut file = tmp.as_file();
         file.write_all(text.as_bytes()).and_then(|()| file.sync_all()).map_err(|e| Error::io(path, e))?;
+        // Through the handle, not the name: another claim may remove the name meanwhile.
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;
             let readable = std::fs::Permissions::from_mode(0o644);
-            std::fs::set_permissions(tmp.path(), readable).map_err(|e| Error::io(path, e))?;
+            file.set_permissions(readable).map_err(|e| Error::io(path, e))?;
         }
         match tmp.persist_noclobber(path) {
             Ok(_) => return Ok(true),

@@ -25,6 +25,20 @@ pub fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name)
 }
 
+/// An experiment of two methods (one trained), two repetitions and two stages, in about 2 s:
+/// for tests that kill, starve or fault a whole run.
+pub const TINY_EXPERIMENT: &str = r#"
+[experiment]
+title = "tiny"
+methods = ["mtlrp", "pca-20"]
+repetitions = 2
+episodes_per_task = 2
+retrain_every = 1
+
+[train]
+min_steps = 40
+"#;
+
 /// The `mtlrp` binary of this build.
 pub fn mtlrp() -> Command {
     Command::cargo_bin("mtlrp").unwrap()

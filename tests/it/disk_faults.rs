@@ -108,18 +108,6 @@ fn a_full_disk_gives_one_clean_error_and_keeps_the_earlier_outputs() {
     assert_eq!(contents(disk.dir.path()), before, "the earlier outputs as they were, nothing left behind");
 }
 
-const EXPERIMENT: &str = r#"
-[experiment]
-title = "disk faults"
-methods = ["mtlrp", "pca-20"]
-repetitions = 2
-episodes_per_task = 2
-retrain_every = 1
-
-[train]
-min_steps = 40
-"#;
-
 /// An experiment that runs out of disk half-way stops with one error naming a path of its
 /// folder; given the space back, it resumes to the results of a run that never lacked it.
 #[test]
@@ -127,7 +115,7 @@ fn an_experiment_out_of_disk_stops_cleanly_and_resumes_to_the_same_results() {
     let Some(disk) = Tmpfs::mount("4m", false) else { return };
     let elsewhere = tempfile::tempdir().unwrap();
     let config = elsewhere.path().join("experiment.toml");
-    std::fs::write(&config, EXPERIMENT).unwrap();
+    std::fs::write(&config, common::TINY_EXPERIMENT).unwrap();
     let experiment =
         |out: &Path| run(&["experiment", "--config", config.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     let reference = elsewhere.path().join("reference");

@@ -16,18 +16,6 @@ use rand::{RngExt, SeedableRng};
 /// would never end.
 const KILLS_PER_RUN: usize = 12;
 
-const EXPERIMENT: &str = r#"
-[experiment]
-title = "kill points"
-methods = ["mtlrp", "pca-20"]
-repetitions = 2
-episodes_per_task = 2
-retrain_every = 1
-
-[train]
-min_steps = 40
-"#;
-
 const SWEEP: &str = r#"
 base = "experiment.toml"
 
@@ -118,7 +106,7 @@ fn a_hundred_random_kill_points_each_resume_to_the_uninterrupted_bytes() {
         std::fs::write(&path, text).unwrap();
         path.to_string_lossy().into_owned()
     };
-    let experiment = file("experiment.toml", EXPERIMENT);
+    let experiment = file("experiment.toml", crate::common::TINY_EXPERIMENT);
     let sweep = file("sweep.toml", SWEEP);
     let training = file("train.toml", "[train]\nmin_steps = 300\nrestarts = 2\n");
     let data = dir.path().join("data");
