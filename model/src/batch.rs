@@ -1,9 +1,10 @@
-//! Training data as borrowed slices, and the minibatches drawn from it.
+//! Training data as borrowed slices, and the minibatches of a population's groups drawn from
+//! it.
 
 use burn::tensor::{Device, Tensor, TensorData};
 
 use crate::normalization::NormStats;
-use crate::pairs::PairMasks;
+use crate::pairs::{PairColumns, PairForm, PairSets};
 
 /// Transitions (o_t, a_t, r_{t+1}, o_{t+1}, episode), borrowed from the caller: the
 /// observation matrix is never copied as a whole. One entry per transition in `rows`,
@@ -79,40 +80,79 @@ impl Transitions<'_> {
     }
 }
 
-/// One minibatch on the device.
+/// One minibatch per group of a population (see [`crate::population`]), on the device.
 #[derive(Debug, Clone)]
 pub struct Batch {
-    /// `[2B, N]` normalised inputs: rows 0..B are o_t, rows B..2B the matching o_{t+1}, so
-    /// that both go through the encoder in one pass.
-    pub inputs: Tensor<2>,
-    /// The pair masks of the B transitions.
-    pub masks: PairMasks,
+    /// `[G, 2B, N]` normalised inputs: in group g, rows 0..B are o_t and rows B..2B the
+    /// matching o_{t+1}, so that both go through the encoder in one pass.
+    pub inputs: Tensor<3>,
+    /// The pair sets of every group's B transitions.
+    pub pairs: PairSets,
+}
+
+/// What one group contributes to a batch: its data, the transitions to take, and the
+/// normalisation of its members.
+#[derive(Debug, Clone, Copy)]
+pub struct GroupRows<'a> {
+    /// The group's transitions.
+    pub data: &'a Transitions<'a>,
+    /// Which of them, B of them (the same B for every group).
+    pub indices: &'a [usize],
+    /// The input statistics of the group's members.
+    pub stats: &'a NormStats,
 }
 
 impl Batch {
-    /// Transitions `indices` of `data`, normalised with `stats` while they are copied.
-    pub fn gather(data: &Transitions, indices: &[usize], stats: &NormStats, device: &Device) -> Self {
-        let (b, n) = (indices.len(), data.n_inputs);
+    /// Every group's transitions `indices`, normalised with the group's statistics while they
+    /// are copied.
+    pub fn gather(groups: &[GroupRows], device: &Device) -> Self {
+        Self::gather_as(groups, PairForm::Auto, device)
+    }
+
+    /// [`Self::gather`] with the same-action pairs in `form`.
+    pub fn gather_as(groups: &[GroupRows], form: PairForm, device: &Device) -> Self {
+        let g = groups.len();
+        let b = groups.first().map_or(0, |rows| rows.indices.len());
+        assert!(groups.iter().all(|rows| rows.indices.len() == b), "every group's batch has B transitions");
+        let n = groups.first().map_or(0, |rows| rows.data.n_inputs);
         // Appended row by row rather than written into a zeroed buffer: the batch is 2B·N
-        // values (600 kB at B = 100), and zeroing it first is a pass over memory of its own.
-        let mut inputs = Vec::with_capacity(2 * b * n);
-        let now = indices.iter().map(|&i| data.rows[i]);
-        for r in now.clone().chain(now.map(|r| r + 1)) {
-            stats.extend_normalized(&data.observations[r * n..(r + 1) * n], &mut inputs);
+        // values per group (600 kB at B = 100), and zeroing it first is a pass of its own.
+        let mut inputs = Vec::with_capacity(g * 2 * b * n);
+        let mut columns = Vec::with_capacity(g);
+        for group in groups {
+            let (data, indices) = (group.data, group.indices);
+            let now = indices.iter().map(|&i| data.rows[i]);
+            for r in now.clone().chain(now.map(|r| r + 1)) {
+                group.stats.extend_normalized(&data.observations[r * n..(r + 1) * n], &mut inputs);
+            }
+            columns.push(PairColumns {
+                actions: indices.iter().map(|&i| data.actions[i]).collect(),
+                rewards: indices.iter().map(|&i| data.rewards[i]).collect(),
+                episodes: indices.iter().map(|&i| data.episodes[i]).collect(),
+            });
         }
-        let pick = |col: &[i64]| indices.iter().map(|&i| col[i]).collect::<Vec<_>>();
-        let rewards: Vec<f32> = indices.iter().map(|&i| data.rewards[i]).collect();
-        let masks = PairMasks::new(&pick(data.actions), &rewards, &pick(data.episodes), device);
-        let inputs = Tensor::from_data(TensorData::new(inputs, [2 * b, n]), device);
-        Self { inputs, masks }
+        Self {
+            inputs: Tensor::from_data(TensorData::new(inputs, [g, 2 * b, n]), device),
+            pairs: PairSets::new(&columns, form, device),
+        }
     }
 
-    /// B, the number of transitions.
+    /// One group's batch: the transitions `indices` of `data`, normalised with `stats`.
+    pub fn of_one(data: &Transitions, indices: &[usize], stats: &NormStats, device: &Device) -> Self {
+        Self::gather(&[GroupRows { data, indices, stats }], device)
+    }
+
+    /// G, the number of groups.
+    pub fn n_groups(&self) -> usize {
+        self.inputs.dims()[0]
+    }
+
+    /// B, transitions per group.
     pub fn len(&self) -> usize {
-        self.inputs.dims()[0] / 2
+        self.inputs.dims()[1] / 2
     }
 
-    /// Whether the batch is empty.
+    /// Whether the batches are empty.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }

@@ -9,9 +9,7 @@ use rand::{RngExt, SeedableRng};
 use crate::batch::Transitions;
 use crate::encoder::EncoderConfig;
 use crate::loss::LossConfig;
-use crate::normalization::NormStats;
-use crate::population_train::{train_population, Group, Member};
-use crate::train::{train, Silent, TrainConfig};
+use crate::train::{train_population, Group, Member, Silent, TrainConfig};
 
 /// Synthetic transitions owned in memory; [`Self::transitions`] borrows them.
 #[derive(Debug, Clone)]
@@ -92,20 +90,13 @@ pub fn bench_epoch(config: &EncoderConfig, epochs: usize, device: &Device) -> Be
 
 /// [`bench_epoch`] on `episodes` synthetic episodes of 100 steps.
 pub fn bench_epoch_on(config: &EncoderConfig, epochs: usize, episodes: usize, device: &Device) -> BenchResult {
-    let data = SyntheticData::new(episodes, 100, config.n_inputs(), 0);
-    let transitions = data.transitions();
-    let device = device.clone().autodiff();
-    let stats = NormStats::fit(&data.observations, data.n_inputs, &transitions.observation_rows());
-    let encoder = config.init(&stats, 0, &device);
-    let train_config = TrainConfig::new().with_epochs(epochs).with_validation_fraction(0.0);
-    let trained =
-        train(encoder, &transitions, &LossConfig::new(), &train_config, &mut Silent).expect("synthetic data train");
-    let epoch_seconds: Vec<f64> = trained.history.iter().map(|r| r.seconds).collect();
+    let one = bench_population(config, 1, true, epochs, episodes, device);
+    let timed = after_warm_up(&one.epoch_seconds);
     BenchResult {
-        median_seconds: median_after_warm_up(&epoch_seconds),
-        min_seconds: after_warm_up(&epoch_seconds).into_iter().fold(f64::INFINITY, f64::min),
-        steps_per_epoch: trained.history[0].steps,
-        epoch_seconds,
+        median_seconds: one.median_seconds,
+        min_seconds: timed.into_iter().fold(f64::INFINITY, f64::min),
+        steps_per_epoch: one.steps_per_epoch,
+        epoch_seconds: one.epoch_seconds,
     }
 }
 

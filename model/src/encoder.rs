@@ -5,9 +5,8 @@ use std::path::{Path, PathBuf};
 
 use burn::config::Config;
 use burn::module::Module;
-use burn::optim::GradientsParams;
 use burn::store::RecordError;
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Device, Tensor};
 use rand::rngs::ChaCha8Rng;
 use rand::SeedableRng;
 
@@ -15,8 +14,6 @@ use crate::gated::{Gated, GatedConfig};
 use crate::limits::{MAX_GATES, MAX_INPUTS, MAX_PARAMETERS, MAX_PHI_PRE_LAYERS, MAX_PHI_PRE_WIDTH, MAX_STATE_DIM};
 use crate::linear::{Lrp, LrpConfig};
 use crate::normalization::{NormStats, Normalization};
-use crate::output::EncoderOutput;
-use crate::values::f32_values;
 
 /// File name of the encoder's burnpack record inside a checkpoint folder.
 pub const RECORD_FILE: &str = "encoder.bpk";
@@ -188,52 +185,13 @@ impl EncoderConfig {
 }
 
 impl Encoder {
-    /// Encode raw observations `[R, N]` (values as recorded, e.g. in [0, 1]).
-    pub fn forward(&self, observations: Tensor<2>) -> EncoderOutput {
-        self.forward_normalized(self.normalization.forward(observations))
-    }
-
-    /// Encode inputs that are already normalised with this encoder's statistics (the
-    /// training loop normalises on the CPU while it gathers a minibatch).
-    pub fn forward_normalized(&self, x: Tensor<2>) -> EncoderOutput {
-        match &self.net {
-            Net::Gated(net) => net.forward(x),
-            Net::Lrp(net) => net.forward(x),
-        }
-    }
-
     /// Every linear map of the network that reads the inputs, as the rows of one `[K, N]`
-    /// matrix (K = T + M·T for MT-LRP, M for LRP): the forward pass is
-    /// `head(x · fused_weightsᵀ)`.
+    /// matrix (K = T + M·T for MT-LRP, M for LRP): the first layer of the forward pass (see
+    /// [`crate::population`]).
     pub fn fused_weights(&self) -> Tensor<2> {
         match &self.net {
             Net::Gated(net) => net.fused_weights(),
             Net::Lrp(net) => net.fused_weights(),
-        }
-    }
-
-    /// The rest of the network after the projections `z` = x · [`Self::fused_weights`]ᵀ.
-    pub fn head(&self, z: Tensor<2>) -> EncoderOutput {
-        match &self.net {
-            Net::Gated(net) => net.head(z),
-            Net::Lrp(net) => net.head(z),
-        }
-    }
-
-    /// Add the gradient with respect to [`Self::fused_weights`] (`[K, N]`) to the parameters
-    /// it is made of.
-    pub(crate) fn add_fused_weight_grads(&self, grad: Tensor<2>, grads: &mut GradientsParams) {
-        match &self.net {
-            Net::Gated(net) => net.add_fused_weight_grads(grad, grads),
-            Net::Lrp(net) => net.add_fused_weight_grads(grad, grads),
-        }
-    }
-
-    /// Σ |φ's weights|: G for MT-LRP, W for LRP.
-    pub fn phi_l1(&self) -> Tensor<1> {
-        match &self.net {
-            Net::Gated(net) => net.phi_l1(),
-            Net::Lrp(net) => net.phi_l1(),
         }
     }
 
@@ -288,23 +246,6 @@ impl Encoder {
             store = store.metadata(*key, value.clone());
         }
         self.valid().save_into(&mut store).map_err(|e| e.to_string())
-    }
-
-    /// States and gate probabilities of `n_rows` raw observations (row-major, N per row),
-    /// computed without autodiff in chunks of `chunk` rows. Returns (states `[n_rows × M]`,
-    /// χ `[n_rows × T]`), row-major.
-    pub fn encode(&self, observations: &[f32], chunk: usize) -> (Vec<f32>, Vec<f32>) {
-        let model = self.valid();
-        let n = self.n_inputs();
-        let device = model.normalization.mean.val().device();
-        let (mut states, mut gates) = (Vec::new(), Vec::new());
-        for rows in observations.chunks(chunk.max(1) * n) {
-            let x = Tensor::<2>::from_data(TensorData::new(rows.to_vec(), [rows.len() / n, n]), &device);
-            let out = model.forward(x);
-            states.extend(f32_values(out.states));
-            gates.extend(f32_values(out.gates));
-        }
-        (states, gates)
     }
 }
 

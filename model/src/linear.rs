@@ -4,11 +4,9 @@ use burn::config::Config;
 use burn::module::{Module, Param};
 use rand::rngs::ChaCha8Rng;
 
-use burn::optim::GradientsParams;
 use burn::tensor::{Device, Tensor};
 
 use crate::init::xavier_uniform;
-use crate::output::{add_grad, EncoderOutput};
 
 /// Shape of an LRP network.
 #[derive(Config, Debug, PartialEq)]
@@ -37,39 +35,9 @@ impl LrpConfig {
 }
 
 impl Lrp {
-    /// States of (already normalised) inputs `x` `[R, N]`: the head applied to
-    /// z = x · [`Self::fused_weights`]ᵀ.
-    pub fn forward(&self, x: Tensor<2>) -> EncoderOutput {
-        self.head(x.matmul(self.fused_weights().transpose()))
-    }
-
     /// W itself, `[M, N]`.
     pub fn fused_weights(&self) -> Tensor<2> {
         self.w.val()
-    }
-
-    /// The output for the projections `z` = x Wᵀ `[R, M]`, which are the states. With no
-    /// gate, χ is the one-unit distribution (1): `gates` are ones and `log_gates` zeros,
-    /// constants without gradient.
-    pub fn head(&self, z: Tensor<2>) -> EncoderOutput {
-        let [rows, _] = z.dims();
-        let device = z.device();
-        EncoderOutput {
-            states: z,
-            gates: Tensor::ones([rows, 1], &device),
-            log_gates: Tensor::zeros([rows, 1], &device),
-        }
-    }
-
-    /// Hand the gradient of the loss with respect to [`Self::fused_weights`] (`[M, N]`) to W
-    /// in `grads`, adding it to what is there.
-    pub(crate) fn add_fused_weight_grads(&self, grad: Tensor<2>, grads: &mut GradientsParams) {
-        add_grad(grads, self.w.id, grad);
-    }
-
-    /// Σ |W|: the L1 norm of φ's weights.
-    pub fn phi_l1(&self) -> Tensor<1> {
-        self.w.val().abs().sum()
     }
 
     /// N, M.

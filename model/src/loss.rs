@@ -14,12 +14,13 @@
 use std::str::FromStr;
 
 use burn::config::Config;
-use burn::tensor::{Tensor, TensorData};
+use burn::module::Module;
+use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 use crate::batch::Batch;
-use crate::encoder::Encoder;
-use crate::output::EncoderOutput;
+use crate::output::PopulationOutput;
+use crate::population::Population;
 use crate::priors::robotic_priors;
 use crate::task_coherence::task_coherence;
 use crate::values::f64_values;
@@ -94,10 +95,10 @@ pub struct LossConfig {
     pub norm_epsilon: f64,
 }
 
-/// Number of terms in [`LossTerms::vector`].
+/// Number of terms of the loss.
 pub const N_TERMS: usize = 7;
 
-/// Names of the terms, in the order of [`LossTerms::vector`] and [`LossValues::as_array`].
+/// Names of the terms, in the order of [`Loss::terms`] and [`LossValues::as_array`].
 pub const TERM_NAMES: [&str; N_TERMS] =
     ["temporal", "proportionality", "causality", "repeatability", "consistency", "separation", "l1"];
 
@@ -116,30 +117,6 @@ impl LossConfig {
         };
         [self.temporal, self.proportionality, self.causality, self.repeatability, tau(con), tau(sep), self.l1]
     }
-}
-
-/// Every term of the loss of one minibatch, unweighted, as `[1]` tensors, and the weighted
-/// total. Nothing here has been read back from the device.
-#[derive(Debug, Clone)]
-pub struct LossTerms {
-    /// Temporal coherence (Eq. 1).
-    pub temporal: Tensor<1>,
-    /// Proportionality (Eq. 1).
-    pub proportionality: Tensor<1>,
-    /// Causality (Eq. 1).
-    pub causality: Tensor<1>,
-    /// Repeatability (Eq. 1).
-    pub repeatability: Tensor<1>,
-    /// Task consistency (Eq. 5).
-    pub consistency: Tensor<1>,
-    /// Task separation (Eq. 6).
-    pub separation: Tensor<1>,
-    /// Σ|φ's weights| (not yet multiplied by its weight).
-    pub l1: Tensor<1>,
-    /// All of the above in one `[7]` tensor, order of [`TERM_NAMES`].
-    pub vector: Tensor<1>,
-    /// Σ weight · term: what training minimises.
-    pub total: Tensor<1>,
 }
 
 /// The same terms as numbers.
@@ -213,68 +190,85 @@ impl LossValues {
     }
 }
 
-impl LossTerms {
-    /// Read the terms back (one device read of the term vector, one of the total).
-    pub fn values(&self) -> LossValues {
-        let terms = f64_values(self.vector.clone());
-        LossValues::from_parts(&terms, f64_values(self.total.clone())[0])
+/// Every member's loss terms on one batch, nothing read back yet.
+#[derive(Debug, Clone)]
+pub struct Loss {
+    /// `[R, 7]`: member r's unweighted terms in the order of [`TERM_NAMES`].
+    pub terms: Tensor<2>,
+    /// `[R]`: member r's weighted total.
+    pub totals: Tensor<1>,
+    /// `[1]`: the sum of the totals, what backward runs on (each member's gradient is its own).
+    pub total: Tensor<1>,
+}
+
+impl Loss {
+    /// Every member's terms as numbers (one read-back of each tensor).
+    pub fn values(&self) -> Vec<LossValues> {
+        let mut sum = LossSum::default();
+        sum.add(self.terms.clone(), self.totals.clone());
+        sum.means(self.totals.dims()[0])
     }
 }
 
-/// The loss of one minibatch (Eq. 3). o_t and o_{t+1} go through the encoder in one pass.
-pub fn loss_terms(encoder: &Encoder, batch: &Batch, config: &LossConfig) -> LossTerms {
-    let out = encoder.forward_normalized(batch.inputs.clone());
-    loss_terms_of(out, encoder, batch, config)
+/// The weights of every member's terms, `[R, 7]` ([`LossConfig::weights`] row by row), and
+/// the ε of ‖Δs‖, which members share.
+#[derive(Debug, Clone)]
+pub struct LossWeights {
+    /// `[R, 7]`.
+    pub coefficients: Tensor<2>,
+    /// ε inside the square root of ‖Δs‖.
+    pub norm_epsilon: f64,
 }
 
-/// The loss of one minibatch from the encoder's output `out` on `batch.inputs` (the L1 term
-/// comes from `encoder`'s weights).
-pub fn loss_terms_of(out: EncoderOutput, encoder: &Encoder, batch: &Batch, config: &LossConfig) -> LossTerms {
+impl LossWeights {
+    /// The weights of `losses` (one per member) for encoders of `n_gates` gates; `None` when
+    /// the members' ε of ‖Δs‖ differ.
+    pub fn new(losses: &[LossConfig], n_gates: usize, device: &Device) -> Option<Self> {
+        let norm_epsilon = losses.first()?.norm_epsilon;
+        if losses.iter().any(|l| l.norm_epsilon != norm_epsilon) {
+            return None;
+        }
+        let values: Vec<f32> = losses.iter().flat_map(|l| l.weights(n_gates).map(|w| w as f32)).collect();
+        let coefficients = Tensor::from_data(TensorData::new(values, [losses.len(), N_TERMS]), device);
+        Some(Self { coefficients, norm_epsilon })
+    }
+}
+
+/// Every member's loss (Eq. 3) on `batch` from its output `out` on `batch.inputs` (the L1
+/// term comes from `model`'s weights).
+pub fn loss_of(out: PopulationOutput, model: &Population, batch: &Batch, weights: &LossWeights) -> Loss {
     let b = batch.len();
-    let s = out.states.clone().narrow(0, 0, b);
-    let s_next = out.states.narrow(0, b, b);
-    let priors = robotic_priors(s, s_next, &batch.masks, config.norm_epsilon);
-    // Task coherence looks at χ(o_t) only: o_{t+1} is the o_t of another transition.
-    let tau = task_coherence(out.gates.narrow(0, 0, b), out.log_gates.narrow(0, 0, b), &batch.masks);
-    let l1 = encoder.phi_l1();
-    let vector = Tensor::cat(
-        vec![
-            priors.temporal.clone(),
-            priors.proportionality.clone(),
-            priors.causality.clone(),
-            priors.repeatability.clone(),
-            tau.consistency.clone(),
-            tau.separation.clone(),
-            l1.clone(),
-        ],
-        0,
-    );
-    let weights = config.weights(encoder.n_gates()).map(|w| w as f32);
-    let weights = Tensor::<1>::from_data(TensorData::new(weights.to_vec(), [N_TERMS]), &vector.device());
-    let total = (vector.clone() * weights).sum();
-    LossTerms {
-        temporal: priors.temporal,
-        proportionality: priors.proportionality,
-        causality: priors.causality,
-        repeatability: priors.repeatability,
-        consistency: tau.consistency,
-        separation: tau.separation,
-        l1,
-        vector,
-        total,
-    }
+    let r = model.len();
+    let s = out.states.clone().narrow(2, 0, b);
+    let s_next = out.states.narrow(2, b, b);
+    let priors = robotic_priors(s, s_next, &batch.pairs, weights.norm_epsilon); // [G, K, 1, 4]
+                                                                                // Task coherence looks at χ(o_t) only: o_{t+1} is the o_t of another transition.
+    let [consistency, separation] =
+        task_coherence(out.gates.narrow(2, 0, b), out.log_gates.narrow(2, 0, b), &batch.pairs);
+    let [g, k, _, _] = priors.dims();
+    let l1 = model.phi_l1().reshape([g, k, 1, 1]);
+    let terms = Tensor::cat(vec![priors, consistency, separation, l1], 3).reshape([r, N_TERMS]);
+    let totals = (terms.clone() * weights.coefficients.clone()).sum_dim(1).reshape([r]);
+    Loss { terms, total: totals.clone().sum(), totals }
 }
 
-/// Running sums of the terms `[R, 7]` and totals `[R]` of R encoders' losses (R = 1: one
-/// encoder's `vector.unsqueeze()` and `total`), kept on the device: no read-back per step.
-#[derive(Default)]
-pub(crate) struct LossSum {
+/// Every member's loss on `batch`, without autodiff (for validation and the final loss).
+pub fn evaluate(model: &Population, batch: &Batch, weights: &LossWeights) -> Loss {
+    let model = model.valid();
+    loss_of(model.forward(batch.inputs.clone()), &model, batch, weights)
+}
+
+/// Running sums of the terms `[R, 7]` and totals `[R]` of R encoders' losses, kept on the
+/// device: no read-back per step.
+#[derive(Debug, Default)]
+pub struct LossSum {
     terms: Option<(Tensor<2>, Tensor<1>)>,
     count: usize,
 }
 
 impl LossSum {
-    pub(crate) fn add(&mut self, terms: Tensor<2>, totals: Tensor<1>) {
+    /// Adds one batch's terms `[R, 7]` and totals `[R]`.
+    pub fn add(&mut self, terms: Tensor<2>, totals: Tensor<1>) {
         let (t, s) = (terms.without_autodiff(), totals.without_autodiff());
         self.terms = Some(match self.terms.take() {
             None => (t, s),
@@ -284,7 +278,7 @@ impl LossSum {
     }
 
     /// Each member's mean (all zero without a batch).
-    pub(crate) fn means(self, r: usize) -> Vec<LossValues> {
+    pub fn means(self, r: usize) -> Vec<LossValues> {
         let Some((terms, totals)) = self.terms else {
             return vec![LossValues::default(); r];
         };

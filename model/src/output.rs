@@ -39,3 +39,12 @@ pub struct PopulationOutput {
     /// log χ(o) from a log-softmax, `[G, K, rows, T]`.
     pub log_gates: Tensor<4>,
 }
+
+impl PopulationOutput {
+    /// The output of a population of one member for one group, `[1, 1, rows, ·]`, as an
+    /// encoder's `[rows, ·]`.
+    pub fn squeeze_member(self) -> EncoderOutput {
+        let flat = |x: Tensor<4>| -> Tensor<2> { x.squeeze_dim::<3>(0).squeeze_dim(0) };
+        EncoderOutput { states: flat(self.states), gates: flat(self.gates), log_gates: flat(self.log_gates) }
+    }
+}

@@ -1,141 +1,169 @@
-//! The pairs of a minibatch that each prior averages over.
+//! The pairs of a minibatch that each prior averages over, for every group of a population
+//! (see [`crate::population`]).
 //!
 //! They are found on the CPU from actions, rewards and episodes (cheap integer work, on the
 //! thread that gathers the next batch) and sent to the device once per batch, with weights
-//! already divided by their pair count: a masked mean is then one product and one sum,
-//! `(x · w).sum()`, and a set with no pair has all-zero weights, so its mean is 0 — never
-//! 0 / 0 = NaN.
+//! already divided by their pair count: a masked mean is then one product and one sum, and a
+//! set with no pair has all-zero weights, so its mean is 0 — never 0 / 0 = NaN.
 //!
 //! Task separation compares χ of every ordered pair of different episodes, nearly all B²
-//! of them, and task consistency reads the same `[B, B]` matrix of cross-entropies, so
-//! both sets are dense `[B, B]` masks. The three same-action priors often need
-//! far fewer pairs and are symmetric, so [`ActionPairs`] lists the unordered ones when that
-//! is cheaper.
+//! of them, and task consistency reads the same pairs, so both sets are dense `[B, B]`
+//! masks. The three same-action priors often need far fewer pairs and are symmetric, so a
+//! group's same-action pairs are listed (the unordered ones) when that is cheaper, and are
+//! masks otherwise ([`MAX_LISTED_FRACTION`]). Each group has its own form, decided from its
+//! own batch alone; a population whose groups differ computes both and each group's terms
+//! from its own form, the other's weights being zero for it. So a member's numbers do not
+//! depend on the other groups of its population.
 
 use burn::tensor::{Device, Tensor, TensorData};
 
-/// Pairs (i, j) selected by a predicate, as weights `1 / count` (0 elsewhere).
+/// A group's same-action pairs are listed while at most this fraction of the batch's
+/// unordered pairs share an action; beyond it the `[B, B]` masks are cheaper. Chosen by
+/// measurement on the default backend: see model/PERFORMANCE.md, "Listed pairs vs masks" (the
+/// break-even points, and how many pairs share an action in random and in greedy data).
+pub const MAX_LISTED_FRACTION: f64 = 0.2;
+
+/// A group's pairs are listed only while its difference matrix (P · B entries) stays this
+/// small (16 MB of f32).
+pub const MAX_DIFFERENCE_ENTRIES: usize = 1 << 22;
+
+/// Listed pair counts are padded to a multiple of this (with pairs of weight 0), so that
+/// populations whose groups have nearly the same number of pairs share a shape.
+const PAIR_PADDING: usize = 8;
+
+/// Which form the same-action pairs take.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PairForm {
+    /// Listed or masks, per group, by [`MAX_LISTED_FRACTION`] and [`MAX_DIFFERENCE_ENTRIES`].
+    #[default]
+    Auto,
+    /// Listed whatever their number (for tests and measurements).
+    Listed,
+    /// Masks whatever their number (for tests and measurements).
+    Masks,
+}
+
+/// A pair set of every group's batch as a dense mask, `1 / count` on the selected ordered
+/// pairs of group g's batch, broadcasting over the group's K members.
 #[derive(Debug, Clone)]
 pub struct PairMask {
-    /// `[B, B]`, `1 / count` on selected pairs, 0 elsewhere.
-    pub weights: Tensor<2>,
-    /// Number of selected (ordered) pairs.
-    pub count: usize,
+    /// `[G, 1, B, B]` weights.
+    pub weights: Tensor<4>,
+    /// `[G, 1, B, 1]`: each row's sum of the weights.
+    pub row_sums: Tensor<4>,
 }
 
 impl PairMask {
-    /// The mask of a row-major `[B, B]` 0/1 indicator.
-    fn from_indicator(mut values: Vec<f32>, b: usize, device: &Device) -> Self {
-        let count = values.iter().filter(|&&v| v != 0.0).count();
-        if count > 0 {
-            let w = 1.0 / count as f32;
-            values.iter_mut().for_each(|v| *v *= w);
-        }
-        let weights = Tensor::from_data(TensorData::new(values, [b, b]), device);
-        Self { weights, count }
-    }
-
-    /// Mean of `x` `[B, B]` over the selected pairs; 0 when there are none.
-    pub fn mean(&self, x: Tensor<2>) -> Tensor<1> {
-        (x * self.weights.clone()).sum()
+    /// Every member's mean of `x` `[G, K, B, B]` over its group's pairs, `[G, K, 1, 1]`; 0 for
+    /// a batch without such pairs.
+    ///
+    /// One sum over the flattened pairs (forward and backward 25 % faster on ndarray than
+    /// summing the two dimensions in turn). A dot product by batched matmul instead, `[1, B²]
+    /// · [B², 1]`, was 25 % slower per step: matrixmultiply packs both vectors.
+    pub fn mean(&self, x: Tensor<4>) -> Tensor<4> {
+        let [g, k, b, _] = x.dims();
+        (x * self.weights.clone()).reshape([g, k, 1, b * b]).sum_dim(3)
     }
 }
 
-/// The same-action pairs are listed while at most this fraction of the batch's unordered
-/// pairs share an action; beyond it the `[B, B]` masks are cheaper. Chosen by measurement
-/// on the default backend: see model/PERFORMANCE.md, "Listed pairs vs masks" (the break-even
-/// points, and how many pairs share an action in random and in greedy data).
-pub const MAX_LISTED_FRACTION: f64 = 0.2;
-
-/// Pairs are listed only while their difference matrix (P · B entries) stays this small
-/// (16 MB of f32).
-pub const MAX_DIFFERENCE_ENTRIES: usize = 1 << 22;
-
-/// The pairs of transitions with the same action, which proportionality, causality and
-/// repeatability average over, in one of two forms that give the same means: the listed
-/// pairs when they are few, else `[B, B]` masks.
-// One per minibatch: the variants' sizes (a Burn tensor is 256 bytes) do not matter.
-#[allow(clippy::large_enum_variant)]
-#[derive(Debug, Clone)]
-pub enum ActionPairs {
-    /// The unordered pairs, listed.
-    Listed(ListedPairs),
-    /// Masks over the ordered pairs (i ≠ j).
-    Masks {
-        /// a_i = a_j, i ≠ j: proportionality and repeatability.
-        same_action: PairMask,
-        /// a_i = a_j and r_i ≠ r_j: causality.
-        other_reward: PairMask,
-    },
-}
-
-/// The unordered pairs {i, j}, i < j, with a_i = a_j.
+/// The unordered same-action pairs {i, j}, i < j, of the groups in the listed form, P per
+/// group (padded with pairs of weight 0; all weights 0 for a group in the mask form).
 ///
 /// The three priors are symmetric in i and j, and so are their pair sets, so their mean over
 /// the ordered pairs (i ≠ j) of Eq. 1 equals the mean over these unordered ones.
 #[derive(Debug, Clone)]
 pub struct ListedPairs {
-    /// `[P, B]`, row p = e_i − e_j for pair p = {i, j}: `difference · x` is every x_i − x_j
-    /// in one matmul, and its gradient is one more (cheaper than a gather by index:
+    /// `[G, 1, P, B]`, row p = e_i − e_j for pair p = {i, j}: `difference · x` is every
+    /// x_i − x_j in one matmul, and its gradient is one more (cheaper than a gather by index:
     /// model/PERFORMANCE.md, "Why ops are fused").
-    pub difference: Tensor<2>,
-    /// `[P, 1]`: `1 / count` for every pair, the weights of the mean over all of them
-    /// (proportionality, repeatability).
-    pub same: Tensor<2>,
-    /// `[P, 1]`: `1 / other_reward_count` for the pairs with r_i ≠ r_j, 0 for the others
-    /// (causality).
-    pub other_reward: Tensor<2>,
-    /// Unordered pairs with a_i = a_j.
-    pub count: usize,
-    /// Unordered pairs with a_i = a_j and r_i ≠ r_j.
-    pub other_reward_count: usize,
+    pub difference: Tensor<4>,
+    /// `[G, 1, 3, P]`: the weights of the three means, per pair: `1 / count` for every pair
+    /// (proportionality, row 0; repeatability, row 2), and `1 / other_reward_count` for the
+    /// pairs with r_i ≠ r_j, 0 for the others (causality, row 1).
+    pub weights: Tensor<4>,
 }
 
-impl ActionPairs {
-    /// The pairs of one minibatch, listed or as masks by [`MAX_LISTED_FRACTION`] and
-    /// [`MAX_DIFFERENCE_ENTRIES`]; `rewards[i]` is r_{t+1} of transition i.
-    pub fn new(actions: &[i64], rewards: &[f32], device: &Device) -> Self {
-        let b = actions.len();
-        let pairs = same_action_pairs(actions, rewards);
-        let all = b * b.saturating_sub(1) / 2;
-        let few = pairs.len() as f64 <= MAX_LISTED_FRACTION * all as f64;
-        if b > 0 && few && pairs.len() * b <= MAX_DIFFERENCE_ENTRIES {
-            Self::Listed(ListedPairs::new(pairs, b, device))
-        } else {
-            Self::masks_of(&pairs, b, device)
-        }
+impl ListedPairs {
+    /// Every member's means of the three pair quantities `x` `[G, K, 3, P]` (rows in the
+    /// order of [`Self::weights`]), `[G, K, 1, 3]`: one product and one sum along the pairs.
+    ///
+    /// The pairs are the last, contiguous dimension: ndarray sums such a run in eight lanes
+    /// (a sum along another dimension is a loop over its entries, an array operation each),
+    /// and P is a multiple of eight, so that appending weight-0 pairs (the padding) leaves
+    /// every bit of the result as it is.
+    pub fn means(&self, x: Tensor<4>) -> Tensor<4> {
+        let [g, k, _, _] = x.dims();
+        (x * self.weights.clone()).sum_dim(3).reshape([g, k, 1, 3])
     }
+}
 
-    /// The pairs, listed whatever their number (as masks for an empty batch, which has no
-    /// row for the placeholder pair).
-    pub fn listed(actions: &[i64], rewards: &[f32], device: &Device) -> Self {
-        let (pairs, b) = (same_action_pairs(actions, rewards), actions.len());
-        if b == 0 {
-            return Self::masks_of(&pairs, b, device);
-        }
-        Self::Listed(ListedPairs::new(pairs, b, device))
+/// The same-action masks of the groups in the mask form (all zero for a group in the
+/// listed form).
+#[derive(Debug, Clone)]
+pub struct ActionMasks {
+    /// a_i = a_j, i ≠ j: proportionality and repeatability.
+    pub same_action: PairMask,
+    /// a_i = a_j and r_i ≠ r_j: causality.
+    pub other_reward: PairMask,
+}
+
+/// The pair sets of the priors for every group of a batch.
+#[derive(Debug, Clone)]
+pub struct PairSets {
+    /// The groups whose same-action pairs are listed; `None` if there are none.
+    pub listed: Option<ListedPairs>,
+    /// The groups whose same-action pairs are masks; `None` if there are none.
+    pub masks: Option<ActionMasks>,
+    /// Same episode, i ≠ j: task consistency.
+    pub same_episode: PairMask,
+    /// Different episodes: task separation.
+    pub other_episode: PairMask,
+}
+
+/// What one group's batch contributes to the pair sets: a_t, r_{t+1} and the episode of each
+/// of its B transitions.
+#[derive(Debug, Clone, Default)]
+pub struct PairColumns {
+    /// a_t.
+    pub actions: Vec<i64>,
+    /// r_{t+1}.
+    pub rewards: Vec<f32>,
+    /// The episode ids.
+    pub episodes: Vec<i64>,
+}
+
+impl PairSets {
+    /// The pair sets of every group's batch (all of B transitions), the same-action pairs in
+    /// `form`.
+    pub fn new(groups: &[PairColumns], form: PairForm, device: &Device) -> Self {
+        let b = groups.first().map_or(0, |c| c.actions.len());
+        assert!(
+            groups.iter().all(|c| c.actions.len() == b && c.rewards.len() == b && c.episodes.len() == b),
+            "every group's batch has B transitions in every column"
+        );
+        let pairs: Vec<Vec<(usize, usize, bool)>> =
+            groups.iter().map(|c| same_action_pairs(&c.actions, &c.rewards)).collect();
+        let listed: Vec<bool> = pairs.iter().map(|p| is_listed(p.len(), b, form)).collect();
+        let [same_episode, other_episode] = episode_masks(groups, b, device);
+        let masks = listed.contains(&false).then(|| {
+            let of = |g: usize| if listed[g] { &[][..] } else { pairs[g].as_slice() };
+            action_masks(groups.len(), b, of, device)
+        });
+        let listed = listed.contains(&true).then(|| {
+            let of = |g: usize| if listed[g] { pairs[g].as_slice() } else { &[][..] };
+            listed_pairs(groups.len(), b, of, device)
+        });
+        Self { listed, masks, same_episode, other_episode }
     }
+}
 
-    /// The pairs as `[B, B]` masks whatever their number.
-    pub fn masks(actions: &[i64], rewards: &[f32], device: &Device) -> Self {
-        Self::masks_of(&same_action_pairs(actions, rewards), actions.len(), device)
-    }
-
-    /// Masks over both orders (i, j) and (j, i) of each listed pair.
-    fn masks_of(pairs: &[(usize, usize, bool)], b: usize, device: &Device) -> Self {
-        let (mut same_a, mut other_r) = (vec![0.0f32; b * b], vec![0.0f32; b * b]);
-        for &(i, j, other_reward) in pairs {
-            for at in [i * b + j, j * b + i] {
-                same_a[at] = 1.0;
-                if other_reward {
-                    other_r[at] = 1.0;
-                }
-            }
-        }
-        Self::Masks {
-            same_action: PairMask::from_indicator(same_a, b, device),
-            other_reward: PairMask::from_indicator(other_r, b, device),
-        }
+/// Whether a group's `p` same-action pairs in a batch of `b` are listed under `form`.
+fn is_listed(p: usize, b: usize, form: PairForm) -> bool {
+    let all = b * b.saturating_sub(1) / 2;
+    match form {
+        PairForm::Listed => b > 0,
+        PairForm::Masks => false,
+        PairForm::Auto => b > 0 && p as f64 <= MAX_LISTED_FRACTION * all as f64 && p * b <= MAX_DIFFERENCE_ENTRIES,
     }
 }
 
@@ -149,116 +177,92 @@ fn same_action_pairs(actions: &[i64], rewards: &[f32]) -> Vec<(usize, usize, boo
     pairs
 }
 
-impl ListedPairs {
-    fn new(mut pairs: Vec<(usize, usize, bool)>, b: usize, device: &Device) -> Self {
-        let count = pairs.len();
-        let other_reward_count = pairs.iter().filter(|p| p.2).count();
-        let mean_weight = |n: usize| if n > 0 { 1.0 / n as f32 } else { 0.0 };
-        let (same_weight, other_weight) = (mean_weight(count), mean_weight(other_reward_count));
-        let mut same = vec![same_weight; count];
-        let mut other: Vec<f32> = pairs.iter().map(|&(_, _, r)| if r { other_weight } else { 0.0 }).collect();
-        // Without a pair, one pair (0, 0) of weight 0: the terms are then 0, never the mean
-        // over nothing, and no tensor has a zero-length dimension.
-        if pairs.is_empty() {
-            pairs.push((0, 0, false));
-            same = vec![0.0];
-            other = vec![0.0];
-        }
-        let mut difference = vec![0.0f32; pairs.len() * b];
-        for (p, &(i, j, _)) in pairs.iter().enumerate() {
-            difference[p * b + i] += 1.0;
-            difference[p * b + j] -= 1.0;
-        }
-        let column = |v: Vec<f32>| Tensor::from_data(TensorData::new(v, [pairs.len(), 1]), device);
-        Self {
-            difference: Tensor::from_data(TensorData::new(difference, [pairs.len(), b]), device),
-            same: column(same),
-            other_reward: column(other),
-            count,
-            other_reward_count,
-        }
+/// `1 / count` on the non-zero entries of `values` (nothing for an empty set).
+fn normalise(values: &mut [f32]) {
+    let count = values.iter().filter(|&&v| v != 0.0).count();
+    if count > 0 {
+        let w = 1.0 / count as f32;
+        values.iter_mut().for_each(|v| *v *= w);
     }
 }
 
-/// The pair sets of the robotic and task-coherence priors.
-#[derive(Debug, Clone)]
-pub struct PairMasks {
-    /// a_i = a_j: proportionality, causality (also r_i ≠ r_j) and repeatability; listed as
-    /// i < j, or masks over i ≠ j.
-    pub same_action: ActionPairs,
-    /// Same episode, i ≠ j: task consistency.
-    pub same_episode: PairMask,
-    /// Different episodes: task separation.
-    pub other_episode: PairMask,
+/// The `[G, 1, B, B]` masks of row-major `[B, B]` indicators, one per group, normalised each.
+fn stacked_mask(mut values: Vec<f32>, g: usize, b: usize, device: &Device) -> PairMask {
+    values.chunks_mut((b * b).max(1)).for_each(normalise);
+    let row_sums: Vec<f32> = values.chunks(b.max(1)).map(|row| row.iter().sum()).collect();
+    PairMask {
+        weights: Tensor::from_data(TensorData::new(values, [g, 1, b, b]), device),
+        row_sums: Tensor::from_data(TensorData::new(row_sums, [g, 1, b, 1]), device),
+    }
 }
 
-impl PairMasks {
-    /// Masks of one minibatch; `rewards[i]` is r_{t+1} of transition i.
-    pub fn new(actions: &[i64], rewards: &[f32], episodes: &[i64], device: &Device) -> Self {
-        let b = actions.len();
-        assert!(rewards.len() == b && episodes.len() == b, "batch columns differ in length");
-        // Both episode indicators in one pass over the pairs (this runs every training step).
-        let (mut same_e, mut other_e) = (vec![0.0f32; b * b], vec![0.0f32; b * b]);
+/// Same episode (i ≠ j) and other episode, for every group.
+fn episode_masks(groups: &[PairColumns], b: usize, device: &Device) -> [PairMask; 2] {
+    let (mut same, mut other) = (vec![0.0f32; groups.len() * b * b], vec![0.0f32; groups.len() * b * b]);
+    for (g, columns) in groups.iter().enumerate() {
+        let episodes = &columns.episodes;
         for i in 0..b {
             for j in 0..b {
+                let at = g * b * b + i * b + j;
                 if episodes[i] != episodes[j] {
-                    other_e[i * b + j] = 1.0;
+                    other[at] = 1.0;
                 } else if i != j {
-                    same_e[i * b + j] = 1.0;
+                    same[at] = 1.0;
                 }
             }
         }
-        Self {
-            same_action: ActionPairs::new(actions, rewards, device),
-            same_episode: PairMask::from_indicator(same_e, b, device),
-            other_episode: PairMask::from_indicator(other_e, b, device),
-        }
     }
+    [stacked_mask(same, groups.len(), b, device), stacked_mask(other, groups.len(), b, device)]
 }
 
-/// ‖x_i − x_j‖² for all pairs of rows of `x` `[B, D]`: `[B, B]`.
-///
-/// One matmul, [x_i, ‖x_i‖², 1] · [−2x_j, 1, ‖x_j‖²] = ‖x_i‖² + ‖x_j‖² − 2 x_i·x_j, rather than
-/// a `[B, B, D]` broadcast: a broadcasting op over B²·D elements and the reduction in its
-/// backward pass cost more than a small matmul (model/PERFORMANCE.md, "Why ops are fused").
-/// (The rounding error, ~1e-7 ‖x‖², does not matter inside exp(−·) and a mean of squares.)
-pub fn pairwise_sq_dist(x: Tensor<2>) -> Tensor<2> {
-    let sq = x.clone().square().sum_dim(1); // [B, 1]
-    let ones = Tensor::ones_like(&sq);
-    let left = Tensor::cat(vec![x.clone(), sq.clone(), ones.clone()], 1);
-    let right = Tensor::cat(vec![x.mul_scalar(-2.0), ones, sq], 1);
-    left.matmul(right.transpose())
-}
-
-/// (a_j − a_i)² for all pairs of a column `a` `[B, 1]`: `[B, B]`, element [i, j].
-pub fn pairwise_sq_diff(a: Tensor<2>) -> Tensor<2> {
-    (a.clone().transpose() - a).square()
-}
-
-/// Every pair set of one minibatch as row-major `[B, B]` weights `1 / count` (0 elsewhere), on
-/// the CPU: a_i = a_j (i ≠ j), a_i = a_j with r_i ≠ r_j, same episode (i ≠ j), other
-/// episode — the dense masks a population stacks (see [`crate::population_batch`]).
-pub(crate) fn dense_pair_weights(actions: &[i64], rewards: &[f32], episodes: &[i64]) -> [Vec<f32>; 4] {
-    let b = actions.len();
-    let mut sets: [Vec<f32>; 4] = std::array::from_fn(|_| vec![0.0f32; b * b]);
-    for i in 0..b {
-        for j in (0..b).filter(|&j| j != i) {
-            let at = i * b + j;
-            if actions[i] == actions[j] {
-                sets[0][at] = 1.0;
-                if rewards[i] != rewards[j] {
-                    sets[1][at] = 1.0;
+/// Masks over both orders (i, j) and (j, i) of each group's pairs `pairs_of(g)`.
+fn action_masks<'a>(
+    g: usize,
+    b: usize,
+    pairs_of: impl Fn(usize) -> &'a [(usize, usize, bool)],
+    device: &Device,
+) -> ActionMasks {
+    let (mut same, mut other) = (vec![0.0f32; g * b * b], vec![0.0f32; g * b * b]);
+    for group in 0..g {
+        for &(i, j, other_reward) in pairs_of(group) {
+            for at in [group * b * b + i * b + j, group * b * b + j * b + i] {
+                same[at] = 1.0;
+                if other_reward {
+                    other[at] = 1.0;
                 }
             }
-            sets[if episodes[i] == episodes[j] { 2 } else { 3 }][at] = 1.0;
         }
     }
-    for set in &mut sets {
-        let count = set.iter().filter(|&&v| v != 0.0).count();
-        if count > 0 {
-            let w = 1.0 / count as f32;
-            set.iter_mut().for_each(|v| *v *= w);
+    ActionMasks { same_action: stacked_mask(same, g, b, device), other_reward: stacked_mask(other, g, b, device) }
+}
+
+/// Each group's pairs `pairs_of(g)` listed, padded to a common P with pairs (0, 0) of weight 0
+/// (at least one, so that no tensor has a zero-length dimension).
+fn listed_pairs<'a>(
+    g: usize,
+    b: usize,
+    pairs_of: impl Fn(usize) -> &'a [(usize, usize, bool)],
+    device: &Device,
+) -> ListedPairs {
+    let most = (0..g).map(|group| pairs_of(group).len()).max().unwrap_or(0);
+    let p = most.max(1).next_multiple_of(PAIR_PADDING);
+    let (mut difference, mut same, mut other) = (vec![0.0f32; g * p * b], vec![0.0f32; g * p], vec![0.0f32; g * p]);
+    for group in 0..g {
+        let pairs = pairs_of(group);
+        for (q, &(i, j, other_reward)) in pairs.iter().enumerate() {
+            let row = (group * p + q) * b;
+            difference[row + i] += 1.0;
+            difference[row + j] -= 1.0;
+            same[group * p + q] = 1.0;
+            other[group * p + q] = if other_reward { 1.0 } else { 0.0 };
         }
+        normalise(&mut same[group * p..(group + 1) * p]);
+        normalise(&mut other[group * p..(group + 1) * p]);
     }
-    sets
+    let rows = |group: usize| [&same, &other, &same].map(|w| &w[group * p..(group + 1) * p]);
+    let weights: Vec<f32> = (0..g).flat_map(rows).flatten().copied().collect();
+    ListedPairs {
+        difference: Tensor::from_data(TensorData::new(difference, [g, 1, p, b]), device),
+        weights: Tensor::from_data(TensorData::new(weights, [g, 1, 3, p]), device),
+    }
 }

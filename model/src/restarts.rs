@@ -1,6 +1,6 @@
 //! Restarts with unsupervised selection: K initialisations trained on the same data, with the
 //! same split and the same minibatches, differing only in their initial weights; the one with
-//! the lowest final training loss ([`crate::train::final_loss`]) is kept. No labels are used:
+//! the lowest final training loss ([`Trained::final_loss`]) is kept. No labels are used:
 //! an encoder stuck with a task's state on the wrong car mostly has a higher loss than one
 //! that found every task, though not always on the dynamic cue (measured: see the README's
 //! failure-rate tables).
@@ -11,10 +11,10 @@ use crate::batch::Transitions;
 use crate::encoder::EncoderConfig;
 use crate::limits::MAX_POPULATION_PARAMETERS;
 use crate::loss::LossConfig;
-use crate::population::Population;
-use crate::population_train::{resume_population, train_population, Group, Member};
 use crate::snapshot::Snapshot;
-use crate::train::{check_data, train, Split, TrainConfig, TrainError, TrainObserver, Trained};
+use crate::train::{
+    resume_population, train_population, Group, Member, Split, TrainConfig, TrainError, TrainObserver, Trained,
+};
 
 /// The kept training and what every restart reached.
 #[derive(Debug)]
@@ -68,17 +68,15 @@ pub fn train_restart(
     device: &Device,
     observer: &mut dyn TrainObserver,
 ) -> Result<Trained, TrainError> {
-    check_data(data, config.n_inputs())?;
-    let split = Split::new(data, train_config);
-    let stats = data.fit_normalization(&split.train);
-    let encoder = config.init(&stats, restart_seed(train_config.seed, r), &device.clone().autodiff());
-    train(encoder, data, loss, train_config, observer)
+    let member = Member { init_seed: restart_seed(train_config.seed, r), loss: loss.clone() };
+    let group = Group { data: *data, seed: train_config.seed, members: vec![member] };
+    let mut trained = train_population(config, &[group], train_config, device, observer)?;
+    trained.pop().expect("one member")
 }
 
 /// Trains `restarts` (≥ 1) restarts of `config` (see [`train_restart`]) and keeps the one with
 /// the lowest final loss. Fails only if every restart failed (with the first one's error).
-/// The restarts train as one population sharing its batches where the shape allows it
-/// ([`Population::supports`]), else one after the other.
+/// The restarts train as one population sharing its batches.
 pub fn train_restarts(
     config: &EncoderConfig,
     data: &Transitions,
@@ -125,17 +123,6 @@ pub fn train_restarts_together(
     observer: &mut dyn TrainObserver,
 ) -> Result<Vec<Result<Restarts, TrainError>>, TrainError> {
     let restarts = restarts.max(1);
-    if !Population::supports(config) {
-        // One encoder at a time: only its own bounds apply.
-        trainings_per_population(config, 1, MAX_POPULATION_PARAMETERS)?;
-        let mut all = Vec::with_capacity(trainings.len());
-        for t in trainings {
-            let one = train_config.clone().with_seed(t.seed);
-            let results = (0..restarts).map(|r| train_restart(config, &t.data, &t.loss, &one, r, device, observer));
-            all.push(bad_data_for_all(keep_best(results.collect()))?);
-        }
-        return Ok(all);
-    }
     let per_population = trainings_per_population(config, restarts, MAX_POPULATION_PARAMETERS)?;
     let mut results: Vec<Option<Result<Restarts, TrainError>>> = (0..trainings.len()).map(|_| None).collect();
     let populations = by_split_size(trainings, train_config)
@@ -153,8 +140,7 @@ pub fn train_restarts_together(
 
 /// [`train_restarts`] continued from `snapshot`, a [`Snapshot`] of that same training (same
 /// data, seed, loss, settings and restarts) taken after a finished epoch: the kept encoder is
-/// the one of an uninterrupted training, bit for bit. Only shapes that train as a population
-/// ([`Population::supports`]) have snapshots.
+/// the one of an uninterrupted training, bit for bit.
 pub fn resume_restarts(
     config: &EncoderConfig,
     training: &Training,

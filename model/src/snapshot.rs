@@ -1,4 +1,4 @@
-//! Stopping and resuming a population's training (`population_train`): the state after
+//! Stopping and resuming a population's training ([`crate::train`](mod@crate::train)): the state after
 //! a finished epoch — every member's weights, Adam's moments and step counts, the records so
 //! far — as a value the observer receives ([`crate::TrainObserver::on_snapshot`]) and as three
 //! files in a folder:
@@ -116,10 +116,13 @@ impl Snapshot {
         if progress.means.iter().any(|m| m.len() != config.n_inputs()) {
             return Err(io(PROGRESS_FILE, &format!("normalisations of another width than {}", config.n_inputs())));
         }
-        let blank = Population::init(config, &vec![0; r], device)
-            .ok_or_else(|| io(POPULATION_FILE, &"this shape trains without populations, so it has no snapshots"))?;
+        let blank = Population::init(config, &vec![0; r], device).expect("r > 0 members");
         let record = burn::store::ModuleRecord::load(dir.join(POPULATION_FILE)).map_err(|e| io(POPULATION_FILE, &e))?;
-        let population = blank.try_load_record(record).map_err(|e| io(POPULATION_FILE, &e))?;
+        let population = blank.try_load_record(record).map_err(|e| {
+            let hint = "a snapshot of an earlier mtlrp, whose stacked weights were named `first`, cannot be \
+                        resumed: train again without --resume";
+            io(POPULATION_FILE, &format!("{e} ({hint})"))
+        })?;
         if population.len() != r {
             return Err(io(POPULATION_FILE, &format!("{} members, progress.json has {r}", population.len())));
         }

@@ -1,6 +1,17 @@
 //! The training loop: seeded minibatches, Adam, per-epoch loss records, and a typed stop when
 //! the loss stops being finite.
 //!
+//! It trains a population (see [`crate::population`]): G groups of K members. Each group is
+//! one training, with its own data, its own seed for the validation split, the shuffles and
+//! the final loss's batches, and its input normalisation fitted on its training split. Its K
+//! members differ in their initial weights (and may differ in their loss weights). Every
+//! member's numbers come from ops that compute each member's slice on its own, so a member
+//! trains to the same bits whatever else is in its population (`model/tests/it/population.rs`).
+//! One encoder is a population of one group of one member ([`crate::restarts::train_new`]).
+//! All groups must have the same plan (training and validation transitions, hence steps and
+//! epochs), all members the same shape and ε of ‖Δs‖; a member whose loss stops being finite
+//! fails on its own ([`TrainError::NonFinite`]) while the others train on.
+//!
 //! Validation split: by whole episodes, chosen at random from the seed. Transitions of one
 //! episode are strongly correlated (consecutive frames), and task coherence is defined by
 //! episodes, so a split by transitions would validate on near-copies of training pairs.
@@ -20,17 +31,20 @@ use std::time::Instant;
 
 use burn::config::Config;
 use burn::module::Module;
-use burn::optim::AdamConfig;
+use burn::optim::{AdamConfig, ModuleOptimizer};
 use burn::tensor::Device;
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 
-use crate::batch::{Batch, Transitions};
-use crate::encoder::Encoder;
-use crate::first_layer;
+use crate::batch::{Batch, GroupRows, Transitions};
+use crate::encoder::{Encoder, EncoderConfig};
+use crate::first_layer::loss_and_grads;
 pub use crate::loss::EpochRecord;
-use crate::loss::{loss_terms, LossConfig, LossSum, LossValues};
+use crate::loss::{evaluate, LossConfig, LossSum, LossValues, LossWeights};
+use crate::normalization::NormStats;
+use crate::population::Population;
+use crate::snapshot::{Progress, Snapshot};
 
 /// Mixed into the seed of the shuffles, so that they do not replay the split's draws.
 pub(crate) const SHUFFLE_SEED: u64 = 0x5eed_0fba_7c4e_5a11;
@@ -187,73 +201,11 @@ pub enum TrainError {
     },
 }
 
-/// Train `encoder` on `data`, on the encoder's own device (with autodiff added); its
-/// normalisation is kept as it is.
-pub fn train(
-    encoder: Encoder,
-    data: &Transitions,
-    loss: &LossConfig,
-    train_config: &TrainConfig,
-    observer: &mut dyn TrainObserver,
-) -> Result<Trained, TrainError> {
-    check_data(data, encoder.n_inputs())?;
-    let mut model = with_gradients(encoder);
-    let device = model.normalization.mean.val().device();
-    let split = Split::new(data, train_config);
-    let plan = TrainPlan::new(&split, train_config);
-    let (b, epochs) = (plan.batch_size(train_config), plan.epochs);
-    observer.on_start(&plan);
-
-    let mut optim = AdamConfig::new().with_epsilon(train_config.adam_epsilon).init();
-    let stats = model.normalization.stats();
-    let mut rng = StdRng::seed_from_u64(train_config.seed ^ SHUFFLE_SEED);
-    let mut order = split.train.clone();
-    let mut history = Vec::with_capacity(epochs);
-
-    for epoch in 1..=epochs {
-        let start = Instant::now();
-        let last_good = model.clone();
-        order.shuffle(&mut rng);
-        let mut sum = LossSum::default();
-        // On a rayon worker thread, burn-ndarray's many small `rayon::scope`s (one per matmul)
-        // run inline instead of each handing a job to the pool and waiting for it (see
-        // model/PERFORMANCE.md, "The gather thread").
-        let signal = observer.stop_signal();
-        let stop = || signal.is_some_and(|s| s.load(Ordering::Relaxed));
-        let lr = train_config.learning_rate_at(epoch, epochs);
-        let finished;
-        (model, finished) = rayon::scope(|_| {
-            fold_batches(data, &order, b, &stats, &device, model, stop, |model, batch| {
-                let (terms, grads) = first_layer::loss_and_grads(&model, &batch, loss);
-                sum.add(terms.vector.unsqueeze(), terms.total);
-                optim.step(lr, model, grads)
-            })
-        });
-        if !finished {
-            return Err(TrainError::Stopped { epochs: epoch - 1 });
-        }
-        let train_values = sum.means(1).remove(0);
-        if !train_values.is_finite() {
-            return Err(TrainError::NonFinite { epoch, values: train_values, last_good: Box::new(last_good), history });
-        }
-        let record = EpochRecord {
-            epoch,
-            steps: plan.steps_per_epoch,
-            train: train_values,
-            validation: validate(&model, data, &split.validation, b, &stats, loss),
-            seconds: start.elapsed().as_secs_f64(),
-        };
-        observer.on_epoch(&record);
-        history.push(record);
-    }
-    let final_loss = final_loss(&model, data, &split.train, b, loss, train_config.seed);
-    Ok(Trained { encoder: model, history, final_loss })
-}
-
-/// The mean loss terms of `model` over the transitions `indices`, in minibatches of `b` cut
-/// from one fixed shuffle (seeded by `seed`, so every restart of a training is judged on the
-/// same batches). Shuffled, because batches in data order would each hold about one episode,
-/// where task separation has no pairs to act on.
+/// The mean loss terms of `model` over the transitions `indices` of `data`, in minibatches of
+/// `b` cut from one fixed shuffle (seeded by `seed`, so every restart of a training is judged
+/// on the same batches), with the model's own normalisation: what [`Trained::final_loss`] is
+/// for a training of `seed` (the same numbers, bit for bit). Shuffled, because batches in data
+/// order would each hold about one episode, where task separation has no pairs to act on.
 pub fn final_loss(
     model: &Encoder,
     data: &Transitions,
@@ -264,19 +216,12 @@ pub fn final_loss(
 ) -> LossValues {
     let mut order = indices.to_vec();
     order.shuffle(&mut StdRng::seed_from_u64(seed ^ FINAL_LOSS_SEED));
-    validate(model, data, &order, b, &model.normalization.stats(), loss).unwrap_or_default()
-}
-
-/// The encoder on an autodiff device with gradients on its trainable parameters. One that
-/// lives on a device without autodiff (e.g. loaded for inference) goes through
-/// `Module::train`, which re-activates the gradients of the parameters that had them (the
-/// normalisation stays frozen).
-fn with_gradients(encoder: Encoder) -> Encoder {
-    if encoder.normalization.mean.val().is_autodiff() {
-        encoder
-    } else {
-        encoder.train()
-    }
+    let population = Population::stack(std::slice::from_ref(model));
+    let device = model.normalization.mean.val().device();
+    let weights = LossWeights::new(std::slice::from_ref(loss), model.n_gates(), &device).expect("one member");
+    let stats = model.normalization.stats();
+    let groups = [(data, &stats)];
+    evaluate_all(&population, &groups, &[&order], b, &weights).remove(0)
 }
 
 pub(crate) fn check_data(data: &Transitions, n_inputs: usize) -> Result<(), TrainError> {
@@ -293,21 +238,350 @@ pub(crate) fn check_data(data: &Transitions, n_inputs: usize) -> Result<(), Trai
     Ok(())
 }
 
-/// Folds `step` over the minibatches `order.chunks_exact(b)`, in order, gathered by
-/// [`fold_prefetched`].
-#[allow(clippy::too_many_arguments)]
-fn fold_batches(
-    data: &Transitions,
-    order: &[usize],
-    b: usize,
-    stats: &crate::normalization::NormStats,
+/// One member of a group: its initial weights and its loss.
+#[derive(Debug, Clone)]
+pub struct Member {
+    /// Seeds the Glorot initial weights, as [`EncoderConfig::init`].
+    pub init_seed: u64,
+    /// The loss it trains with (members may differ in the weights, not in ε).
+    pub loss: LossConfig,
+}
+
+/// Members that train on the same data with the same minibatches.
+#[derive(Debug, Clone)]
+pub struct Group<'a> {
+    /// The group's transitions.
+    pub data: Transitions<'a>,
+    /// Seeds the validation split, the shuffles and the final loss's batches (what
+    /// [`TrainConfig::seed`] is for one training).
+    pub seed: u64,
+    /// K members, the same K in every group.
+    pub members: Vec<Member>,
+}
+
+/// A group's split and normalisation.
+struct Prepared {
+    split: Split,
+    stats: NormStats,
+}
+
+/// Trains every member of `groups` as one population on `device` (autodiff is added), with
+/// the optimiser and minibatch settings of `train_config` (its seed is unused: each group has
+/// its own). Returns one result per member, member r = g·K + k. `Err` when the population
+/// cannot be formed: bad data, unequal groups or members' ε; or when
+/// the observer stopped it ([`TrainError::Stopped`]).
+pub fn train_population(
+    config: &EncoderConfig,
+    groups: &[Group],
+    train_config: &TrainConfig,
     device: &Device,
-    model: Encoder,
-    stop: impl Fn() -> bool,
-    step: impl FnMut(Encoder, Batch) -> Encoder,
-) -> (Encoder, bool) {
-    let gather = |j: usize| Batch::gather(data, &order[j * b..(j + 1) * b], stats, device);
-    fold_prefetched(order.len() / b, gather, model, stop, step)
+    observer: &mut dyn TrainObserver,
+) -> Result<Vec<Result<Trained, TrainError>>, TrainError> {
+    run(config, groups, train_config, device, observer, None)
+}
+
+/// [`train_population`] continued from `snapshot`, a snapshot of that same training (same
+/// groups, members and settings) after some finished epochs: the result is the one an
+/// uninterrupted training gives, bit for bit.
+pub fn resume_population(
+    config: &EncoderConfig,
+    groups: &[Group],
+    train_config: &TrainConfig,
+    device: &Device,
+    observer: &mut dyn TrainObserver,
+    snapshot: Snapshot,
+) -> Result<Vec<Result<Trained, TrainError>>, TrainError> {
+    run(config, groups, train_config, device, observer, Some(snapshot))
+}
+
+/// The training loop of [`train_population`], from scratch or from a snapshot.
+fn run(
+    config: &EncoderConfig,
+    groups: &[Group],
+    train_config: &TrainConfig,
+    device: &Device,
+    observer: &mut dyn TrainObserver,
+    resume: Option<Snapshot>,
+) -> Result<Vec<Result<Trained, TrainError>>, TrainError> {
+    let prepared = prepare(config, groups, train_config)?;
+    let sources = sources(groups, &prepared);
+    let plan = TrainPlan::new(&prepared[0].split, train_config);
+    let b = plan.batch_size(train_config);
+    let inner = device.clone().inner();
+    let device = inner.clone().autodiff();
+    let members: Vec<&Member> = groups.iter().flat_map(|g| &g.members).collect();
+    let k = groups[0].members.len();
+    let stats_of = |r: usize| &prepared[r / k].stats;
+    let losses: Vec<LossConfig> = members.iter().map(|m| m.loss.clone()).collect();
+    let weights = LossWeights::new(&losses, config.n_gates(), &device)
+        .ok_or_else(|| TrainError::InvalidData("the members' loss.norm_epsilon differ".into()))?;
+    let eval_weights = LossWeights::new(&losses, config.n_gates(), &inner).expect("checked above");
+    let adam = AdamConfig::new().with_epsilon(train_config.adam_epsilon).init();
+    let mut state = match resume {
+        None => State::new(config, &members, adam, plan.epochs, &device),
+        Some(snapshot) => State::resumed(snapshot, &prepared, members.len(), adam, plan.epochs, &device)?,
+    };
+    observer.on_start(&plan);
+
+    let mut rngs: Vec<StdRng> = groups.iter().map(|g| StdRng::seed_from_u64(g.seed ^ SHUFFLE_SEED)).collect();
+    let mut orders: Vec<Vec<usize>> = prepared.iter().map(|p| p.split.train.clone()).collect();
+    let shuffle = |orders: &mut [Vec<usize>], rngs: &mut [StdRng]| {
+        orders.iter_mut().zip(rngs).for_each(|(order, rng)| order.shuffle(rng))
+    };
+    // The minibatch orders of the finished epochs, replayed: they follow from the seeds.
+    (0..state.epoch).for_each(|_| shuffle(&mut orders, &mut rngs));
+    for epoch in state.epoch + 1..=plan.epochs {
+        let start = Instant::now();
+        let last_good = state.model.clone();
+        shuffle(&mut orders, &mut rngs);
+        let mut sum = LossSum::default();
+        let gather = |j: usize| {
+            let rows = group_rows(&sources, |g| &orders[g][j * b..(j + 1) * b]);
+            Batch::gather(&rows, &device)
+        };
+        let (optim, model) = (&mut state.optim, state.model);
+        let signal = observer.stop_signal();
+        let stop = || signal.is_some_and(|s| s.load(Ordering::Relaxed));
+        // On a rayon worker thread burn-ndarray's matmuls run inline (see `crate::train`).
+        let lr = train_config.learning_rate_at(epoch, plan.epochs);
+        let finished;
+        (state.model, finished) = rayon::scope(|_| {
+            fold_prefetched(plan.steps_per_epoch, gather, model, stop, |model, batch| {
+                let (loss, grads) = loss_and_grads(&model, &batch, &weights);
+                sum.add(loss.terms, loss.totals);
+                optim.step(lr, model, grads)
+            })
+        });
+        if !finished {
+            return Err(TrainError::Stopped { epochs: epoch - 1 });
+        }
+        let train_values = sum.means(members.len());
+        let validation = (plan.n_validation > 0).then(|| {
+            let indices: Vec<&[usize]> = prepared.iter().map(|p| p.split.validation.as_slice()).collect();
+            evaluate_all(&state.model, &sources, &indices, b, &eval_weights)
+        });
+        let seconds = start.elapsed().as_secs_f64();
+        let epoch_of = |r: usize, train: LossValues| EpochRecord {
+            epoch,
+            steps: plan.steps_per_epoch,
+            train,
+            validation: validation.as_ref().map(|v| v[r]),
+            seconds,
+        };
+        for (r, values) in train_values.into_iter().enumerate() {
+            if state.failed[r].is_some() {
+                continue; // a failed member's numbers are not read again
+            }
+            if values.is_finite() {
+                state.histories[r].push(epoch_of(r, values));
+            } else {
+                let last_good = Box::new(last_good.member(r, stats_of(r)));
+                let history = state.histories[r].clone();
+                state.failed[r] = Some(TrainError::NonFinite { epoch, values, last_good, history });
+            }
+        }
+        state.epoch = epoch;
+        // The progress shown is the best member's.
+        let this_epoch = state.histories.iter().filter_map(|h| h.last().filter(|l| l.epoch == epoch));
+        if let Some(best) = this_epoch.min_by(|a, b| a.train.total.total_cmp(&b.train.total)) {
+            observer.on_epoch(best);
+        }
+        if observer.wants_snapshots() {
+            observer.on_snapshot(state.snapshot(&prepared));
+        }
+    }
+    let final_losses = final_losses(&state.model, groups, &prepared, b, &eval_weights);
+    Ok(state
+        .failed
+        .into_iter()
+        .zip(state.histories)
+        .enumerate()
+        .map(|(r, (failure, history))| match failure {
+            Some(e) => Err(e),
+            None => Ok(Trained { encoder: state.model.member(r, stats_of(r)), history, final_loss: final_losses[r] }),
+        })
+        .collect())
+}
+
+/// What the loop carries from epoch to epoch.
+struct State {
+    /// Epochs finished.
+    epoch: usize,
+    model: Population,
+    optim: ModuleOptimizer,
+    histories: Vec<Vec<EpochRecord>>,
+    failed: Vec<Option<TrainError>>,
+}
+
+impl State {
+    fn new(
+        config: &EncoderConfig,
+        members: &[&Member],
+        optim: ModuleOptimizer,
+        epochs: usize,
+        device: &Device,
+    ) -> Self {
+        let seeds: Vec<u64> = members.iter().map(|m| m.init_seed).collect();
+        Self {
+            epoch: 0,
+            model: Population::init(config, &seeds, device).expect("at least one member"),
+            optim,
+            histories: vec![Vec::with_capacity(epochs); members.len()],
+            failed: (0..members.len()).map(|_| None).collect(),
+        }
+    }
+
+    /// The state of `snapshot`, checked against the training it is to continue.
+    fn resumed(
+        snapshot: Snapshot,
+        prepared: &[Prepared],
+        n_members: usize,
+        optim: ModuleOptimizer,
+        epochs: usize,
+        device: &Device,
+    ) -> Result<Self, TrainError> {
+        let mismatch = |what: &str| Err(TrainError::InvalidData(format!("the snapshot to resume from {what}")));
+        let (r, groups) = (snapshot.len(), snapshot.progress.stds.len());
+        if groups != prepared.len() || r != n_members || snapshot.population.len() != r {
+            return mismatch(&format!("has {groups} groups and {r} members, this training other numbers"));
+        }
+        if snapshot.epoch() > epochs {
+            return mismatch(&format!("has {} epochs finished, this training has {epochs}", snapshot.epoch()));
+        }
+        if (0..groups).any(|g| snapshot.stats(g) != prepared[g].stats) {
+            return mismatch("was trained on other data (its input normalisation differs)");
+        }
+        let Snapshot { population, optimizer, progress } = snapshot;
+        let failed = progress
+            .failed
+            .iter()
+            .enumerate()
+            .map(|(m, failure)| {
+                failure.map(|(epoch, values)| TrainError::NonFinite {
+                    epoch,
+                    values,
+                    // The weights before the failure are not kept: these are the snapshot's.
+                    last_good: Box::new(population.member(m, &prepared[m / (r / groups)].stats)),
+                    history: progress.histories[m].clone(),
+                })
+            })
+            .collect();
+        Ok(Self {
+            epoch: progress.epoch,
+            model: population.to_device(device).into_new_leaves(),
+            optim: optim.load_record(optimizer),
+            histories: progress.histories,
+            failed,
+        })
+    }
+
+    fn snapshot(&self, prepared: &[Prepared]) -> Snapshot {
+        let failed = self
+            .failed
+            .iter()
+            .map(|f| match f {
+                Some(TrainError::NonFinite { epoch, values, .. }) => Some((*epoch, *values)),
+                _ => None,
+            })
+            .collect();
+        Snapshot {
+            population: self.model.clone(),
+            optimizer: self.optim.to_record(),
+            progress: Progress {
+                epoch: self.epoch,
+                histories: self.histories.clone(),
+                failed,
+                means: prepared.iter().map(|p| p.stats.mean.clone()).collect(),
+                stds: prepared.iter().map(|p| p.stats.std).collect(),
+            },
+        }
+    }
+}
+
+/// Every member's loss over its group's training split in minibatches of `b` cut from one
+/// fixed shuffle of the group's seed, as [`crate::train::final_loss`] judges one encoder.
+fn final_losses(
+    model: &Population,
+    groups: &[Group],
+    prepared: &[Prepared],
+    b: usize,
+    weights: &LossWeights,
+) -> Vec<LossValues> {
+    let orders: Vec<Vec<usize>> = groups
+        .iter()
+        .zip(prepared)
+        .map(|(g, p)| {
+            let mut order = p.split.train.clone();
+            order.shuffle(&mut StdRng::seed_from_u64(g.seed ^ FINAL_LOSS_SEED));
+            order
+        })
+        .collect();
+    let indices: Vec<&[usize]> = orders.iter().map(Vec::as_slice).collect();
+    let sources = sources(groups, prepared);
+    evaluate_all(model, &sources, &indices, b, weights)
+}
+
+/// Checks that `groups` form a population of `config` and prepares each group's split and
+/// normalisation.
+fn prepare(config: &EncoderConfig, groups: &[Group], train_config: &TrainConfig) -> Result<Vec<Prepared>, TrainError> {
+    let invalid = |message: String| Err(TrainError::InvalidData(message));
+    let k = groups.first().map_or(0, |g| g.members.len());
+    if k == 0 || groups.iter().any(|g| g.members.len() != k) {
+        return invalid("a population needs groups with the same, non-zero number of members".into());
+    }
+    let mut prepared = Vec::with_capacity(groups.len());
+    for group in groups {
+        check_data(&group.data, config.n_inputs())?;
+        let split = Split::new(&group.data, &train_config.clone().with_seed(group.seed));
+        let stats = group.data.fit_normalization(&split.train);
+        prepared.push(Prepared { split, stats });
+    }
+    let sizes = |p: &Prepared| (p.split.train.len(), p.split.validation.len());
+    if let Some((g, p)) = prepared.iter().enumerate().find(|(_, p)| sizes(p) != sizes(&prepared[0])) {
+        let ((t0, v0), (t, v)) = (sizes(&prepared[0]), sizes(p));
+        return invalid(format!(
+            "the groups of a population differ in size: group 0 has {t0} training and {v0} validation \
+             transitions, group {g} has {t} and {v}"
+        ));
+    }
+    Ok(prepared)
+}
+
+/// Each group's transitions and input statistics.
+type Sources<'a> = Vec<(&'a Transitions<'a>, &'a NormStats)>;
+
+/// The transitions and statistics of every group.
+fn sources<'a>(groups: &'a [Group<'a>], prepared: &'a [Prepared]) -> Sources<'a> {
+    groups.iter().zip(prepared).map(|(g, p)| (&g.data, &p.stats)).collect()
+}
+
+/// Every group's rows `pick(g)` with its data and statistics.
+fn group_rows<'a>(
+    sources: &[(&'a Transitions<'a>, &'a NormStats)],
+    pick: impl Fn(usize) -> &'a [usize],
+) -> Vec<GroupRows<'a>> {
+    sources.iter().enumerate().map(|(g, &(data, stats))| GroupRows { data, indices: pick(g), stats }).collect()
+}
+
+/// Every member's mean loss terms over its group's transitions `indices[g]` (of equal
+/// length), in chunks of `b`, without autodiff.
+fn evaluate_all(
+    model: &Population,
+    sources: &[(&Transitions, &NormStats)],
+    indices: &[&[usize]],
+    b: usize,
+    weights: &LossWeights,
+) -> Vec<LossValues> {
+    let model = model.valid();
+    let device = model.input_weights.val().device();
+    let mut sum = LossSum::default();
+    for start in (0..indices[0].len()).step_by(b.max(1)) {
+        let end = (start + b).min(indices[0].len());
+        let rows = group_rows(sources, |g| &indices[g][start..end]);
+        let loss = evaluate(&model, &Batch::gather(&rows, &device), weights);
+        sum.add(loss.terms, loss.totals);
+    }
+    sum.means(model.len())
 }
 
 /// Folds `step` over the batches `gather(0..n)`, in order, and says whether it got through
@@ -338,29 +612,6 @@ pub(crate) fn fold_prefetched<B: Send, M>(
         }
         (model, true)
     })
-}
-
-/// Mean terms over fixed validation batches, evaluated without autodiff.
-fn validate(
-    model: &Encoder,
-    data: &Transitions,
-    indices: &[usize],
-    b: usize,
-    stats: &crate::normalization::NormStats,
-    loss: &LossConfig,
-) -> Option<LossValues> {
-    if indices.is_empty() {
-        return None;
-    }
-    let model = model.valid();
-    let device = model.normalization.mean.val().device();
-    let mut sum = LossSum::default();
-    for chunk in indices.chunks(b) {
-        let batch = Batch::gather(data, chunk, stats, &device);
-        let terms = loss_terms(&model, &batch, loss);
-        sum.add(terms.vector.unsqueeze(), terms.total);
-    }
-    Some(sum.means(1).remove(0))
 }
 
 /// Transition indices for training and for validation.

@@ -80,10 +80,8 @@ pub struct PopulationBench {
     /// Medians over the epochs after the first (warm-up).
     pub population_seconds_per_epoch: f64,
     pub per_member_seconds_per_epoch: f64,
-    /// R = 1 through the same population code.
+    /// One encoder, R = 1 (what `mtlrp bench train` times).
     pub single_seconds_per_epoch: f64,
-    /// One encoder through the single-encoder loop (`mtlrp_model::train`, listed pairs).
-    pub lone_seconds_per_epoch: f64,
     /// per member / single: below 1, a member costs less than training alone.
     pub per_member_over_single: f64,
     /// The population over one encoder alone.
@@ -109,7 +107,6 @@ pub fn bench_population(
     let population = bench(members);
     let peak_memory_mib = peak_memory_mib();
     let single = bench(1);
-    let lone = mtlrp_model::bench::bench_epoch_on(&encoder_cfg, epochs, episodes, &device);
     Ok(PopulationBench {
         backend: backend.name().to_string(),
         members: population.members,
@@ -119,7 +116,6 @@ pub fn bench_population(
         population_seconds_per_epoch: population.median_seconds,
         per_member_seconds_per_epoch: population.per_member_seconds,
         single_seconds_per_epoch: single.median_seconds,
-        lone_seconds_per_epoch: lone.median_seconds,
         per_member_over_single: population.per_member_seconds / single.median_seconds,
         population_over_single: population.median_seconds / single.median_seconds,
         peak_memory_mib,

@@ -7,10 +7,8 @@
 //! and the records so far ([`mtlrp_model::Snapshot`]) with `resume.json`, the config, data and
 //! seed it belongs to. Ctrl-C sets [`STOP`]; the training ends after the current Adam step,
 //! writes what it has, and `--resume` continues from that epoch to the bits an uninterrupted
-//! training gives. The finished checkpoint has no `resume/`.
-//!
-//! Shapes that train one restart after another (a φ_pre MLP) make no snapshots: a stop keeps
-//! nothing of theirs, and `--resume` starts them anew.
+//! training gives. The finished checkpoint has no `resume/`. Every shape resumes, φ_pre MLPs
+//! included: all train as populations.
 
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -209,9 +207,7 @@ impl<'a> Writer<'a> {
                 out.display(),
                 self.planned_epochs
             ),
-            None => "stopped before the first epoch finished (or with a shape that keeps no snapshots): nothing \
-                     was written"
-                .into(),
+            None => "stopped before the first epoch finished: nothing was written".into(),
         })
     }
 

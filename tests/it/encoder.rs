@@ -234,7 +234,8 @@ fn loss_on_the_training_data_is_the_recorded_final_loss() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let total = report["weighted_total"].as_f64().unwrap();
-    assert!((total - recorded).abs() <= 1e-5 * recorded.abs(), "loss {total} against meta.json's {recorded}");
+    // One training path: the same numbers, bit for bit.
+    assert_eq!(total, recorded, "loss against meta.json's final_loss");
     assert_eq!(report["seed"], 7);
     // Weighted and unweighted terms named as such: ω · term each, summing to the total.
     let term = |kind: &str, name: &str| report[kind][name].as_f64().unwrap();

@@ -32,21 +32,18 @@ const MODEL: &[(&str, &str)] = &[
     ("metrics", "leaf"),
     ("pairs", "batch"),
     ("batch", "batch"),
-    ("priors", "loss terms"),
-    ("task_coherence", "loss terms"),
     ("gated", "networks"),
     ("linear", "networks"),
     ("encoder", "encoder"),
-    ("loss", "loss"),
-    // The stacked parameters and the snapshot of a training that holds them sit below
-    // training: the training loop hands its observer snapshots.
+    // The one forward pass of the networks, an encoder's included (a population of one).
     ("population", "stacked encoders"),
+    ("priors", "loss terms"),
+    ("task_coherence", "loss terms"),
+    ("loss", "loss"),
+    ("first_layer", "training step"),
+    // The snapshot of a training sits below training: the loop hands its observer snapshots.
     ("snapshot", "snapshots"),
-    ("first_layer", "training"),
     ("train", "training"),
-    ("population_batch", "populations"),
-    ("population_loss", "populations"),
-    ("population_train", "populations"),
     ("restarts", "restarts"),
     ("bench", "bench"),
 ];

@@ -7,9 +7,10 @@
 use burn::module::Module;
 use burn::tensor::Device;
 use mtlrp_model::bench::SyntheticData;
+use mtlrp_model::loss::evaluate;
 use mtlrp_model::{
-    loss_terms, train, Backend, Batch, Encoder, EncoderConfig, GatedConfig, LossConfig, LrpConfig, Silent, TrainConfig,
-    TERM_NAMES,
+    train_new, Backend, Batch, Encoder, EncoderConfig, GatedConfig, LossConfig, LossWeights, LrpConfig, Population,
+    Silent, TrainConfig, TERM_NAMES,
 };
 
 /// ‖a − b‖ / ‖a‖ (Euclidean): one number per compared quantity, robust to single entries
@@ -80,8 +81,9 @@ fn every_loss_term_agrees() {
             .iter()
             .map(|e| {
                 let device = e.normalization.mean.val().device();
-                let batch = Batch::gather(&transitions, &indices, &e.normalization.stats(), &device);
-                let v = loss_terms(e, &batch, &LossConfig::new()).values().as_array();
+                let batch = Batch::of_one(&transitions, &indices, &e.normalization.stats(), &device);
+                let weights = LossWeights::new(&[LossConfig::new()], config.n_gates(), &device).unwrap();
+                let v = evaluate(&Population::stack(std::slice::from_ref(e)), &batch, &weights).values()[0].as_array();
                 v.iter().map(|&x| x as f32).collect()
             })
             .collect();
@@ -96,11 +98,14 @@ fn every_loss_term_agrees() {
 fn one_training_step_agrees() {
     // 100 transitions and B = 100: one epoch is exactly one Adam step.
     let data = SyntheticData::new(2, 50, 48, 3);
-    let train_config = TrainConfig::new().with_epochs(1).with_validation_fraction(0.0);
+    // Seed 7 and nothing held out: the weights and the normalisation of `encoders`.
+    let train_config = TrainConfig::new().with_epochs(1).with_validation_fraction(0.0).with_seed(7);
     for (other, config) in others().into_iter().flat_map(|b| configs().map(|c| (b, c))) {
-        let trained: Vec<Encoder> = encoders(&config, &data, true, other)
-            .into_iter()
-            .map(|e| train(e, &data.transitions(), &LossConfig::new(), &train_config, &mut Silent).unwrap())
+        let trained: Vec<Encoder> = devices(other)
+            .iter()
+            .map(|d| {
+                train_new(&config, &data.transitions(), &LossConfig::new(), &train_config, d, &mut Silent).unwrap()
+            })
             .map(|t| {
                 assert_eq!(t.history[0].steps, 1);
                 t.encoder

@@ -192,11 +192,47 @@ pub fn full_loss(p: &Params, batch: &PlainBatch) -> ([f64; 7], f64) {
 
 pub use mtlrp_model::f64_values as to_vec;
 
-pub fn scalar(t: Tensor<1>) -> f64 {
-    to_vec(t)[0]
-}
-
 pub fn assert_close(got: f64, want: f64, tol: f64, what: &str) {
     let err = (got - want).abs() / want.abs().max(1.0);
     assert!(err < tol, "{what}: got {got}, want {want} (rel err {err:.2e})");
+}
+
+/// The one value of a `[1, 1, 1, 1]` term (one member's).
+pub fn scalar4(t: Tensor<4>) -> f64 {
+    to_vec(t)[0]
+}
+
+/// The loss weights of `r` members with the default loss, for encoders of `n_gates` gates.
+pub fn default_weights(r: usize, n_gates: usize, device: &Device) -> mtlrp_model::LossWeights {
+    mtlrp_model::LossWeights::new(&vec![mtlrp_model::LossConfig::new(); r], n_gates, device).unwrap()
+}
+
+/// The gradients `grads` holds for `model`'s parameters, in module order, as numbers (`None`
+/// for a parameter without one).
+pub fn gradients_of<M: burn::module::Module>(model: &M, grads: &burn::optim::GradientsParams) -> Vec<Option<Vec<f64>>> {
+    struct Collect<'a>(&'a burn::optim::GradientsParams, Vec<Option<Vec<f64>>>);
+    impl burn::module::ModuleVisitor for Collect<'_> {
+        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+            self.1.push(self.0.get::<D>(param.id).map(to_vec));
+        }
+    }
+    let mut collect = Collect(grads, Vec::new());
+    model.visit(&mut collect);
+    collect.1
+}
+
+/// Member 0 of `model` with every parameter replaced by its gradient in `grads` (zeros where
+/// there is none): the gradients in the shapes and layouts of an encoder's own parameters.
+pub fn grads_as_encoder(model: &mtlrp_model::Population, grads: &burn::optim::GradientsParams) -> Encoder {
+    struct Replace<'a>(&'a burn::optim::GradientsParams);
+    impl burn::module::ModuleMapper for Replace<'_> {
+        fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+            let value = param.val();
+            let grad = self.0.get::<D>(param.id).unwrap_or_else(|| value.zeros_like().inner());
+            Param::from_tensor(grad)
+        }
+    }
+    use burn::module::Module;
+    let n = model.input_weights.lazy_shape().dims::<3>()[2];
+    model.valid().map(&mut Replace(grads)).member(0, &NormStats::identity(n))
 }

@@ -2,12 +2,12 @@
 
 use crate::common::*;
 use burn::module::{Module, Param};
-use burn::optim::GradientsParams;
 use burn::tensor::{Tensor, TensorData};
-use mtlrp_model::first_layer::{loss_and_grads, loss_and_grads_autodiff};
+use mtlrp_model::first_layer::loss_and_grads;
+use mtlrp_model::loss::evaluate;
 use mtlrp_model::{
-    loss_terms, ndarray_autodiff_device, ndarray_device, Batch, EncoderConfig, GatedConfig, LossConfig, LrpConfig, Net,
-    NormStats, Transitions,
+    ndarray_autodiff_device, ndarray_device, Batch, EncoderConfig, GatedConfig, LossConfig, LossWeights, LrpConfig,
+    Net, NormStats, Population, Transitions,
 };
 
 #[test]
@@ -15,7 +15,7 @@ fn eq2_matches_an_explicit_triple_loop() {
     let device = ndarray_device();
     let p = Params::random(7, 3, 2, 11);
     let plain = PlainBatch::random(5, 7, 12);
-    let out = p.gated(&device).forward(plain.inputs(&device));
+    let out = p.encoder(&device).forward(plain.inputs(&device));
     let states = to_vec(out.states);
     let gates = to_vec(out.gates);
     let log_gates = to_vec(out.log_gates);
@@ -48,10 +48,20 @@ fn loss_at(params: &Params, plain: &PlainBatch, obs: &[f32], rows: &[usize]) -> 
         rewards: &plain.rewards,
         episodes: &plain.episodes,
     };
-    let encoder = params.encoder(&device);
+    let model = Population::stack(&[params.encoder(&device)]);
     let idx: Vec<usize> = (0..rows.len()).collect();
-    let batch = Batch::gather(&data, &idx, &NormStats::identity(params.n), &device);
-    scalar(loss_terms(&encoder, &batch, &LossConfig::new()).total)
+    let batch = Batch::of_one(&data, &idx, &NormStats::identity(params.n), &device);
+    evaluate(&model, &batch, &default_weights(1, params.t, &device)).values()[0].total
+}
+
+/// The loss `config` of `encoder` on `batch` and its gradients as the training step takes
+/// them, as an encoder of gradients (see `grads_as_encoder`).
+fn step_gradients(encoder: &mtlrp_model::Encoder, batch: &Batch, config: &LossConfig) -> mtlrp_model::Encoder {
+    let model = Population::stack(std::slice::from_ref(encoder));
+    let device = model.input_weights.val().device();
+    let weights = LossWeights::new(std::slice::from_ref(config), encoder.n_gates(), &device).unwrap();
+    let (_, grads) = loss_and_grads(&model, batch, &weights);
+    grads_as_encoder(&model, &grads)
 }
 
 #[test]
@@ -60,14 +70,13 @@ fn loss_gradient_matches_central_finite_differences() {
     let (plain, obs, rows) = setup(&params);
     let device = ndarray_autodiff_device();
     let data = plain.transitions(&obs, &rows);
-    let encoder = params.encoder(&device);
     let idx: Vec<usize> = (0..8).collect();
-    let batch = Batch::gather(&data, &idx, &NormStats::identity(6), &device);
-    let grads = loss_terms(&encoder, &batch, &LossConfig::new()).total.backward();
-    let Net::Gated(net) = &encoder.net else { unreachable!() };
-    let g_grad = to_vec(net.g.val().grad(&grads).unwrap());
-    let w_grad = to_vec(net.gate.weight.val().grad(&grads).unwrap());
-    let b_grad = to_vec(net.gate.bias.as_ref().unwrap().val().grad(&grads).unwrap());
+    let batch = Batch::of_one(&data, &idx, &NormStats::identity(6), &device);
+    let gradients = step_gradients(&params.encoder(&device), &batch, &LossConfig::new());
+    let Net::Gated(net) = &gradients.net else { unreachable!() };
+    let g_grad = to_vec(net.g.val());
+    let w_grad = to_vec(net.gate.weight.val());
+    let b_grad = to_vec(net.gate.bias.as_ref().unwrap().val());
 
     let h = 1e-2;
     let check = |field: &str, k: usize, analytic: f64| {
@@ -112,33 +121,19 @@ fn l1_reaches_g_only() {
     let (plain, obs, rows) = setup(&params);
     let device = ndarray_autodiff_device();
     let data = plain.transitions(&obs, &rows);
-    let mut encoder = params.encoder(&device);
-    encoder.normalization = mtlrp_model::Normalization::new(&NormStats::fit(&obs, 6, &[0, 1, 2]), &device);
     let idx: Vec<usize> = (0..8).collect();
-    let batch = Batch::gather(&data, &idx, &encoder.normalization.stats(), &device);
-    let config = only_l1();
-    let grads = loss_terms(&encoder, &batch, &config).total.backward();
-    let Net::Gated(net) = &encoder.net else { unreachable!() };
-    let g_grad = to_vec(net.g.val().grad(&grads).unwrap());
+    let batch = Batch::of_one(&data, &idx, &NormStats::fit(&obs, 6, &[0, 1, 2]), &device);
+    let gradients = step_gradients(&params.encoder(&device), &batch, &only_l1());
+    let Net::Gated(net) = &gradients.net else { unreachable!() };
     let signs: Vec<f64> = params.g.iter().map(|x| x.signum()).collect();
-    assert_eq!(g_grad, signs, "∂L1/∂G = sign(G)");
-    let zero = |t: Option<Tensor<2>>| t.is_none_or(|t| to_vec(t).iter().all(|&x| x == 0.0));
-    assert!(zero(net.gate.weight.val().grad(&grads)), "χ's weight gets no L1 gradient");
-    let b = net.gate.bias.as_ref().unwrap().val().grad(&grads);
-    assert!(b.is_none_or(|t| to_vec(t).iter().all(|&x| x == 0.0)), "χ's bias gets none");
-    // The normalisation is not trainable at all.
-    assert!(encoder.normalization.mean.val().grad(&grads).is_none());
-    assert!(encoder.normalization.std.val().grad(&grads).is_none());
-    let params_with_grads = GradientsParams::from_grads(grads, &encoder);
-    assert_eq!(params_with_grads.len(), 3, "G, χ weight, χ bias; not the normalisation");
+    assert_eq!(to_vec(net.g.val()), signs, "∂L1/∂G = sign(G)");
+    let zero = |t: Tensor<2>| to_vec(t).iter().all(|&x| x == 0.0);
+    assert!(zero(net.gate.weight.val()), "χ's weight gets no L1 gradient");
+    assert!(zero(net.gate.bias.as_ref().unwrap().val().unsqueeze()), "χ's bias gets none");
 }
-
-/// Burn's ndarray generator is global: tests that seed it and draw take turns.
-static RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 #[test]
 fn save_then_load_gives_bitwise_identical_states() {
-    let _rng = RNG.lock().unwrap();
     let device = ndarray_autodiff_device();
     let plain = PlainBatch::random(10, 12, 4);
     let (obs, _) = plain.interleaved();
@@ -184,7 +179,6 @@ fn save_then_load_gives_bitwise_identical_states() {
 
 #[test]
 fn same_seed_same_weights() {
-    let _rng = RNG.lock().unwrap();
     let device = ndarray_device();
     let config = EncoderConfig::Gated(GatedConfig::new().with_n_inputs(10));
     let a = config.init(&NormStats::identity(10), 9, &device);
@@ -192,59 +186,6 @@ fn same_seed_same_weights() {
     let x = Tensor::<2>::from_data(TensorData::new(vec![0.3f32; 20], [2, 10]), &device);
     assert_eq!(to_vec(a.forward(x.clone()).states), to_vec(b.forward(x).states));
     assert_eq!(a.num_params(), 10 * 5 + 5 + 5 * 2 * 10 + 10 + 1);
-}
-
-/// The training step takes the first layer's gradient by hand (`first_layer::loss_and_grads`):
-/// it must agree with autodiff through the whole network (`first_layer::loss_and_grads_autodiff`),
-/// for both kinds of encoder.
-#[test]
-fn the_training_step_gradient_is_the_autodiff_gradient() {
-    let _rng = RNG.lock().unwrap();
-    let device = ndarray_autodiff_device();
-    let plain = PlainBatch::random(12, 20, 11);
-    let (obs, rows) = plain.interleaved();
-    let data = plain.transitions(&obs, &rows);
-    let stats = NormStats::fit(&obs, 20, &data.observation_rows());
-    let idx: Vec<usize> = (0..12).collect();
-    let batch = Batch::gather(&data, &idx, &stats, &device);
-    let loss = LossConfig::new();
-    let gated = GatedConfig::new().with_n_inputs(20).with_n_gates(3);
-    for config in [
-        EncoderConfig::Gated(gated.clone()),
-        EncoderConfig::Gated(gated.clone().with_phi_pre(vec![6])),
-        EncoderConfig::Gated(gated.with_phi_pre(vec![7, 4])),
-        EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(20)),
-    ] {
-        let encoder = config.init(&stats, 2, &device);
-        let (reference, want) = loss_and_grads_autodiff(&encoder, &batch, &loss);
-        let (terms, got) = loss_and_grads(&encoder, &batch, &loss);
-        assert_eq!(to_vec(terms.vector), to_vec(reference.vector), "{config:?}: loss terms");
-        assert_eq!(got.len(), want.len(), "{config:?}: parameters with a gradient");
-        let compare = |id, what: &str, got: Option<Vec<f64>>, want: Option<Vec<f64>>| {
-            let (got, want) = (got.expect(what), want.expect(what));
-            let scale = want.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-            for (g, w) in got.iter().zip(&want) {
-                assert!((g - w).abs() <= 1e-5 * scale, "{config:?} {what} ({id:?}): {g} vs {w}");
-            }
-        };
-        match &encoder.net {
-            Net::Gated(net) => {
-                let (w, b, g) = (net.gate.weight.id, net.gate.bias.as_ref().unwrap().id, net.g.id);
-                compare(w, "χ weight", got.get::<2>(w).map(to_vec), want.get::<2>(w).map(to_vec));
-                compare(b, "χ bias", got.get::<1>(b).map(to_vec), want.get::<1>(b).map(to_vec));
-                compare(g, "G", got.get::<3>(g).map(to_vec), want.get::<3>(g).map(to_vec));
-                for layer in &net.phi_pre {
-                    let (w, b) = (layer.weight.id, layer.bias.as_ref().unwrap().id);
-                    compare(w, "φ_pre weight", got.get::<2>(w).map(to_vec), want.get::<2>(w).map(to_vec));
-                    compare(b, "φ_pre bias", got.get::<1>(b).map(to_vec), want.get::<1>(b).map(to_vec));
-                }
-            }
-            Net::Lrp(net) => {
-                let w = net.w.id;
-                compare(w, "W", got.get::<2>(w).map(to_vec), want.get::<2>(w).map(to_vec));
-            }
-        }
-    }
 }
 
 /// Gives every bias of a gated network (χ_pre's and φ_pre's) non-zero values, so that tests
@@ -341,12 +282,13 @@ fn l1_reaches_phi_pre_weights_but_not_biases() {
     let mut encoder = config.init(&NormStats::identity(8), 1, &device);
     // Non-zero biases: a bias at 0 would get no L1 gradient even if L1 reached it.
     randomise_biases(&mut encoder, 5);
-    let batch = Batch::gather(&data, &(0..6).collect::<Vec<_>>(), &NormStats::identity(8), &device);
-    let grads = loss_terms(&encoder, &batch, &only_l1()).total.backward();
-    let Net::Gated(net) = &encoder.net else { unreachable!() };
-    let layer = &net.phi_pre[0];
-    let signs: Vec<f64> = to_vec(layer.weight.val()).iter().map(|x| x.signum()).collect();
-    assert_eq!(to_vec(layer.weight.val().grad(&grads).unwrap()), signs, "∂L1/∂W_pre = sign(W_pre)");
-    let bias = layer.bias.as_ref().unwrap().val().grad(&grads);
-    assert!(bias.is_none_or(|t| to_vec(t).iter().all(|&x| x == 0.0)), "φ_pre's bias gets no L1 gradient");
+    let batch = Batch::of_one(&data, &(0..6).collect::<Vec<_>>(), &NormStats::identity(8), &device);
+    let gradients = step_gradients(&encoder, &batch, &only_l1());
+    let (Net::Gated(net), Net::Gated(grad)) = (&encoder.net, &gradients.net) else { unreachable!() };
+    let signs: Vec<f64> = to_vec(net.phi_pre[0].weight.val()).iter().map(|x| x.signum()).collect();
+    assert_eq!(to_vec(grad.phi_pre[0].weight.val()), signs, "∂L1/∂W_pre = sign(W_pre)");
+    let bias = to_vec(grad.phi_pre[0].bias.as_ref().unwrap().val());
+    assert!(bias.iter().all(|&x| x == 0.0), "φ_pre's bias gets no L1 gradient");
+    let g_signs: Vec<f64> = to_vec(net.g.val()).iter().map(|x| x.signum()).collect();
+    assert_eq!(to_vec(grad.g.val()), g_signs, "∂L1/∂G = sign(G)");
 }

@@ -3,12 +3,14 @@
 use burn::module::Module;
 use burn::tensor::Device;
 use mtlrp_model::bench::SyntheticData;
-use mtlrp_model::population_batch::{GroupRows, PopulationBatch};
-use mtlrp_model::population_loss::{loss_and_grads, loss_and_grads_autodiff, population_loss_of, LossWeights};
+use mtlrp_model::first_layer::{loss_and_grads, loss_and_grads_autodiff};
+use mtlrp_model::loss::loss_of;
 use mtlrp_model::{
-    loss_terms, ndarray_autodiff_device, ndarray_device, train, train_population, Batch, Encoder, EncoderConfig,
-    GatedConfig, Group, LossConfig, LrpConfig, Member, NormStats, Population, Silent, TrainConfig, Trained,
+    ndarray_autodiff_device, ndarray_device, train_population, Batch, Encoder, EncoderConfig, GatedConfig, Group,
+    GroupRows, LossConfig, LossWeights, LrpConfig, Member, NormStats, Population, Silent, TrainConfig, Trained,
 };
+
+use crate::common::gradients_of;
 
 fn gated() -> EncoderConfig {
     EncoderConfig::Gated(GatedConfig::new().with_n_inputs(48).with_n_gates(3))
@@ -18,6 +20,16 @@ fn lrp() -> EncoderConfig {
     EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(48).with_state_dim(3))
 }
 
+/// MT-LRP with a φ_pre MLP: a ReLU layer of 8 units, then 5 features.
+fn phi_pre() -> EncoderConfig {
+    EncoderConfig::Gated(GatedConfig::new().with_n_inputs(48).with_n_gates(3).with_phi_pre(vec![8, 5]))
+}
+
+/// Every kind of network: the identity φ_pre, a φ_pre MLP, LRP.
+fn configs() -> [EncoderConfig; 3] {
+    [gated(), phi_pre(), lrp()]
+}
+
 use mtlrp_model::f32_values as values;
 
 fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
@@ -25,13 +37,17 @@ fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
     a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
 }
 
-/// Every value of an encoder: its fused weights and, for MT-LRP, χ_pre's bias.
+/// Every value of an encoder's network, in module order.
 fn weights_of(e: &Encoder) -> Vec<f32> {
-    let mut v = values(e.valid().fused_weights());
-    if let mtlrp_model::Net::Gated(g) = &e.valid().net {
-        v.extend(values(g.gate.bias.as_ref().unwrap().val()));
+    struct Collect(Vec<f32>);
+    impl burn::module::ModuleVisitor for Collect {
+        fn visit_float<const D: usize>(&mut self, param: &burn::module::Param<burn::tensor::Tensor<D>>) {
+            self.0.extend(values(param.val()));
+        }
     }
-    v
+    let mut collect = Collect(Vec::new());
+    e.valid().net.visit(&mut collect);
+    collect.0
 }
 
 /// Three datasets of equal size, the batch of transitions `idx` of each (normalised with
@@ -54,11 +70,11 @@ impl Setup {
         Self { data, stats }
     }
 
-    fn batch(&self, idx: &[usize], device: &Device) -> PopulationBatch {
+    fn batch(&self, idx: &[usize], device: &Device) -> Batch {
         let transitions: Vec<_> = self.data.iter().map(|d| d.transitions()).collect();
         let rows: Vec<GroupRows> =
             transitions.iter().zip(&self.stats).map(|(data, stats)| GroupRows { data, indices: idx, stats }).collect();
-        PopulationBatch::gather(&rows, device)
+        Batch::gather(&rows, device)
     }
 }
 
@@ -67,7 +83,7 @@ fn each_members_loss_is_its_lone_encoders_loss() {
     let device = ndarray_device();
     let setup = Setup::new(2);
     let idx: Vec<usize> = (0..40).map(|i| (i * 7) % 120).collect();
-    for config in [gated(), lrp()] {
+    for config in configs() {
         // 2 groups × 2 members, the second member with other loss weights.
         let seeds = [3, 4, 5, 6];
         let population = Population::init(&config, &seeds, &device).unwrap();
@@ -75,44 +91,48 @@ fn each_members_loss_is_its_lone_encoders_loss() {
         let losses: Vec<LossConfig> = (0..4).map(|r| losses[r % 2].clone()).collect();
         let weights = LossWeights::new(&losses, config.n_gates(), &device).unwrap();
         let batch = setup.batch(&idx, &device);
-        let loss = population_loss_of(population.forward(batch.inputs.clone()), &population, &batch, &weights);
+        let loss = loss_of(population.forward(batch.inputs.clone()), &population, &batch, &weights);
         let (terms, totals) = (values(loss.terms), values(loss.totals));
         for (r, &seed) in seeds.iter().enumerate() {
+            // A population of one: the member's own group's batch, its own loss weights.
             let g = r / 2;
-            let lone = config.init(&setup.stats[g], seed, &device);
+            let lone = Population::init(&config, &[seed], &device).unwrap();
             let t = setup.data[g].transitions();
-            let lone_batch = Batch::gather(&t, &idx, &setup.stats[g], &device);
-            let lone_terms = loss_terms(&lone, &lone_batch, &losses[r]).values();
-            let expected: Vec<f32> = lone_terms.as_array().iter().map(|&v| v as f32).collect();
+            let lone_batch = Batch::of_one(&t, &idx, &setup.stats[g], &device);
+            let lone_weights = LossWeights::new(&losses[r..r + 1], config.n_gates(), &device).unwrap();
+            let lone_loss = loss_of(lone.forward(lone_batch.inputs.clone()), &lone, &lone_batch, &lone_weights);
+            let want: Vec<f32> = [values(lone_loss.terms), values(lone_loss.totals)].concat();
             let got: Vec<f32> = terms[r * 7..(r + 1) * 7].iter().copied().chain([totals[r]]).collect();
-            for (i, (e, g)) in expected.iter().zip(&got).enumerate() {
-                assert!((e - g).abs() <= 1e-5 * e.abs().max(1.0), "{config:?} member {r} term {i}: {g} ≠ {e}");
-            }
+            assert_eq!(got, want, "{config:?} member {r}: bit for bit");
         }
     }
 }
 
+/// The training step takes the first layer's gradient by hand (`first_layer::loss_and_grads`):
+/// it must agree with autodiff through the whole network (`first_layer::loss_and_grads_autodiff`)
+/// for every kind of network, with shared and with own batches.
 #[test]
 fn the_first_layer_gradient_is_the_autodiff_gradient() {
     let device = ndarray_autodiff_device();
     let setup = Setup::new(3);
     let idx: Vec<usize> = (0..30).map(|i| (i * 11) % 120).collect();
-    for (config, groups) in [(gated(), 3), (gated(), 1), (lrp(), 3)] {
+    let cases = [(gated(), 3), (gated(), 1), (phi_pre(), 3), (phi_pre(), 1), (lrp(), 3)];
+    for (config, groups) in cases {
         let setup = Setup { data: setup.data[..groups].to_vec(), stats: setup.stats[..groups].to_vec() };
         let population = Population::init(&config, &[1, 2, 3, 4, 5, 6], &device).unwrap();
         let weights = LossWeights::new(&vec![LossConfig::new(); 6], config.n_gates(), &device).unwrap();
         let batch = setup.batch(&idx, &device);
-        let (by_hand, mut hand) = loss_and_grads(&population, &batch, &weights);
-        let (reference, mut auto) = loss_and_grads_autodiff(&population, &batch, &weights);
+        let (by_hand, hand) = loss_and_grads(&population, &batch, &weights);
+        let (reference, auto) = loss_and_grads_autodiff(&population, &batch, &weights);
         assert!(max_abs_diff(&values(by_hand.totals), &values(reference.totals)) < 1e-5);
-        let first = |g: &mut burn::optim::GradientsParams| values(g.remove::<3>(population.first.id).unwrap());
-        let (h, a) = (first(&mut hand), first(&mut auto));
-        let scale = a.iter().fold(0.0f32, |m, x| m.max(x.abs()));
-        assert!(scale > 0.0);
-        assert!(max_abs_diff(&h, &a) <= 1e-4 * scale, "{config:?}, {groups} groups: first-layer gradients differ");
-        if let Some(bias) = &population.gate_bias {
-            let (h, a) = (values(hand.remove::<2>(bias.id).unwrap()), values(auto.remove::<2>(bias.id).unwrap()));
-            assert!(max_abs_diff(&h, &a) <= 1e-5, "bias gradients differ");
+        let (hand, auto) = (gradients_of(&population, &hand), gradients_of(&population, &auto));
+        assert_eq!(hand.len(), auto.len());
+        for (p, (h, a)) in hand.iter().zip(&auto).enumerate() {
+            let (h, a) = (h.as_ref().expect("a gradient by hand"), a.as_ref().expect("an autodiff gradient"));
+            let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            assert!(scale > 0.0, "{config:?}: parameter {p} has a gradient");
+            let diff = h.iter().zip(a).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+            assert!(diff <= 1e-4 * scale, "{config:?}, {groups} groups: parameter {p}'s gradients differ by {diff}");
         }
     }
 }
@@ -141,7 +161,7 @@ fn train_groups(config: &EncoderConfig, setup: &Setup, seeds: &[&[u64]], first_s
 #[test]
 fn a_member_trains_to_the_same_bits_whatever_else_is_in_its_population() {
     let setup = Setup::new(3);
-    for config in [gated(), lrp()] {
+    for config in configs() {
         let all = train_groups(&config, &setup, &[&[7, 8], &[9, 10], &[11, 12]], 0);
         // Group 1 alone, with its first member only: the same member as all[2].
         let second_group = Setup { data: vec![setup.data[1].clone()], stats: vec![setup.stats[1].clone()] };
@@ -154,56 +174,49 @@ fn a_member_trains_to_the_same_bits_whatever_else_is_in_its_population() {
 }
 
 #[test]
-fn a_member_trains_like_a_lone_encoder() {
-    let setup = Setup::new(2);
-    for config in [gated(), lrp()] {
-        let population = train_groups(&config, &setup, &[&[7, 8], &[9, 10]], 0);
-        for (r, trained) in population.iter().enumerate() {
-            let g = r / 2;
-            let t = setup.data[g].transitions();
-            let train_config = short_training().with_seed(100 + g as u64);
-            let split = mtlrp_model::Split::new(&t, &train_config);
-            let stats = t.fit_normalization(&split.train);
-            let lone = config.init(&stats, [7, 8, 9, 10][r], &ndarray_autodiff_device());
-            let lone = train(lone, &t, &LossConfig::new(), &train_config, &mut Silent).unwrap();
-            let (a, b) = (weights_of(&trained.encoder), weights_of(&lone.encoder));
-            let scale = b.iter().fold(0.0f32, |m, x| m.max(x.abs()));
-            // 3 epochs × 2 Adam steps: float rounding only (dense masks against listed pairs).
-            assert!(max_abs_diff(&a, &b) <= 1e-4 * scale, "{config:?} member {r}: {}", max_abs_diff(&a, &b));
-            let (x, y) = (trained.final_loss.total, lone.final_loss.total);
-            assert!((x - y).abs() <= 1e-4 * y.abs(), "final loss {x} ≠ {y}");
-            assert_eq!(trained.history.len(), lone.history.len());
-        }
-    }
-}
-
-#[test]
 fn a_member_is_an_ordinary_encoder() {
     let device = ndarray_device();
     let setup = Setup::new(2);
-    let population = Population::init(&gated(), &[1, 2, 3, 4], &device).unwrap();
-    let idx: Vec<usize> = (0..20).collect();
-    let out = population.forward(setup.batch(&idx, &device).inputs);
-    let states = values(out.states);
-    for r in 0..4 {
-        let member = population.member(r, &setup.stats[r / 2]);
-        let obs: Vec<f32> = idx
-            .iter()
-            .flat_map(|&i| {
-                let row = setup.data[r / 2].rows[i];
-                setup.data[r / 2].observations[row * 48..(row + 1) * 48].to_vec()
-            })
-            .collect();
-        let (lone, _) = member.encode(&obs, 64);
-        // Member r's states of o_t are rows 0..20 of its block (2 state dims, 40 rows).
-        let block = &states[r * 40 * 2..r * 40 * 2 + 20 * 2];
-        assert!(max_abs_diff(block, &lone) < 1e-5, "member {r}");
-        assert_eq!(member.config(), gated());
+    for config in configs() {
+        let population = Population::init(&config, &[1, 2, 3, 4], &device).unwrap();
+        let m = config.state_dim();
+        let idx: Vec<usize> = (0..20).collect();
+        let out = population.forward(setup.batch(&idx, &device).inputs);
+        let states = values(out.states);
+        for r in 0..4 {
+            let member = population.member(r, &setup.stats[r / 2]);
+            let obs: Vec<f32> = idx
+                .iter()
+                .flat_map(|&i| {
+                    let row = setup.data[r / 2].rows[i];
+                    setup.data[r / 2].observations[row * 48..(row + 1) * 48].to_vec()
+                })
+                .collect();
+            let (lone, _) = member.encode(&obs, 64);
+            // Member r's states of o_t are rows 0..20 of its block (M state dims, 40 rows).
+            let block = &states[r * 40 * m..r * 40 * m + 20 * m];
+            assert!(max_abs_diff(block, &lone) < 1e-5, "{config:?} member {r}");
+            assert_eq!(member.config(), config);
+            // Stacked again, it is the same population member.
+            let again = Population::stack(&[member]);
+            assert_eq!(
+                weights_of(&again.member(0, &setup.stats[r / 2])),
+                weights_of(&population.member(r, &setup.stats[r / 2]))
+            );
+        }
+        // The L1 of a member is its lone encoder's: Σ |φ's weights|, worked out from the member.
+        let l1 = values(population.phi_l1());
+        let member = population.member(3, &setup.stats[1]);
+        let want: f32 = match &member.net {
+            mtlrp_model::Net::Gated(g) => {
+                let phi_pre =
+                    g.phi_pre.iter().map(|l| values(l.weight.val()).iter().map(|x| x.abs()).sum::<f32>()).sum::<f32>();
+                values(g.g.val()).iter().map(|x| x.abs()).sum::<f32>() + phi_pre
+            }
+            mtlrp_model::Net::Lrp(l) => values(l.w.val()).iter().map(|x| x.abs()).sum(),
+        };
+        assert!((l1[3] - want).abs() < 1e-3 * want, "{config:?}: L1 {} vs {want}", l1[3]);
     }
-    // The L1 of a member is its lone encoder's.
-    let l1 = values(population.phi_l1());
-    let lone = values(population.member(3, &setup.stats[1]).phi_l1());
-    assert!((l1[3] - lone[0]).abs() < 1e-3);
 }
 
 #[test]
@@ -213,9 +226,6 @@ fn groups_of_unequal_size_are_an_error() {
         [a.transitions(), b.transitions()].map(|data| Group { data, seed: 0, members: members(&[1]) }).to_vec();
     let err = train_population(&gated(), &groups, &short_training(), &ndarray_device(), &mut Silent).unwrap_err();
     assert!(err.to_string().contains("differ in size"), "{err}");
-    let phi_pre = EncoderConfig::gated(48, 3, 2, vec![8]);
-    let err = train_population(&phi_pre, &groups[..1], &short_training(), &ndarray_device(), &mut Silent);
-    assert!(err.is_err());
 }
 
 #[test]
@@ -310,7 +320,7 @@ fn a_stopped_training_resumes_to_the_bits_of_an_uninterrupted_one() {
     let train_config = short_training().with_epochs(5).with_seed(3);
     let training = Training { data: data.transitions(), seed: 3, loss: LossConfig::new() };
     let device = ndarray_device();
-    for config in [gated(), lrp()] {
+    for config in configs() {
         let stopper = |stop_after| Stopper { stop_after, signal: false.into(), snapshots: Vec::new() };
         let mut whole = stopper(None);
         let uninterrupted =

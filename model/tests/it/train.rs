@@ -2,9 +2,9 @@
 
 use mtlrp_model::bench::SyntheticData;
 use mtlrp_model::{
-    ndarray_autodiff_device, ndarray_device, restart_seed, train, train_new, train_population, train_restart,
-    train_restarts, EncoderConfig, EpochRecord, GatedConfig, Group, LossConfig, LrpConfig, Member, NormStats, Silent,
-    Split, TrainConfig, TrainError, TrainObserver, TrainPlan, Transitions,
+    ndarray_device, restart_seed, train_new, train_population, train_restart, train_restarts, EncoderConfig,
+    EpochRecord, GatedConfig, Group, LossConfig, LrpConfig, Member, NormStats, Silent, Split, TrainConfig, TrainError,
+    TrainObserver, TrainPlan, Transitions,
 };
 
 fn config() -> EncoderConfig {
@@ -88,16 +88,15 @@ fn the_validation_split_keeps_episodes_whole() {
 fn a_non_finite_loss_stops_with_the_last_good_encoder() {
     let mut data = SyntheticData::new(2, 50, 8, 4);
     data.observations[8 * 10] = f32::NAN;
-    let device = ndarray_autodiff_device();
     let lrp = EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(8));
-    let encoder = lrp.init(&NormStats::identity(8), 0, &device);
     let cfg = TrainConfig::new().with_validation_fraction(0.0).with_epochs(3);
-    match train(encoder, &data.transitions(), &LossConfig::new(), &cfg, &mut mtlrp_model::Silent) {
+    match train_new(&lrp, &data.transitions(), &LossConfig::new(), &cfg, &ndarray_device(), &mut mtlrp_model::Silent) {
         Err(TrainError::NonFinite { epoch, last_good, history, .. }) => {
             assert_eq!(epoch, 1);
             assert!(history.is_empty());
-            let (states, _) = last_good.encode(&data.observations[..8 * 4], 4);
-            assert!(states.iter().all(|x| x.is_finite()));
+            // The initial weights (the normalisation, fitted on the NaN, is not).
+            let initial = lrp.init(&NormStats::identity(8), 0, &ndarray_device());
+            assert_eq!(weights(&last_good), weights(&initial));
         }
         other => panic!("expected NonFinite, got {other:?}"),
     }
@@ -130,18 +129,6 @@ fn bad_data_is_an_error() {
     assert!(matches!(err, Err(TrainError::InvalidData(_))));
 }
 
-#[test]
-fn an_encoder_loaded_for_inference_can_train_further() {
-    let data = SyntheticData::new(4, 25, 16, 6);
-    let lrp = EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(16));
-    let encoder = lrp.init(&NormStats::identity(16), 1, &ndarray_device());
-    let before = encoder.encode(&data.observations[..16 * 3], 3).0;
-    let cfg = TrainConfig::new().with_validation_fraction(0.0).with_epochs(2).with_batch_size(25);
-    let trained = train(encoder, &data.transitions(), &LossConfig::new(), &cfg, &mut mtlrp_model::Silent).unwrap();
-    assert_eq!(trained.history[0].steps, 4);
-    assert_ne!(trained.encoder.encode(&data.observations[..16 * 3], 3).0, before, "weights moved");
-}
-
 /// The encoder's weights as bits, for exact comparisons.
 fn weights(encoder: &mtlrp_model::Encoder) -> Vec<f32> {
     mtlrp_model::f32_values(encoder.fused_weights())
@@ -157,16 +144,11 @@ fn one_restart_trains_like_a_plain_training() {
         train_restarts(&config(), &data.transitions(), &loss, &train, 1, &ndarray_device(), &mut Log::default())
             .unwrap();
     assert_eq!(restarts.chosen, 0);
-    // Restarts train as a population (dense masks, other sums): float rounding apart, the
-    // plain training's numbers.
-    let (a, b) = (restarts.final_losses[0], plain.final_loss.total);
-    assert!((a - b).abs() <= 1e-5 * b.abs(), "final loss {a} ≠ {b}");
-    let close = |x: f32, y: f32| (x - y).abs() <= 1e-4 * y.abs().max(0.1);
-    let (x, y) = (weights(&restarts.best.encoder), weights(&plain.encoder));
-    assert!(x.iter().zip(&y).all(|(&x, &y)| close(x, y)), "weights differ beyond rounding");
+    // Both are the same population of one: the same numbers, bit for bit.
+    assert_eq!(restarts.final_losses[0], plain.final_loss.total);
+    assert_eq!(weights(&restarts.best.encoder), weights(&plain.encoder));
     let totals = |h: &[EpochRecord]| h.iter().map(|r| r.train.total).collect::<Vec<_>>();
-    let (p, q) = (totals(&restarts.best.history), totals(&plain.history));
-    assert!(p.iter().zip(&q).all(|(a, b)| (a - b).abs() <= 1e-5 * b.abs()), "{p:?} ≠ {q:?}");
+    assert_eq!(totals(&restarts.best.history), totals(&plain.history));
 }
 
 #[test]
@@ -180,8 +162,8 @@ fn restarts_differ_in_their_start_and_the_lowest_final_loss_is_kept() {
     assert_eq!(r.chosen, best);
     assert_eq!(r.best.final_loss.total, r.final_losses[best]);
     assert!(r.final_losses[0] != r.final_losses[1] && r.final_losses[1] != r.final_losses[2], "{:?}", r.final_losses);
-    // Restart 1 trained on its own (a population of one) ends where it ended among the three,
-    // to the bit; the plain loop gets there up to rounding.
+    // Restart 1 trained on its own (a population of one, built by hand and by `train_restart`)
+    // ends where it ended among the three, to the bit.
     let alone = Group {
         data: data.transitions(),
         seed: train.seed,
@@ -191,7 +173,7 @@ fn restarts_differ_in_their_start_and_the_lowest_final_loss_is_kept() {
     assert_eq!(one[0].as_ref().unwrap().final_loss.total, r.final_losses[1]);
     let plain = train_restart(&config(), &data.transitions(), &loss, &train, 1, &ndarray_device(), &mut Log::default())
         .unwrap();
-    assert!((plain.final_loss.total - r.final_losses[1]).abs() <= 1e-5 * r.final_losses[1]);
+    assert_eq!(plain.final_loss.total, r.final_losses[1]);
     // The observer sees the population's epochs once, with its plan.
     assert_eq!(log.epochs, vec![1, 2]);
 }
@@ -228,7 +210,7 @@ fn the_learning_rate_falls_geometrically_from_the_first_epoch_to_the_last() {
 }
 
 #[test]
-fn a_falling_learning_rate_trains_alike_alone_and_as_a_population_and_changes_the_result() {
+fn a_falling_learning_rate_trains_alike_alone_and_as_restarts_and_changes_the_result() {
     let data = SyntheticData::new(6, 50, 48, 1);
     let loss = LossConfig::new();
     let falling = train_config().with_final_learning_rate(Some(0.0005));
@@ -239,11 +221,10 @@ fn a_falling_learning_rate_trains_alike_alone_and_as_a_population_and_changes_th
     let restarts =
         train_restarts(&config(), &data.transitions(), &loss, &falling, 1, &ndarray_device(), &mut Log::default())
             .unwrap();
-    let (a, b) = (restarts.final_losses[0], plain.final_loss.total);
-    assert!((a - b).abs() <= 1e-5 * b.abs(), "final loss as a population {a} ≠ alone {b}");
-    let close = |x: f32, y: f32| (x - y).abs() <= 1e-4 * y.abs().max(0.1);
+    assert_eq!(restarts.final_losses[0], plain.final_loss.total, "as restarts and alone");
     let (x, y) = (weights(&restarts.best.encoder), weights(&plain.encoder));
-    assert!(x.iter().zip(&y).all(|(&x, &y)| close(x, y)), "weights differ beyond rounding");
+    assert_eq!(x, y, "as restarts and alone");
+    let close = |x: f32, y: f32| (x - y).abs() <= 1e-4 * y.abs().max(0.1);
     let z = weights(&constant.encoder);
     let moved = y.iter().zip(&z).filter(|(&y, &z)| !close(y, z)).count();
     assert!(moved > y.len() / 2, "only {moved} of {} weights differ from the constant rate's", y.len());
