@@ -1,5 +1,5 @@
 //! Seconds per training epoch on synthetic data shaped like the paper's (and like the
-//! PyTorch reference `pytorch_mtlrp.py`): 80 episodes × 100 steps, N = 768 uniform pixels,
+//! PyTorch and JAX references in `bench/reference/`): 80 episodes × 100 steps, N = 768 uniform pixels,
 //! 10 actions, rewards (a mod 5) · 0.2 with 5 % crashes at −10.
 
 use burn::tensor::Device;

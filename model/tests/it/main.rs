@@ -13,4 +13,5 @@ mod loss;
 mod metrics;
 mod model;
 mod population;
+mod reference;
 mod train;
