@@ -78,13 +78,24 @@ impl Seek for Output<'_> {
     }
 }
 
+/// An error creating the temporary that `path` is written through, as an error of `path`:
+/// tempfile adds the temporary's hidden name to the message, which tells a user nothing, so the
+/// operating system's own error is kept alone.
+pub fn temporary_error(path: &Path, e: std::io::Error) -> Error {
+    let message = e.to_string();
+    match message.split_once(" at path ") {
+        Some((os_error, _)) => Error::io(path, std::io::Error::new(e.kind(), os_error.to_string())),
+        None => Error::io(path, e),
+    }
+}
+
 /// Writes `path` through `fill`, atomically. `fill`'s error message is reported with the path.
 pub fn write_atomic(path: &Path, fill: impl FnOnce(&mut Output) -> std::result::Result<(), String>) -> Result<()> {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let prefix = temporary_prefix(path);
     remove_stale_temporaries(dir, &prefix);
-    let tmp = tempfile::Builder::new().prefix(&prefix).tempfile_in(dir).map_err(|e| Error::io(path, e))?;
+    let tmp = tempfile::Builder::new().prefix(&prefix).tempfile_in(dir).map_err(|e| temporary_error(path, e))?;
     {
         let mut writer = Output { file: BufWriter::new(tmp.as_file()), failed: None, position: 0, end: 0 };
         let failed = |message| Error::Write { path: path.to_path_buf(), message };
@@ -145,7 +156,7 @@ pub fn write_new_text(path: &Path, text: &str) -> Result<bool> {
     // A claim removed between its creation and its lock (by the line above, in another
     // process) cannot be persisted: claim again.
     for _ in 0..3 {
-        let tmp = tempfile::Builder::new().prefix(&prefix).tempfile_in(dir).map_err(|e| Error::io(path, e))?;
+        let tmp = tempfile::Builder::new().prefix(&prefix).tempfile_in(dir).map_err(|e| temporary_error(path, e))?;
         tmp.as_file().lock().map_err(|e| Error::io(path, e))?;
         let mut file = tmp.as_file();
         file.write_all(text.as_bytes()).and_then(|()| file.sync_all()).map_err(|e| Error::io(path, e))?;
@@ -207,6 +218,17 @@ pub fn write_png(path: &Path, img: &RgbImage) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_error_creating_a_temporary_names_the_destination_alone() {
+        let dir = tempfile::tempdir().unwrap();
+        let missing = dir.path().join("missing");
+        let e = tempfile::Builder::new().prefix(".out.npz.tmp-").tempfile_in(&missing).unwrap_err();
+        assert!(e.to_string().contains(" at path "), "tempfile names its temporary: {e}");
+        let error = temporary_error(&missing.join("out.npz"), e).to_string();
+        assert!(error.starts_with(&missing.join("out.npz").display().to_string()), "{error}");
+        assert!(error.contains("No such file or directory") && !error.contains(".tmp-"), "{error}");
+    }
 
     #[test]
     fn a_write_removes_what_a_killed_write_of_the_same_file_left_and_nothing_else() {

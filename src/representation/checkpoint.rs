@@ -203,7 +203,8 @@ pub fn save_with(
     std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
     let prefix = crate::io::temporary_prefix(dir);
     crate::io::remove_stale_temporaries(parent, &prefix);
-    let tmp = tempfile::Builder::new().prefix(&prefix).tempdir_in(parent).map_err(|e| Error::io(parent, e))?;
+    let tmp =
+        tempfile::Builder::new().prefix(&prefix).tempdir_in(parent).map_err(|e| crate::io::temporary_error(dir, e))?;
     let staging = tmp.path().to_path_buf();
     let named = |e: Error| at_destination(e, &staging, dir);
     let record =

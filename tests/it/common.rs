@@ -39,6 +39,19 @@ retrain_every = 1
 min_steps = 40
 "#;
 
+/// A sweep of two points over [`TINY_EXPERIMENT`], which must be written beside it as
+/// `experiment.toml`.
+pub const TINY_SWEEP: &str = r#"
+base = "experiment.toml"
+
+[set]
+"experiment.methods" = ["lrp-2"]
+"experiment.repetitions" = 1
+
+[grid]
+"train.lr" = [0.005, 0.002]
+"#;
+
 /// The `mtlrp` binary of this build.
 pub fn mtlrp() -> Command {
     Command::cargo_bin("mtlrp").unwrap()

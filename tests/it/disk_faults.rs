@@ -108,51 +108,175 @@ fn a_full_disk_gives_one_clean_error_and_keeps_the_earlier_outputs() {
     assert_eq!(contents(disk.dir.path()), before, "the earlier outputs as they were, nothing left behind");
 }
 
-/// An experiment that runs out of disk half-way stops with one error naming a path of its
-/// folder; given the space back, it resumes to the results of a run that never lacked it.
-#[test]
-fn an_experiment_out_of_disk_stops_cleanly_and_resumes_to_the_same_results() {
-    let Some(disk) = Tmpfs::mount("4m", false) else { return };
+/// `mtlrp ARGS --out OUT` on a disk with about half the space its outputs need stops with
+/// one error naming a path of OUT and leaves no temporary; given the space back, the same
+/// command resumes to the files `compare` of a run that never lacked it.
+fn out_of_disk_then_resumed(args: &[&str], setup: &dyn Fn(&Path), compare: &[&str]) {
     let elsewhere = tempfile::tempdir().unwrap();
-    let config = elsewhere.path().join("experiment.toml");
-    std::fs::write(&config, common::TINY_EXPERIMENT).unwrap();
-    let experiment =
-        |out: &Path| run(&["experiment", "--config", config.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    setup(elsewhere.path());
+    let command = |out: &Path| {
+        let mut all: Vec<String> =
+            args.iter().map(|a| a.replace("{DIR}", elsewhere.path().to_str().unwrap())).collect();
+        all.extend(["--out".to_string(), out.to_str().unwrap().to_string()]);
+        common::mtlrp().args(&all).output().unwrap()
+    };
     let reference = elsewhere.path().join("reference");
-    assert!(experiment(&reference).status.success());
+    let done = command(&reference);
+    assert!(done.status.success(), "{}", String::from_utf8_lossy(&done.stderr));
     let size: u64 = contents(&reference).iter().map(|(_, bytes)| bytes.len() as u64).sum();
+    let disk_size = format!("{}k", (2 * size) / 1024 + 1024);
+    let Some(disk) = Tmpfs::mount(&disk_size, false) else { return };
 
     let filler = disk.path("filler");
     let free = fs_free_bytes(disk.dir.path());
     std::fs::write(&filler, vec![0u8; free.saturating_sub(size / 2) as usize]).unwrap();
     let out = disk.path("run");
-    let stopped = experiment(&out);
+    let stopped = command(&out);
     let stderr = String::from_utf8_lossy(&stopped.stderr);
-    assert_eq!(stopped.status.code(), Some(1), "{stderr}");
+    assert_eq!(stopped.status.code(), Some(1), "{args:?}: {stderr}");
     let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error: ")).collect();
-    assert_eq!(errors.len(), 1, "{stderr}");
-    assert!(errors[0].starts_with(&format!("error: {}", out.display())), "{stderr}");
-    assert!(errors[0].contains("No space left on device"), "{stderr}");
-    assert!(!stderr.contains("ZipWriter") && !stderr.contains("panicked"), "{stderr}");
+    assert_eq!(errors.len(), 1, "{args:?}: {stderr}");
+    assert!(errors[0].starts_with(&format!("error: {}", out.display())), "{args:?}: {stderr}");
+    assert!(errors[0].contains("No space left on device"), "{args:?}: {stderr}");
+    assert!(!stderr.contains("ZipWriter") && !stderr.contains("panicked"), "{args:?}: {stderr}");
     for (path, _) in contents(&out) {
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
-        assert!(!name.contains(".tmp"), "a temporary was left: {}", path.display());
+        assert!(!name.contains(".tmp"), "{args:?}: a temporary was left: {}", path.display());
     }
 
     std::fs::remove_file(&filler).unwrap();
-    let resumed = experiment(&out);
-    assert!(resumed.status.success(), "{}", String::from_utf8_lossy(&resumed.stderr));
-    for name in ["results.csv", "summary.json"] {
+    let resumed = command(&out);
+    assert!(resumed.status.success(), "{args:?}: {}", String::from_utf8_lossy(&resumed.stderr));
+    for name in compare {
         assert!(std::fs::read(out.join(name)).unwrap() == std::fs::read(reference.join(name)).unwrap(), "{name}");
     }
 }
 
+/// An experiment and a sweep that run out of disk half-way stop cleanly and resume to the
+/// results of a run that never lacked space.
+#[test]
+fn an_experiment_and_a_sweep_out_of_disk_stop_cleanly_and_resume_to_the_same_results() {
+    let configs = |dir: &Path| {
+        std::fs::write(dir.join("experiment.toml"), common::TINY_EXPERIMENT).unwrap();
+        std::fs::write(dir.join("sweep.toml"), common::TINY_SWEEP).unwrap();
+    };
+    out_of_disk_then_resumed(
+        &["experiment", "--config", "{DIR}/experiment.toml"],
+        &configs,
+        &["results.csv", "summary.json"],
+    );
+    out_of_disk_then_resumed(
+        &["sweep", "--config", "{DIR}/sweep.toml"],
+        &configs,
+        &["sweep-points.json", "points/p000_train.lr=0.005/results.csv", "points/p001_train.lr=0.002/results.csv"],
+    );
+}
+
+/// The single-file outputs of `export`, `rl` and `act` on a disk with a few kilobytes left:
+/// one clean error naming the file, and nothing changed on the disk.
+#[test]
+fn exports_agents_and_actions_on_a_full_disk_are_one_clean_error() {
+    let elsewhere = tempfile::tempdir().unwrap();
+    let p = |path: &Path| path.to_str().unwrap().to_string();
+    let (data, ckpt, agent) =
+        (elsewhere.path().join("data"), elsewhere.path().join("ckpt"), elsewhere.path().join("agent"));
+    let dataset = p(&data.join("dataset.npz"));
+    assert!(run(&["collect", "--episodes-per-task", "3", "--out", &p(&data)]).status.success());
+    assert!(run(&["train", "--data", &dataset, "--out", &p(&ckpt), "--epochs", "1"]).status.success());
+    let learned = run(&["rl", "--data", &dataset, "--encoder", &p(&ckpt), "--no-eval", "--out", &p(&agent)]);
+    assert!(learned.status.success(), "{}", String::from_utf8_lossy(&learned.stderr));
+    let Some(disk) = Tmpfs::mount("256k", false) else { return };
+    let filler = disk.path("filler");
+    let free = fs_free_bytes(disk.dir.path());
+    std::fs::write(&filler, vec![0u8; free.saturating_sub(8 * 1024) as usize]).unwrap();
+    let before = contents(disk.dir.path());
+
+    let exported = disk.path("encoder.safetensors");
+    assert_clean_error(
+        &run(&["export", "--encoder", &p(&ckpt), "--out", &p(&exported)]),
+        &exported,
+        "No space left on device",
+    );
+    let actions = disk.path("actions.npz");
+    let acted = run(&["act", "--agent", &p(&agent.join("agent.json")), "--data", &dataset, "--out", &p(&actions)]);
+    assert_clean_error(&acted, &actions, "No space left on device");
+    let rl_out = disk.path("agent");
+    let relearned = run(&["rl", "--data", &dataset, "--encoder", &p(&ckpt), "--no-eval", "--out", &p(&rl_out)]);
+    let stderr = String::from_utf8_lossy(&relearned.stderr);
+    assert_eq!(relearned.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("No space left on device") && stderr.contains(&p(&rl_out)), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(contents(disk.dir.path()), before, "the disk as it was, nothing left behind");
+}
+
 #[test]
 fn a_read_only_disk_gives_one_clean_error_naming_the_path() {
+    let elsewhere = tempfile::tempdir().unwrap();
+    let p = |path: &Path| path.to_str().unwrap().to_string();
+    let (data, ckpt) = (elsewhere.path().join("data"), elsewhere.path().join("ckpt"));
+    let dataset = p(&data.join("dataset.npz"));
+    assert!(run(&["collect", "--episodes-per-task", "2", "--out", &p(&data)]).status.success());
+    assert!(run(&["train", "--data", &dataset, "--out", &p(&ckpt), "--epochs", "1"]).status.success());
+    let config = elsewhere.path().join("experiment.toml");
+    std::fs::write(&config, common::TINY_EXPERIMENT).unwrap();
     let Some(disk) = Tmpfs::mount("100k", true) else { return };
-    let data = disk.path("data");
-    let collected = run(&["collect", "--episodes-per-task", "1", "--out", data.to_str().unwrap()]);
-    assert_clean_error(&collected, &data, "Read-only file system");
+    let out = |name: &str| p(&disk.path(name));
+    let cases: Vec<(Vec<String>, String)> = vec![
+        (vec!["collect".into(), "--episodes-per-task".into(), "1".into(), "--out".into(), out("data")], out("data")),
+        (
+            vec![
+                "train".into(),
+                "--data".into(),
+                dataset.clone(),
+                "--epochs".into(),
+                "1".into(),
+                "--out".into(),
+                out("ckpt"),
+            ],
+            out("ckpt"),
+        ),
+        (
+            vec![
+                "encode".into(),
+                "--encoder".into(),
+                p(&ckpt),
+                "--data".into(),
+                dataset.clone(),
+                "--out".into(),
+                out("s.npz"),
+            ],
+            out("s.npz"),
+        ),
+        (
+            vec!["export".into(), "--encoder".into(), p(&ckpt), "--out".into(), out("e.safetensors")],
+            out("e.safetensors"),
+        ),
+        (
+            vec![
+                "rl".into(),
+                "--data".into(),
+                dataset.clone(),
+                "--encoder".into(),
+                p(&ckpt),
+                "--no-eval".into(),
+                "--out".into(),
+                out("agent"),
+            ],
+            out("agent"),
+        ),
+        (vec!["experiment".into(), "--config".into(), p(&config), "--out".into(), out("run")], out("run")),
+    ];
+    for (args, path) in cases {
+        let ran = common::mtlrp().args(&args).output().unwrap();
+        let stderr = String::from_utf8_lossy(&ran.stderr);
+        assert_eq!(ran.status.code(), Some(1), "{args:?}: {stderr}");
+        let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error: ")).collect();
+        assert_eq!(errors.len(), 1, "{args:?}: {stderr}");
+        assert!(errors[0].starts_with(&format!("error: {path}")), "{args:?}: {stderr}");
+        assert!(errors[0].contains("Read-only file system"), "{args:?}: {stderr}");
+        assert!(!errors[0].contains(".tmp-"), "{args:?}: the hidden temporary is no name for a user: {stderr}");
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    }
     assert!(std::fs::read_dir(disk.dir.path()).unwrap().next().is_none(), "nothing written");
 }
 

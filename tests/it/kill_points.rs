@@ -16,17 +16,6 @@ use rand::{RngExt, SeedableRng};
 /// would never end.
 const KILLS_PER_RUN: usize = 12;
 
-const SWEEP: &str = r#"
-base = "experiment.toml"
-
-[set]
-"experiment.methods" = ["lrp-2"]
-"experiment.repetitions" = 1
-
-[grid]
-"train.lr" = [0.005, 0.002]
-"#;
-
 /// One command to kill and restart, into its output folder.
 struct Workload {
     name: &'static str,
@@ -107,7 +96,7 @@ fn a_hundred_random_kill_points_each_resume_to_the_uninterrupted_bytes() {
         path.to_string_lossy().into_owned()
     };
     let experiment = file("experiment.toml", crate::common::TINY_EXPERIMENT);
-    let sweep = file("sweep.toml", SWEEP);
+    let sweep = file("sweep.toml", crate::common::TINY_SWEEP);
     let training = file("train.toml", "[train]\nmin_steps = 300\nrestarts = 2\n");
     let data = dir.path().join("data");
     let collected = crate::common::mtlrp().args(["collect", "--episodes-per-task", "3", "--out"]).arg(&data).output();
