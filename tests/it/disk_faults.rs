@@ -172,6 +172,18 @@ fn an_experiment_and_a_sweep_out_of_disk_stop_cleanly_and_resume_to_the_same_res
     );
 }
 
+/// `reproduce --quick` out of disk half-way (its data, agents, figures and report) resumes to
+/// the results of a run that never lacked space.
+#[test]
+fn a_reproduce_out_of_disk_stops_cleanly_and_resumes_to_the_same_results() {
+    let results = ["fig3-static/results.csv", "fig3-dynamic/results.csv", "fig5-three-cars/results.csv"];
+    out_of_disk_then_resumed(
+        &["reproduce", "--quick"],
+        &|_| {},
+        &[&results[..], &["fig7-task-coherence/results.csv"]].concat(),
+    );
+}
+
 /// The single-file outputs of `export`, `rl` and `act` on a disk with a few kilobytes left:
 /// one clean error naming the file, and nothing changed on the disk.
 #[test]
