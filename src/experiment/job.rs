@@ -177,6 +177,11 @@ impl<'a> Repetition<'a> {
     fn resume(job: ExperimentJob<'a>, device: &Device) -> Result<Self> {
         let state = job_state(&job)?;
         let (cfg, dir, job) = (job.cfg, job.dir(), job.job);
+        // A kill during the removal of the stages before the last one leaves part of them:
+        // finish it (found by the kill-point test).
+        if let Some(last) = state.rows.last() {
+            remove_older_than(&dir, last.round);
+        }
         let env = SlotCarEnv::new(&cfg.env);
         let (builder, current) = if state.finished {
             Default::default()

@@ -151,3 +151,31 @@ fn a_hundred_random_kill_points_each_resume_to_the_uninterrupted_bytes() {
         std::fs::write(log, format!("{line}\n")).unwrap();
     }
 }
+
+/// The kill point the test above found: a kill while a finished stage removes the agent of the
+/// stage before (`agent-r1/`) leaves part of it. A resumed experiment removes the rest, and
+/// its files are the uninterrupted run's.
+#[test]
+fn a_removal_of_an_older_agent_cut_short_is_finished_on_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("experiment.toml");
+    std::fs::write(&config, crate::common::TINY_EXPERIMENT).unwrap();
+    let run = |out: &Path| {
+        let ran = crate::common::mtlrp().args(["experiment", "--config"]).arg(&config).arg("--out").arg(out).output();
+        assert!(ran.unwrap().status.success());
+    };
+    let reference = dir.path().join("reference");
+    run(&reference);
+    let out = dir.path().join("cut");
+    run(&out);
+    // What the kill left: the older agent with its encoder's record, without its metadata.
+    let leftover = out.join("jobs/mtlrp/rep01/agent-r1/encoder");
+    std::fs::create_dir_all(&leftover).unwrap();
+    std::fs::write(leftover.join("encoder.bpk"), b"part of a record").unwrap();
+    std::fs::write(out.join("jobs/mtlrp/rep01/agent-r1/agent.json"), b"{}").unwrap();
+    run(&out);
+    assert!(!out.join("jobs/mtlrp/rep01/agent-r1").exists(), "the older agent is removed");
+    let (got, want) = (deterministic_files(&out), deterministic_files(&reference));
+    let names = |files: &[(PathBuf, Vec<u8>)]| files.iter().map(|(p, _)| p.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&got), names(&want));
+}
