@@ -147,20 +147,24 @@ pub fn claimed_run(out: &Path) -> Result<(Config, Backend)> {
     Ok((cfg, backend))
 }
 
-/// Writes `results.csv`, `timings.csv`, `summary.json` and the figure of one experiment.
+/// Writes `results.csv`, `timings.csv`, the figure and, last, `summary.json` of one
+/// experiment. `summary.json` is what marks a sweep's point as finished, so it comes after
+/// everything else: a kill before it leaves the outcome to be
+/// written again, whole (the kill-point test found a figure left half-written under a
+/// `summary.json`).
 fn write_outcome(cfg: &Config, out: &Path, rows: Vec<StageRow>, unfinished: usize, seconds: f64) -> Result<Outcome> {
     let e = &cfg.experiment;
     let order: Vec<String> = e.methods.iter().map(|m| m.to_string()).collect();
     let summary = summarise(&e.title, &order, &rows);
     write_text(&out.join("results.csv"), &results_csv(&rows))?;
     write_text(&out.join("timings.csv"), &timings_csv(&rows))?;
-    write_json(&out.join("summary.json"), &summary)?;
     match e.figure {
         Figure::Curve => learning_curves(&out.join("learning-curves.png"), &summary, &rows)?,
         Figure::Bars => {
             final_bars(&out.join("final-rewards.png"), &summary, &rows, cfg.rl.final_test_episodes_per_task)?
         }
     }
+    write_json(&out.join("summary.json"), &summary)?;
     Ok(Outcome { rows, summary, seconds, unfinished })
 }
 

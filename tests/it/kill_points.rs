@@ -179,3 +179,21 @@ fn a_removal_of_an_older_agent_cut_short_is_finished_on_resume() {
     let names = |files: &[(PathBuf, Vec<u8>)]| files.iter().map(|(p, _)| p.clone()).collect::<Vec<_>>();
     assert_eq!(names(&got), names(&want));
 }
+
+/// The other kill point found: a sweep's point counts as finished once its `summary.json`
+/// exists, so a kill while its figure was written after that left the figure half-written for
+/// good. The summary is now the last file an experiment's outcome writes.
+#[test]
+fn an_experiments_summary_is_written_after_its_other_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("experiment.toml");
+    std::fs::write(&config, crate::common::TINY_EXPERIMENT).unwrap();
+    let out = dir.path().join("run");
+    let ran = crate::common::mtlrp().args(["experiment", "--config"]).arg(&config).arg("--out").arg(&out).output();
+    assert!(ran.unwrap().status.success());
+    let modified = |name: &str| std::fs::metadata(out.join(name)).unwrap().modified().unwrap();
+    let summary = modified("summary.json");
+    for name in ["results.csv", "timings.csv", "learning-curves.png"] {
+        assert!(modified(name) <= summary, "{name} was written after summary.json");
+    }
+}
