@@ -261,14 +261,14 @@ pub fn evaluate(model: &Population, batch: &Batch, weights: &LossWeights) -> Los
 /// Running sums of the terms `[R, 7]` and totals `[R]` of R encoders' losses, kept on the
 /// device: no read-back per step.
 #[derive(Debug, Default)]
-pub struct LossSum {
+pub(crate) struct LossSum {
     terms: Option<(Tensor<2>, Tensor<1>)>,
     count: usize,
 }
 
 impl LossSum {
     /// Adds one batch's terms `[R, 7]` and totals `[R]`.
-    pub fn add(&mut self, terms: Tensor<2>, totals: Tensor<1>) {
+    pub(crate) fn add(&mut self, terms: Tensor<2>, totals: Tensor<1>) {
         let (t, s) = (terms.without_autodiff(), totals.without_autodiff());
         self.terms = Some(match self.terms.take() {
             None => (t, s),
@@ -278,7 +278,7 @@ impl LossSum {
     }
 
     /// Each member's mean (all zero without a batch).
-    pub fn means(self, r: usize) -> Vec<LossValues> {
+    pub(crate) fn means(self, r: usize) -> Vec<LossValues> {
         let Some((terms, totals)) = self.terms else {
             return vec![LossValues::default(); r];
         };

@@ -190,14 +190,14 @@ impl Population {
     /// Σ |φ's weights| per member, `[R]`: G and φ_pre's weights for MT-LRP, W for LRP (see
     /// `crate::loss`).
     pub fn phi_l1(&self) -> Tensor<1> {
-        let [r, rows, _] = self.input_weights.lazy_shape().dims::<3>();
+        let rows = self.input_weights.lazy_shape().dims::<3>()[1];
         let t = if self.gate_bias.is_some() { self.n_gates() } else { 0 };
         let from_inputs = l1_per_member(self.input_weights.val().narrow(1, t, rows - t));
         let Some(features) = &self.features else {
             return from_inputs;
         };
         let later = features.layers.iter().map(|l| l1_per_member(l.weight.val()));
-        later.fold(from_inputs + l1_per_member(features.g.val()), |sum, l1| sum + l1).reshape([r])
+        later.fold(from_inputs + l1_per_member(features.g.val()), |sum, l1| sum + l1)
     }
 
     /// Add ∂L/∂[`Self::input_weights`] = (∂L/∂z)ᵀ · x, from ∂L/∂z `[G, K, rows, K_f]` and the

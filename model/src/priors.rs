@@ -101,7 +101,7 @@ fn masked_terms(
 /// A per-transition column `[G, K, B, 1]` as a row `[G, K, 1, B]` (the same memory), so that a
 /// sum over the batch runs along the last, contiguous dimension: ndarray sums that in eight
 /// lanes, where a sum along another dimension is a loop over its B entries.
-pub fn along_batch(x: Tensor<4>) -> Tensor<4> {
+pub(crate) fn along_batch(x: Tensor<4>) -> Tensor<4> {
     let [g, k, b, _] = x.dims();
     x.reshape([g, k, 1, b])
 }
