@@ -7,6 +7,7 @@ mod bench;
 mod calibrate;
 mod check;
 mod collect;
+mod compare;
 mod completions;
 mod config;
 mod encode;
@@ -93,6 +94,9 @@ enum Command {
     Experiment(experiment::Args),
     /// Run a grid of config overrides (a sweep file), or merge the finished points of one.
     Sweep(sweep::Args),
+    /// Rank the methods of an experiment (or of every point of a sweep) on the final reward and
+    /// the area under the curve, each paired against the best per repetition.
+    Compare(compare::Args),
     /// Every figure of the paper (Fig. 3–7) from the embedded configs, and report.md.
     Reproduce(reproduce::Args),
     /// Measure the speed of a stage and print JSON.
@@ -120,6 +124,7 @@ pub fn main() -> ExitCode {
         Command::Act(args) => act::run(args),
         Command::Experiment(args) => experiment::run(args),
         Command::Sweep(args) => sweep::run(args),
+        Command::Compare(args) => compare::run(args),
         Command::Reproduce(args) => reproduce::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Render(args) => render::run(args),

@@ -4,13 +4,14 @@
 use std::path::PathBuf;
 
 use super::{say, BackendArg};
-use mtlrp::experiment::reproduce::{merge_reproduction, reproduce, reproduce_shard, Scale};
+use mtlrp::config::Overrides;
+use mtlrp::experiment::reproduce::{merge_reproduction, reproduce, reproduce_shard, Protocol, Scale};
 use mtlrp::experiment::shard::Shard;
 use mtlrp::Error;
 
 #[derive(clap::Args)]
 #[command(
-    after_help = "Examples:\n  mtlrp reproduce --quick                  # artifacts/reproduce-quick, about 30 s\n  mtlrp reproduce --threads 2 --out artifacts/reproduce\n  mtlrp reproduce --shard 2/4 --out shared/run && mtlrp reproduce --merge shared/run"
+    after_help = "Examples:\n  mtlrp reproduce --quick                  # artifacts/reproduce-quick, about 30 s\n  mtlrp reproduce --threads 2 --out artifacts/reproduce\n  mtlrp reproduce --set experiment.seed=3 --out artifacts/seed-3   # another experiment seed\n  mtlrp reproduce --overlay configs/overlays/paper-settings.toml --out artifacts/paper\n  mtlrp reproduce --shard 2/4 --out shared/run && mtlrp reproduce --merge shared/run"
 )]
 pub struct Args {
     /// 2 repetitions of 10 episodes per task instead of the paper's 10 of 40, and a small
@@ -29,8 +30,16 @@ pub struct Args {
     shard: Option<Shard>,
     /// Gather the shards in DIR into every figure, the results and report.md (all jobs must
     /// have finished, unless --partial).
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["quick", "out", "shard", "threads", "backend"])]
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["quick", "out", "shard", "threads", "backend", "overlay", "set"])]
     merge: Option<PathBuf>,
+    /// A partial config whose keys replace those of every figure's config (e.g.
+    /// configs/overlays/paper-settings.toml: the paper's hyperparameters).
+    #[arg(long, value_name = "FILE")]
+    overlay: Option<PathBuf>,
+    /// Replace one key of every figure's config, after --overlay (repeatable; VALUE in TOML,
+    /// e.g. experiment.seed=3, train.final_lr=0.005, env.cue=dynamic).
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = Overrides::parse_set)]
+    set: Vec<(String, toml::Value)>,
     /// With --merge: gather the stages finished so far, even if some jobs have not finished.
     #[arg(long, requires = "merge")]
     partial: bool,
@@ -46,15 +55,23 @@ pub fn run(args: Args) -> Result<(), Error> {
     }
     let (scale, default) =
         if args.quick { (Scale::Quick, "artifacts/reproduce-quick") } else { (Scale::Full, "artifacts/reproduce") };
+    let mut protocol = Protocol::at(scale);
+    if let Some(path) = &args.overlay {
+        protocol.overrides = Overrides::load_overlay(path)?;
+    }
+    for (key, value) in args.set {
+        protocol.overrides.insert(key, value);
+    }
+    protocol.overrides.validate("--overlay and --set")?;
     let out = args.out.unwrap_or_else(|| PathBuf::from(default));
     let threads = args.threads.map(|t| t as usize);
     match args.shard {
         Some(shard) => {
-            let jobs = reproduce_shard(scale, &out, threads, args.backend.name, shard)?;
+            let jobs = reproduce_shard(&protocol, &out, threads, args.backend.name, shard)?;
             say!("shard {shard}: its {jobs} job(s) finished in {}; merge with --merge", out.display());
         }
         None => {
-            let done = reproduce(scale, &out, threads, args.backend.name)?;
+            let done = reproduce(&protocol, &out, threads, args.backend.name)?;
             say!("wrote {}: {}", done.report.display(), done.verdicts);
         }
     }

@@ -11,6 +11,7 @@ pub mod keys;
 mod loss;
 mod method;
 mod model;
+mod overrides;
 mod rl;
 mod train;
 
@@ -24,6 +25,7 @@ pub use experiment::{ExperimentConfig, Figure};
 pub use loss::LossSection;
 pub use method::{Method, METHOD_NAMES};
 pub use model::{EncoderKind, ModelConfig};
+pub use overrides::{set_dotted, Overrides};
 pub use rl::{PrototypeKind, RlConfig};
 pub use train::TrainSection;
 

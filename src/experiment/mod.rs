@@ -5,6 +5,7 @@
 //! stage train as populations (see [`job::run_jobs`]).
 
 pub mod claims;
+pub mod compare;
 pub mod figure_rows;
 pub mod job;
 pub mod report;

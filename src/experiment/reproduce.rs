@@ -15,7 +15,7 @@ use super::report::{claims_summary, render_report};
 use super::shard::{missing_jobs_error, Shard};
 use super::verdict::MIN_REPETITIONS;
 use super::{claim_output_folders, claimed_run, merge_experiment, run_dealt, shard_jobs};
-use crate::config::Config;
+use crate::config::{Config, Overrides};
 use crate::error::{Error, Result};
 use crate::io::{read_json, write_json, write_new_text, write_text};
 use crate::representation::inspect::inspect;
@@ -65,9 +65,11 @@ impl Scale {
 const QUICK_REPETITIONS: usize = 2;
 const QUICK_EPISODES: usize = 10;
 
-/// The config of figure `name` at `scale`.
-pub fn figure_config(name: &str, text: &str, scale: Scale) -> Result<Config> {
-    let mut cfg = Config::parse(text, Path::new(&format!("<embedded configs/{name}.toml>")))?;
+/// The config of figure `name` at `scale`, then with `overrides` laid over it (so that they
+/// also replace what the quick scale sets).
+pub fn figure_config(name: &str, text: &str, scale: Scale, overrides: &Overrides) -> Result<Config> {
+    let source = format!("<embedded configs/{name}.toml>");
+    let mut cfg = Config::parse(text, Path::new(&source))?;
     if scale == Scale::Quick {
         let e = &mut cfg.experiment;
         let single_stage = e.retrain_every >= e.episodes_per_task;
@@ -82,13 +84,34 @@ pub fn figure_config(name: &str, text: &str, scale: Scale) -> Result<Config> {
         cfg.train.epochs = 10;
         cfg.train.min_steps = 400;
     }
-    Ok(cfg)
+    if overrides.is_empty() {
+        return Ok(cfg);
+    }
+    let scaled = toml::to_string(&cfg).expect("a config serialises to TOML");
+    overrides.apply(&scaled, Path::new(&source))
 }
 
-/// `reproduce.json`: the scale of the reproduction in a folder, written by its first shard.
+/// `reproduce.json`: the scale of the reproduction in a folder and the keys laid over every
+/// figure's config, written by its first shard.
 #[derive(Debug, Serialize, Deserialize, PartialEq)]
 struct ReproduceClaim {
     scale: Scale,
+    #[serde(default, skip_serializing_if = "Overrides::is_empty")]
+    overrides: Overrides,
+}
+
+/// What to reproduce: the scale, and keys laid over every figure's config (`--overlay`,
+/// `--set`; none for the paper's figures under mtlrp's defaults).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Protocol {
+    pub scale: Scale,
+    pub overrides: Overrides,
+}
+
+impl Protocol {
+    pub fn at(scale: Scale) -> Protocol {
+        Protocol { scale, overrides: Overrides::default() }
+    }
 }
 
 /// `shards/shard-K-of-N.json`: what a shard ran, for the merged report's wall time.
@@ -107,12 +130,12 @@ pub struct Reproduced {
 
 /// Runs everything into `out`, training encoders on `backend`, and writes `out/report.md`.
 /// It is [`reproduce_shard`] of the whole run, then the merge.
-pub fn reproduce(scale: Scale, out: &Path, threads: Option<usize>, backend: Backend) -> Result<Reproduced> {
+pub fn reproduce(protocol: &Protocol, out: &Path, threads: Option<usize>, backend: Backend) -> Result<Reproduced> {
     let started = Instant::now();
     // Counted before the run; a folder this run refuses (another scale or config) is refused
     // by `reproduce_shard`'s claims with their own message, not here as damaged state.
-    let stages = stages_left(scale, out).ok();
-    reproduce_shard(scale, out, threads, backend, Shard::ALL)?;
+    let stages = stages_left(protocol, out).ok();
+    reproduce_shard(protocol, out, threads, backend, Shard::ALL)?;
     merge(out, false, Some(wall_words(started.elapsed().as_secs_f64(), stages)))
 }
 
@@ -130,9 +153,9 @@ fn wall_words(seconds: f64, stages: Option<(usize, usize)>) -> String {
 }
 
 /// The stages of every figure at `scale` still to run in `out`, and all stages.
-fn stages_left(scale: Scale, out: &Path) -> Result<(usize, usize)> {
+fn stages_left(protocol: &Protocol, out: &Path) -> Result<(usize, usize)> {
     let (mut left, mut total) = (0, 0);
-    for (name, cfg) in figure_configs(scale, None)? {
+    for (name, cfg) in figure_configs(protocol, None)? {
         let dir = out.join(name);
         for job in experiment_jobs(&cfg, &dir) {
             left += job.pending_stages()?;
@@ -144,17 +167,17 @@ fn stages_left(scale: Scale, out: &Path) -> Result<(usize, usize)> {
 
 /// Runs (or resumes) `shard`'s share of the jobs of every figure into `out`, one figure after
 /// another, on `backend`; returns how many jobs were this shard's. Every shard must be given
-/// the same scale (the first one to start records it).
+/// the same protocol (the first one to start records it).
 pub fn reproduce_shard(
-    scale: Scale,
+    protocol: &Protocol,
     out: &Path,
     threads: Option<usize>,
     backend: Backend,
     shard: Shard,
 ) -> Result<usize> {
     let started = Instant::now();
-    claim_scale(out, scale)?;
-    let figures = figure_configs(scale, threads)?;
+    let figures = figure_configs(protocol, threads)?;
+    claim_protocol(out, protocol)?;
     let dirs: Vec<PathBuf> = figures.iter().map(|(name, _)| out.join(name)).collect();
     let experiments: Vec<(&Config, &Path)> = figures.iter().zip(&dirs).map(|((_, c), d)| (c, d.as_path())).collect();
     claim_output_folders(&experiments, backend)?;
@@ -196,7 +219,7 @@ fn merge(out: &Path, partial: bool, wall: Option<String>) -> Result<Reproduced> 
             "it holds no reproduction (no reproduce.json): run `mtlrp reproduce --shard K/N --out DIR` first",
         ));
     }
-    let scale = read_json::<ReproduceClaim>(&claim_path)?.scale;
+    let claim = read_json::<ReproduceClaim>(&claim_path)?;
     let mut runs = Vec::new();
     let mut unfinished = Vec::new();
     for (name, _) in FIGURES {
@@ -220,17 +243,24 @@ fn merge(out: &Path, partial: bool, wall: Option<String>) -> Result<Reproduced> 
         Some(wall) => wall,
         None => shards_wall_time(out)?,
     };
-    let report = render_report(&scale.explain(), out, &outcomes, &figures, &wall);
+    let mut scale = claim.scale.explain();
+    if !claim.overrides.is_empty() {
+        scale += &format!(
+            "\n\nEvery figure's config has these keys replaced (`--overlay`, `--set`): {}.",
+            claim.overrides.describe()
+        );
+    }
+    let report = render_report(&scale, out, &outcomes, &figures, &wall);
     let path = out.join("report.md");
     write_text(&path, &report)?;
     Ok(Reproduced { report: path, verdicts: claims_summary(&outcomes) })
 }
 
-/// Records `scale` in `out/reproduce.json`, or checks that the folder holds a reproduction of
-/// the same scale.
-fn claim_scale(out: &Path, scale: Scale) -> Result<()> {
+/// Records `protocol` in `out/reproduce.json`, or checks that the folder holds a reproduction
+/// of the same protocol.
+fn claim_protocol(out: &Path, protocol: &Protocol) -> Result<()> {
     let path = out.join("reproduce.json");
-    let claim = ReproduceClaim { scale };
+    let claim = ReproduceClaim { scale: protocol.scale, overrides: protocol.overrides.clone() };
     if write_new_text(&path, &(serde_json::to_string_pretty(&claim).expect("claims serialise") + "\n"))? {
         return Ok(());
     }
@@ -238,9 +268,13 @@ fn claim_scale(out: &Path, scale: Scale) -> Result<()> {
     if existing == claim {
         return Ok(());
     }
+    let held = match existing.overrides.is_empty() {
+        true => format!("at scale {:?}", existing.scale),
+        false => format!("at scale {:?} with {}", existing.scale, existing.overrides.describe()),
+    };
     Err(Error::input(
         format!("output folder {}", out.display()),
-        format!("it holds a reproduction at scale {:?}; choose another output folder or delete it", existing.scale),
+        format!("it holds a reproduction {held}; choose another output folder or delete it"),
     ))
 }
 
@@ -263,10 +297,10 @@ fn shards_wall_time(out: &Path) -> Result<String> {
 }
 
 /// The figure configs at `scale`, with `threads` worker threads if given.
-fn figure_configs(scale: Scale, threads: Option<usize>) -> Result<Vec<(&'static str, Config)>> {
+fn figure_configs(protocol: &Protocol, threads: Option<usize>) -> Result<Vec<(&'static str, Config)>> {
     let mut figures = Vec::new();
     for (name, text) in FIGURES {
-        let mut cfg = figure_config(name, text, scale)?;
+        let mut cfg = figure_config(name, text, protocol.scale, &protocol.overrides)?;
         if let Some(t) = threads {
             cfg.experiment.threads = t;
             cfg.validate(Path::new(&format!("<embedded configs/{name}.toml> with {t} threads")))?;

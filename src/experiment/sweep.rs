@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 use super::results::Summary;
 use super::run_experiments;
 pub use super::shard::Shard;
-use crate::config::Config;
+use crate::config::{set_dotted, Config};
 use crate::error::{Error, Result};
 use crate::io::{read_json, write_new_text, write_text};
 use crate::plot::{line_chart, method_colour, Labels, Series};
@@ -127,19 +127,6 @@ fn point_name(index: usize, values: &[(String, toml::Value)]) -> String {
         write!(name, "_{key}={v}").expect("String");
     }
     name.chars().map(|c| if c.is_ascii_alphanumeric() || "._=-".contains(c) { c } else { '-' }).collect()
-}
-
-/// Sets `a.b.c = value` in `table`, creating sections as needed.
-fn set_dotted(table: &mut toml::Table, key: &str, value: toml::Value) -> std::result::Result<(), String> {
-    let parts: Vec<&str> = key.split('.').collect();
-    let (last, sections) = parts.split_last().ok_or("empty key")?;
-    let mut current = table;
-    for section in sections {
-        let entry = current.entry(section.to_string()).or_insert_with(|| toml::Value::Table(Default::default()));
-        current = entry.as_table_mut().ok_or_else(|| format!("`{section}` is not a section"))?;
-    }
-    current.insert(last.to_string(), value);
-    Ok(())
 }
 
 /// Runs the points of `shard` (all by default) into `out/points/`, on `backend`. The unfinished

@@ -123,12 +123,38 @@ fn the_key_table_of_the_docs_is_what_mtlrp_config_markdown_prints() {
 #[test]
 fn the_deviations_of_the_docs_are_those_the_report_writes() {
     use mtlrp::experiment::reproduce::{figure_config, Scale, FIGURES};
-    let configs: Vec<(&str, mtlrp::config::Config)> =
-        FIGURES.iter().map(|(name, text)| (*name, figure_config(name, text, Scale::Full).unwrap())).collect();
+    let configs: Vec<(&str, mtlrp::config::Config)> = FIGURES
+        .iter()
+        .map(|(name, text)| (*name, figure_config(name, text, Scale::Full, &Default::default()).unwrap()))
+        .collect();
     let configs: Vec<(&str, &mtlrp::config::Config)> = configs.iter().map(|(name, cfg)| (*name, cfg)).collect();
     let table = mtlrp::experiment::report::deviations_table(&configs);
     let docs = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/implementation.md")).unwrap();
     assert!(docs.contains(table.trim_end()), "docs/implementation.md's deviations differ from the report's:\n{table}");
+}
+
+/// The paper-settings overlay gives every figure the paper's learning rate and causality weight,
+/// and changes nothing else: the deviations table then reads the paper's values.
+#[test]
+fn the_paper_settings_overlay_changes_only_the_papers_keys() {
+    use mtlrp::config::Overrides;
+    use mtlrp::experiment::reproduce::{figure_config, Scale, FIGURES};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let overlay = Overrides::load_overlay(&root.join("configs/overlays/paper-settings.toml")).unwrap();
+    assert_eq!(overlay.describe(), "loss.causality = 1.0, train.final_lr = 0.005, train.lr = 0.005");
+    for (name, text) in FIGURES {
+        let ours = figure_config(name, text, Scale::Full, &Overrides::default()).unwrap();
+        let mut paper = figure_config(name, text, Scale::Full, &overlay).unwrap();
+        assert_eq!((paper.train.lr, paper.train.final_lr, paper.loss.causality), (0.005, 0.005, 1.0), "{name}");
+        assert_ne!((ours.train.final_lr, ours.loss.causality), (0.005, 1.0), "{name}: the defaults depart");
+        (paper.train.final_lr, paper.loss.causality) = (ours.train.final_lr, ours.loss.causality);
+        assert_eq!(paper, ours, "{name}: nothing else differs");
+    }
+    // Overrides apply after the quick scale's own settings.
+    let mut epochs = Overrides::default();
+    epochs.insert("train.epochs".into(), toml::Value::Integer(30));
+    let (name, text) = FIGURES[0];
+    assert_eq!(figure_config(name, text, Scale::Quick, &epochs).unwrap().train.epochs, 30);
 }
 
 /// CI runs exactly the test command that README.md's "Tests" section gives, and nothing runs

@@ -230,7 +230,29 @@ fn reproduce_quick_writes_every_figure_and_sane_results() {
         assert_eq!(!cells[final_reward].is_empty(), cells[round] == "10", "{line}");
     }
 
+    every_method_is_compared_against_the_best(&out.join("fig3-static"));
+    a_reproduction_under_other_overrides_is_refused(&out);
     a_kept_record_continues_to_the_same_results(&out, &dir.path().join("record"));
+}
+
+/// `mtlrp compare` ranks every method of a figure, the best of each score marked once.
+fn every_method_is_compared_against_the_best(figure: &Path) {
+    let run = mtlrp().arg("compare").arg(figure).output().unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let text = String::from_utf8_lossy(&run.stdout);
+    assert_eq!(text.matches("**best**").count(), 2, "one best per score:\n{text}");
+    for method in ["mtlrp", "lrp-4", "pca-20", "raw", "true-position", "random"] {
+        assert_eq!(text.matches(&format!("\n| {method} | ")).count(), 2, "{method}:\n{text}");
+    }
+    assert!(text.contains("final reward (d = 2000, the last stage's further test episodes)"), "{text}");
+}
+
+/// A folder holds one protocol: the same run with a key replaced is refused before it runs.
+fn a_reproduction_under_other_overrides_is_refused(out: &Path) {
+    let run = mtlrp().args(["reproduce", "--quick", "--set", "experiment.seed=3", "--out"]).arg(out).output().unwrap();
+    assert_eq!(run.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(stderr.contains("it holds a reproduction at scale Quick; choose another output folder"), "{stderr}");
 }
 
 /// What scripts/keep-run.sh keeps of the finished run `out` (claims, finished jobs' rows, Fig.
