@@ -1,0 +1,57 @@
+//! An encoder checkpoint folder (MT-LRP or LRP) loaded as `mtlrp encode` loads it.
+
+use numpy::PyReadonlyArrayDyn;
+use pyo3::prelude::*;
+use std::path::PathBuf;
+
+use mtlrp::representation::learned::LearnedEncoder;
+use mtlrp::representation::EncoderInput;
+use mtlrp_model::Backend;
+
+use crate::arrays::{rows, to_numpy};
+use crate::to_py;
+
+#[pyclass(module = "mtlrp._native")]
+pub struct Encoder {
+    inner: LearnedEncoder,
+}
+
+#[pymethods]
+impl Encoder {
+    /// Loads the checkpoint folder `path` on `backend` (ndarray, flex, wgpu, cuda where built).
+    #[new]
+    #[pyo3(signature = (path, backend="ndarray"))]
+    fn new(path: PathBuf, backend: &str) -> PyResult<Self> {
+        let backend: Backend = backend.parse().map_err(|e: mtlrp_model::BackendError| to_py(e.into()))?;
+        let device = backend.open().map_err(|e| to_py(e.into()))?;
+        Ok(Encoder { inner: LearnedEncoder::load(&path, &device).map_err(to_py)? })
+    }
+
+    /// States [n, M] and gate probabilities χ [n, T] of observations [n, ...] (float32 in
+    /// [0, 1], as the simulator gives them), computed without the GIL.
+    fn encode<'py>(
+        &self,
+        py: Python<'py>,
+        observations: PyReadonlyArrayDyn<'py, f32>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let pixels = rows(&observations, "observations")?;
+        let input = EncoderInput { pixels, positions: None };
+        let (states, gates) = py.detach(|| self.inner.states_and_gates(input)).map_err(to_py)?;
+        Ok((to_numpy(py, states)?, to_numpy(py, gates)?))
+    }
+
+    #[getter]
+    fn state_dim(&self) -> usize {
+        self.inner.encoder().state_dim()
+    }
+
+    #[getter]
+    fn n_gates(&self) -> usize {
+        self.inner.encoder().n_gates()
+    }
+
+    #[getter]
+    fn n_inputs(&self) -> usize {
+        self.inner.encoder().n_inputs()
+    }
+}
