@@ -8,10 +8,9 @@ use std::sync::Mutex;
 use mtlrp::representation::{EncoderInput, StateEncoder};
 use mtlrp::rl::act::decide;
 use mtlrp::rl::saved::{load_agent, SavedAgent};
-use mtlrp_model::Backend;
 
 use crate::arrays::{rows, to_numpy};
-use crate::to_py;
+use crate::{open_backend, to_py};
 
 #[pyclass(module = "mtlrp._native")]
 pub struct Agent {
@@ -26,8 +25,7 @@ impl Agent {
     #[new]
     #[pyo3(signature = (path, backend="ndarray"))]
     fn new(path: PathBuf, backend: &str) -> PyResult<Self> {
-        let backend: Backend = backend.parse().map_err(|e: mtlrp_model::BackendError| to_py(e.into()))?;
-        let device = backend.open().map_err(|e| to_py(e.into()))?;
+        let device = open_backend(backend)?;
         let agent = load_agent(&path).map_err(to_py)?;
         let base = path.parent().unwrap_or(Path::new("."));
         let encoder = agent.encoder.build(base, &device).map_err(to_py)?;

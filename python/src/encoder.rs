@@ -6,10 +6,9 @@ use std::path::PathBuf;
 
 use mtlrp::representation::learned::LearnedEncoder;
 use mtlrp::representation::EncoderInput;
-use mtlrp_model::Backend;
 
 use crate::arrays::{rows, to_numpy};
-use crate::to_py;
+use crate::{open_backend, to_py};
 
 #[pyclass(module = "mtlrp._native")]
 pub struct Encoder {
@@ -22,8 +21,7 @@ impl Encoder {
     #[new]
     #[pyo3(signature = (path, backend="ndarray"))]
     fn new(path: PathBuf, backend: &str) -> PyResult<Self> {
-        let backend: Backend = backend.parse().map_err(|e: mtlrp_model::BackendError| to_py(e.into()))?;
-        let device = backend.open().map_err(|e| to_py(e.into()))?;
+        let device = open_backend(backend)?;
         Ok(Encoder { inner: LearnedEncoder::load(&path, &device).map_err(to_py)? })
     }
 

@@ -18,6 +18,12 @@ pub(crate) fn to_py(err: mtlrp::Error) -> PyErr {
     }
 }
 
+/// The Burn device of the backend named `name` (ndarray, flex, wgpu, cuda where built).
+pub(crate) fn open_backend(name: &str) -> PyResult<burn::tensor::Device> {
+    let backend: mtlrp_model::Backend = name.parse().map_err(|e: mtlrp_model::BackendError| to_py(e.into()))?;
+    backend.open().map_err(|e| to_py(e.into()))
+}
+
 /// The derived seed of stream `stream` of item `index` of a run seeded `seed`: episode `index`
 /// of `mtlrp collect --seed seed` starts its simulator from `derive_seed(seed, index, 0)`.
 #[pyfunction]
