@@ -2,9 +2,9 @@
 # Copies what a later `mtlrp reproduce --out DEST` resumes from and `--merge` gathers out of a
 # reproduce folder SRC, small enough to keep in git: the claims (reproduce.json, shard records,
 # every figure's experiment.json), the state.json of every FINISHED job (its rows: a finished job
-# is skipped on resume and needs nothing else), and the whole folders of the two jobs whose final
-# encoders Fig. 4 and Fig. 6 draw (fig3-static's mtlrp and lrp-4 repetition 0). Unfinished jobs
-# are left out: they rerun from their start.
+# is skipped on resume and needs nothing else), and the whole folders of the four jobs whose final
+# encoders Fig. 4 and Fig. 6 draw (repetition 0 of fig3-static's mtlrp and lrp-4 and of
+# fig3-dynamic's mtlrp and lrp-2). Unfinished jobs are left out: they rerun from their start.
 #
 #   scripts/keep-run.sh artifacts/full docs/results/run-record
 #   mkdir -p artifacts/full && cp -r docs/results/run-record/. artifacts/full/
@@ -41,8 +41,7 @@ for claim in "$src"/*/experiment.json; do
         kept=$((kept + 1))
     done
 done
-for method in mtlrp lrp-4; do
-    job=fig3-static/jobs/$method/rep00
+for job in fig3-static/jobs/{mtlrp,lrp-4}/rep00 fig3-dynamic/jobs/{mtlrp,lrp-2}/rep00; do
     if [[ -f $src/$job/state.json ]] && finished "$src/$job/state.json"; then
         rm -rf "${dest:?}/$job"
         mkdir -p "$dest/$job"

@@ -44,8 +44,8 @@ def record(envs, episodes, out, size=16, policy=None, state=None, action_values=
     - ``rewards[t]`` is the reward that followed ``actions[t - 1]`` (0 on an episode's first
       row); each episode's final observation is one more row, so that no transition is lost.
     - ``tasks``: ``info["task"]`` where the environment gives it (mtlrp's slot cars), else the
-      environment's index. ``positions`` [n, 2]: ``state(env, obs, info)`` where given, else
-      ``info["position"]`` where every row has one.
+      environment's index. ``positions`` [n, d] (1 ≤ d ≤ 64, one d for all rows): ``state(env, obs, info)``
+      where given, else ``info["position"]`` where every row has one.
     - ``max_steps`` truncates longer episodes; ``seed`` seeds each environment's first reset
       and its action sampler, once (a multi-task env such as ``mtlrp/SlotCar-v0`` then goes
       through its tasks in turn: give it ``episodes`` = tasks × episodes per task).
@@ -72,7 +72,10 @@ def record(envs, episodes, out, size=16, policy=None, state=None, action_values=
         "tasks": np.asarray(rows["tasks"], dtype=np.int64),
     }
     if all(p is not None for p in rows["positions"]):
-        data["positions"] = np.asarray(rows["positions"], dtype=np.float32).reshape(-1, 2)
+        widths = sorted({len(p) for p in rows["positions"]})
+        if len(widths) > 1:
+            raise ValueError(f"record: the true states have {widths} values in different rows; expected one width")
+        data["positions"] = np.asarray(rows["positions"], dtype=np.float32)
     partial = str(out) + ".partial"
     with open(partial, "wb") as f:
         np.savez_compressed(f, **data)
@@ -120,4 +123,4 @@ def _row(env, index, obs, info, action, reward, start, size, state, rows):
     rows["episode_starts"].append(start)
     rows["tasks"].append(int(info.get("task", index)))
     position = state(env, obs, info) if state is not None else info.get("position")
-    rows["positions"].append(None if position is None else np.asarray(position, dtype=np.float64).reshape(2))
+    rows["positions"].append(None if position is None else np.asarray(position, dtype=np.float64).reshape(-1))

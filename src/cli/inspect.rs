@@ -19,7 +19,11 @@ pub struct Args {
 pub fn run(args: Args) -> Result<(), Error> {
     let (encoder, dataset) = args.input.load()?;
     dataset.require_tasks(&args.input.data, "inspect (it compares χ with the true tasks)")?;
-    for path in inspect(&encoder, &dataset, &args.out)? {
+    let inspection = inspect(&encoder, &dataset, &args.out)?;
+    for line in inspection.report.summary() {
+        say!("{line}");
+    }
+    for path in inspection.written {
         say!("wrote {}", path.display());
     }
     Ok(())

@@ -10,6 +10,7 @@ mod collect;
 mod compare;
 mod completions;
 mod config;
+mod convert;
 mod encode;
 mod experiment;
 mod export;
@@ -67,6 +68,8 @@ enum Command {
     Collect(collect::Args),
     /// Report what the random agent, every constant velocity and the oracle earn.
     Calibrate(calibrate::Args),
+    /// Read another tool's dataset (an srl-zoo folder) into mtlrp's .npz layout.
+    Convert(convert::Args),
     /// Say what the robotic priors will see in a dataset, and warn where one has nothing to
     /// learn from (constant rewards, one action, one episode).
     Check(check::Args),
@@ -84,6 +87,10 @@ enum Command {
     /// the weighted total is meta.json's final_loss.
     Loss(loss::Args),
     /// Fig. 4 (states), Fig. 6 (weights) and gates.json for a checkpoint on a dataset.
+    ///
+    /// gates.json holds χ's purity and NMI against the true tasks and, where the data have
+    /// `positions`, per task: the affine and kNN R² of the positions from the states, and
+    /// srl-zoo's KNN-MSE (k = 5) and GTC.
     Inspect(inspect::Args),
     /// Learn kNN-TD policies on a representation of a dataset; evaluate them greedily in the
     /// simulator, or (--no-eval) keep them for recorded data of any robot.
@@ -115,6 +122,7 @@ pub fn main() -> ExitCode {
         Command::Collect(args) => collect::run(args),
         Command::Calibrate(args) => calibrate::run(args),
         Command::Check(args) => check::run(args),
+        Command::Convert(args) => convert::run(args),
         Command::Train(args) => train::run(args),
         Command::Encode(args) => encode::run(args),
         Command::Export(args) => export::run(args),

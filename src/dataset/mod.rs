@@ -7,7 +7,7 @@
 //! | `actions` | int64 | [n] | the action taken at t |
 //! | `rewards` | float32 | [n] | the reward that followed the action at t − 1 (`rewards[t+1]` follows `actions[t]`); 0 on an episode's first row |
 //! | `episode_starts` | bool | [n] | whether row t begins an episode |
-//! | `positions` | float32 | [n, 2] | ground truth, optional: the controlled car's (x, y) on the image plane |
+//! | `positions` | float32 | [n, d] | ground truth, optional: the controlled car's (x, y) on the image plane; other data's true state, 1 ≤ d ≤ 64 |
 //! | `tasks` | int64 | [n] | ground truth, optional (each array of the ground truth is): the episode's task |
 //! | `progress` | float32 | [n] | ground truth, optional: the controlled car's lap progress |
 //! | `distractor_positions` | float32 | [n, 2k] | ground truth, optional: the (x, y) of each of the k uncontrolled cars, in car order |
@@ -19,18 +19,21 @@
 //! bool or 0/1 integers for `episode_starts`; uint8 observations (scaled to [0, 1]) and
 //! observations shaped [n, H, W, C] or [n, H, W], flattened row-major.
 
-use ndarray::{Array1, Array2, ArrayD, ArrayView1, IxDyn};
-use ndarray_npy::{NpzReader, NpzWriter};
-use std::fs::File;
-use std::io::{BufReader, Read, Seek};
+use ndarray::{Array1, Array2, ArrayView1};
+use ndarray_npy::NpzWriter;
+use std::io::Seek;
 use std::path::Path;
 
 use crate::error::{Error, Result};
 use crate::io::write_atomic;
-use mtlrp_model::limits::MAX_INPUTS;
+use mtlrp_model::limits::{MAX_INPUTS, MAX_STATE_DIM};
 
+mod arrays;
 pub mod check;
 mod npz_guard;
+pub mod srl_zoo;
+
+use arrays::ArrayReader;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dataset {
@@ -280,15 +283,7 @@ impl Dataset {
 
     /// Reads and checks a `.npz` dataset.
     pub fn read_npz(path: &Path) -> Result<Dataset> {
-        if path.is_dir() {
-            return Err(Error::Read { path: path.to_path_buf(), message: "is a folder, not an .npz file".into() });
-        }
-        npz_guard::check_members(path)?;
-        let file = File::open(path).map_err(|e| Error::read(path, e))?;
-        let npz_err = |e: ndarray_npy::ReadNpzError| Error::Npz { path: path.to_path_buf(), message: e.to_string() };
-        let mut npz = NpzReader::new(BufReader::new(file)).map_err(npz_err)?;
-        let names = npz.names().map_err(npz_err)?;
-        let mut reader = ArrayReader { npz: &mut npz, names: &names, path };
+        let mut reader = ArrayReader::open(path)?;
         let observations = reader.images("observations")?;
         let actions = reader.int_1d("actions")?;
         let rewards = reader.float_1d("rewards")?;
@@ -382,8 +377,13 @@ impl Dataset {
 /// The ground truth's shapes, task ids and values against the `n` rows of its dataset.
 fn check_ground_truth(gt: &GroundTruthArrays, n: usize, path: &Path) -> Result<()> {
     let err = |array: &str, message: String| Err(Error::dataset(path, array, message));
-    if let Some(positions) = gt.positions.as_ref().filter(|p| p.shape() != [n, 2]) {
-        return err("positions", format!("has shape {:?}, expected [{n}, 2]", positions.shape()));
+    // The simulator writes the car's (x, y); other data may know a state of any small width
+    // (a 3-D end effector, a pendulum's angle), which the fits and the true-state baseline take.
+    if let Some(positions) =
+        gt.positions.as_ref().filter(|p| p.nrows() != n || !(1..=MAX_STATE_DIM).contains(&p.ncols()))
+    {
+        let expected = format!("[{n}, d] with 1 ≤ d ≤ {MAX_STATE_DIM}");
+        return err("positions", format!("has shape {:?}, expected {expected}", positions.shape()));
     }
     if let Some(tasks) = &gt.tasks {
         if tasks.len() != n {
@@ -417,182 +417,6 @@ fn check_ground_truth(gt: &GroundTruthArrays, n: usize, path: &Path) -> Result<(
         }
     }
     Ok(())
-}
-
-/// Reads named arrays of an open `.npz`, converting accepted dtypes.
-struct ArrayReader<'a, R: Read + Seek> {
-    npz: &'a mut NpzReader<R>,
-    names: &'a [String],
-    path: &'a Path,
-}
-
-impl<R: Read + Seek> ArrayReader<'_, R> {
-    fn has(&self, name: &str) -> bool {
-        self.names.iter().any(|n| n == name)
-    }
-
-    fn require(&self, name: &str) -> Result<()> {
-        if self.has(name) {
-            return Ok(());
-        }
-        let message = format!("is missing (the file has: {})", self.names.join(", "));
-        Err(Error::dataset(self.path, name, message))
-    }
-
-    /// `name` of whichever dtype it holds, of any shape.
-    fn numbers(&mut self, name: &str) -> Result<Numbers> {
-        self.require(name)?;
-        macro_rules! try_as {
-            ($t:ty, $variant:ident, $convert:expr) => {
-                if let Ok(a) = self.npz.by_name::<ndarray::OwnedRepr<$t>, IxDyn>(name) {
-                    return Ok(Numbers::$variant(a.as_standard_layout().mapv($convert)));
-                }
-            };
-        }
-        // float32, the usual case, is kept as it is: the observations may be gigabytes.
-        if let Ok(a) = self.npz.by_name::<ndarray::OwnedRepr<f32>, IxDyn>(name) {
-            return Ok(Numbers::Float32(a.as_standard_layout().into_owned()));
-        }
-        try_as!(f64, Float, |v| v);
-        try_as!(u8, Bytes, |v| v);
-        try_as!(i64, Int, |v| v);
-        try_as!(i32, Int, i64::from);
-        try_as!(i16, Int, i64::from);
-        try_as!(i8, Int, i64::from);
-        try_as!(u16, Int, i64::from);
-        try_as!(u32, Int, i64::from);
-        try_as!(u64, Int, |v| i64::try_from(v).unwrap_or(i64::MAX));
-        try_as!(bool, Bool, |v| v);
-        let message = "has a dtype this reader does not know; expected a numeric or bool array";
-        Err(Error::dataset(self.path, name, message))
-    }
-
-    fn shape_error(&self, name: &str, expected: &str, shape: &[usize]) -> Error {
-        Error::dataset(self.path, name, format!("expected {expected}, got shape {shape:?}"))
-    }
-
-    /// `name` as [n, d] floats. With `images`, also uint8 (scaled to [0, 1]) and [n, H, W, C]
-    /// or [n, H, W] images, flattened row-major: index (y·W + x)·C + c.
-    fn floats(&mut self, name: &str, images: bool) -> Result<Array2<f32>> {
-        let (values, shape) = match self.numbers(name)? {
-            Numbers::Float32(a) => {
-                let shape = a.shape().to_vec();
-                (a.into_raw_vec_and_offset().0, shape)
-            }
-            Numbers::Float(a) => (a.iter().map(|&v| v as f32).collect::<Vec<_>>(), a.shape().to_vec()),
-            Numbers::Bytes(a) if images => (a.iter().map(|&v| f32::from(v) / 255.0).collect(), a.shape().to_vec()),
-            other => {
-                let expected = if images { "float32, float64 or uint8" } else { "float32 or float64" };
-                return Err(Error::dataset(
-                    self.path,
-                    name,
-                    format!("expected {expected} values, got {}", other.dtype()),
-                ));
-            }
-        };
-        match shape.as_slice() {
-            [n, d] => Ok(Array2::from_shape_vec((*n, *d), values).expect("shape")),
-            [n, rest @ ..] if images && rest.len() >= 2 => {
-                let d = rest.iter().product();
-                Ok(Array2::from_shape_vec((*n, d), values).expect("shape"))
-            }
-            _ => {
-                let expected = if images { "[n, d], [n, H, W] or [n, H, W, C]" } else { "a 2-D array [n, k]" };
-                Err(self.shape_error(name, expected, &shape))
-            }
-        }
-    }
-
-    fn float_2d(&mut self, name: &str) -> Result<Array2<f32>> {
-        self.floats(name, false)
-    }
-
-    fn images(&mut self, name: &str) -> Result<Array2<f32>> {
-        self.floats(name, true)
-    }
-
-    fn float_1d(&mut self, name: &str) -> Result<Array1<f32>> {
-        match self.numbers(name)? {
-            Numbers::Float32(a) if a.ndim() == 1 => Ok(a.iter().copied().collect()),
-            Numbers::Float(a) if a.ndim() == 1 => Ok(a.iter().map(|&v| v as f32).collect()),
-            Numbers::Float32(a) => Err(self.shape_error(name, "a 1-D array [n]", a.shape())),
-            Numbers::Float(a) => Err(self.shape_error(name, "a 1-D array [n]", a.shape())),
-            other => Err(Error::dataset(
-                self.path,
-                name,
-                format!("expected float32 or float64 values, got {}", other.dtype()),
-            )),
-        }
-    }
-
-    /// `name` as [n] integers of any width (bool refused).
-    fn int_1d(&mut self, name: &str) -> Result<Array1<i64>> {
-        let a = match self.numbers(name)? {
-            Numbers::Int(a) => a,
-            Numbers::Bytes(a) => a.mapv(i64::from),
-            other => {
-                return Err(Error::dataset(self.path, name, format!("expected integer values, got {}", other.dtype())))
-            }
-        };
-        match a.ndim() {
-            1 => Ok(a.iter().copied().collect()),
-            _ => Err(self.shape_error(name, "a 1-D array [n]", a.shape())),
-        }
-    }
-
-    /// `name` as [n] bools, from bools or 0/1 integers of any width.
-    /// A UTF-8 text stored as a 1-D uint8 array.
-    fn text(&mut self, name: &str) -> Result<String> {
-        match self.numbers(name)? {
-            Numbers::Bytes(a) if a.ndim() == 1 => String::from_utf8(a.iter().copied().collect())
-                .map_err(|_| Error::dataset(self.path, name, "expected UTF-8 text as uint8 bytes")),
-            Numbers::Bytes(a) => Err(self.shape_error(name, "a 1-D array of bytes", a.shape())),
-            other => {
-                Err(Error::dataset(self.path, name, format!("expected UTF-8 text as uint8, got {}", other.dtype())))
-            }
-        }
-    }
-
-    fn bool_1d(&mut self, name: &str) -> Result<Array1<bool>> {
-        let a = match self.numbers(name)? {
-            Numbers::Bool(a) if a.ndim() == 1 => return Ok(a.iter().copied().collect()),
-            Numbers::Bool(a) => return Err(self.shape_error(name, "a 1-D array [n]", a.shape())),
-            Numbers::Int(a) => a,
-            Numbers::Bytes(a) => a.mapv(i64::from),
-            Numbers::Float(_) | Numbers::Float32(_) => {
-                return Err(Error::dataset(self.path, name, "expected bool (or 0/1 integer) values, got float"))
-            }
-        };
-        if a.ndim() != 1 {
-            return Err(self.shape_error(name, "a 1-D array [n]", a.shape()));
-        }
-        if let Some(t) = a.iter().position(|&v| v != 0 && v != 1) {
-            return Err(Error::dataset(self.path, name, format!("row {t} holds {}, expected 0 or 1", a[t])));
-        }
-        Ok(a.iter().map(|&v| v == 1).collect())
-    }
-}
-
-/// An array as read, by kind of dtype.
-enum Numbers {
-    Float32(ArrayD<f32>),
-    /// float64, and float32 where converted.
-    Float(ArrayD<f64>),
-    /// uint8: images, or small integers.
-    Bytes(ArrayD<u8>),
-    Int(ArrayD<i64>),
-    Bool(ArrayD<bool>),
-}
-
-impl Numbers {
-    fn dtype(&self) -> &'static str {
-        match self {
-            Numbers::Float(_) | Numbers::Float32(_) => "float",
-            Numbers::Bytes(_) => "uint8",
-            Numbers::Int(_) => "integer",
-            Numbers::Bool(_) => "bool",
-        }
-    }
 }
 
 /// Accumulates rows as episodes run, then becomes a [`Dataset`].

@@ -3,9 +3,10 @@
 //! table; a claim that does not hold says so with its numbers.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use super::claims::{calibration, claims, tracking_table};
+use super::reproduce::Inspected;
 use super::results::{Point, Summary};
 use super::verdict::Verdict;
 use super::Outcome;
@@ -48,7 +49,7 @@ pub fn render_report(
     scale: &str,
     out: &Path,
     outcomes: &[(&str, Config, Outcome)],
-    figures: &[(String, PathBuf)],
+    figures: &[Inspected],
     wall_time: &str,
 ) -> String {
     let mut md = String::new();
@@ -100,13 +101,62 @@ pub fn render_report(
     writeln!(md, "## Deviations from the paper\n").unwrap();
     let configs: Vec<(&str, &Config)> = outcomes.iter().map(|(name, cfg, _)| (*name, cfg)).collect();
     md.push_str(&deviations_table(&configs));
-    writeln!(md, "\n## Fig. 4 and Fig. 6 (repetition 0, static cue, all data)\n").unwrap();
-    for (method, path) in figures.iter().filter(|(_, p)| p.extension().is_some_and(|e| e == "png")) {
-        let rel = path.strip_prefix(out).unwrap_or(path);
-        writeln!(md, "{method}: ![{}]({})\n", rel.display(), rel.display()).unwrap();
+    md.push_str(&inspected_section(out, figures));
+    md
+}
+
+/// Fig. 4 and Fig. 6 of the inspected encoders, figure by figure, and the numbers that test
+/// the paper's reading of Fig. 6 (see [`crate::representation::geometry`]).
+fn inspected_section(out: &Path, figures: &[Inspected]) -> String {
+    let mut md = String::from("\n## Fig. 4 and Fig. 6 (repetition 0, all data)\n\n");
+    if figures.is_empty() {
+        md.push_str("No final encoder of repetition 0 to inspect yet.\n");
+        return md;
+    }
+    md.push_str(GEOMETRY_INTRO);
+    md.push_str("\n\n| figure | method | task (lane) | radial spread | lap phase coherence | R² of the state from the position | all tasks: R² from the position / from the position and the task | ring centres apart (radii) |\n");
+    md.push_str("| --- | --- | --- | --- | --- | --- | --- | --- |\n");
+    for f in figures {
+        let Some(g) = &f.inspection.report.geometry else { continue };
+        for ring in &g.per_task {
+            let whole = format!("{} / {}", number(g.from_position_r2, 3), number(g.from_position_and_task_r2, 3));
+            md.push_str(&row(&[
+                f.figure,
+                f.method,
+                &ring.task.to_string(),
+                &number(ring.radial_spread, 3),
+                &number(ring.lap_phase_coherence, 3),
+                &number(ring.from_position_r2, 3),
+                &whole,
+                &number(g.centre_separation, 2),
+            ]));
+        }
+    }
+    for f in figures {
+        writeln!(md, "\n### {} {}\n", f.figure, f.method).unwrap();
+        for path in f.inspection.written.iter().filter(|p| p.extension().is_some_and(|e| e == "png")) {
+            let rel = path.strip_prefix(out).unwrap_or(path);
+            writeln!(md, "![{}]({})\n", rel.display(), rel.display()).unwrap();
+        }
     }
     md
 }
+
+/// `v` with `digits` decimals, or "–" where it is undefined (NaN).
+fn number(v: f64, digits: usize) -> String {
+    if v.is_nan() {
+        "–".into()
+    } else {
+        format!("{v:.digits$}")
+    }
+}
+
+const GEOMETRY_INTRO: &str = "The paper explains LRP-2's success on the dynamic cue by its states forming two circles, \
+one per lane (the task is the controlled car's lane). Per task: the radial spread of the states around their best-fitting \
+circle (0: a ring; about 0.5 or more: a disc or a blob), how closely the angle around it follows the lap (1: one turn per \
+lap), and the R² of the state from an affine map of the car's position. Over all tasks: the R² from the position alone \
+and with a per-task offset, and the distance between the nearest ring centres in mean radii. Rings need 2-D states \
+(– for LRP-4); MT-LRP's tasks have states of their own, so its distance between centres compares nothing.";
 
 /// A Markdown table row of `cells`, each escaped: a `|` inside a cell (as in the rule
 /// "|mean + 84.9| ≤ …") would otherwise end it, and a line break would end the row.

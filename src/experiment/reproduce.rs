@@ -18,7 +18,7 @@ use super::{claim_output_folders, claimed_run, merge_experiment, run_dealt, shar
 use crate::config::{Config, Overrides};
 use crate::error::{Error, Result};
 use crate::io::{read_json, write_json, write_new_text, write_text};
-use crate::representation::inspect::inspect;
+use crate::representation::inspect::{inspect, Inspection};
 use crate::representation::learned::LearnedEncoder;
 
 /// The figure configs, embedded so that `reproduce` runs from any folder.
@@ -237,8 +237,9 @@ fn merge(out: &Path, partial: bool, wall: Option<String>) -> Result<Reproduced> 
         let outcome = merge_experiment(cfg, dir, partial, 0.0)?;
         outcomes.push((*name, cfg.clone(), outcome));
     }
-    let (_, static_cfg, backend, static_dir) = &runs[0];
-    let figures = inspect_encoders(out, static_cfg, static_dir, &unfinished, &backend.open()?)?;
+    let (_, _, backend, _) = &runs[0];
+    let figure_runs: Vec<(&str, &Config, &Path)> = runs.iter().map(|(n, c, _, d)| (*n, c, d.as_path())).collect();
+    let figures = inspect_encoders(out, &figure_runs, &unfinished, &backend.open()?)?;
     let wall = match wall {
         Some(wall) => wall,
         None => shards_wall_time(out)?,
@@ -310,28 +311,43 @@ fn figure_configs(protocol: &Protocol, threads: Option<usize>) -> Result<Vec<(&'
     Ok(figures)
 }
 
-/// Fig. 4 and Fig. 6 of repetition 0's final MT-LRP and LRP-4 encoders of the static run
-/// (in `dir`), of those that are not `unfinished`.
+/// The encoders whose Fig. 4 and Fig. 6 the report draws (repetition 0's final ones): the
+/// figure run, the methods, and the folder prefix they are inspected into. The dynamic cue's
+/// LRP-2 is the paper's Fig. 6 (its "two circles"); the static cue's were drawn first.
+const INSPECTED: [(&str, [&str; 2], &str); 2] =
+    [("fig3-static", ["mtlrp", "lrp-4"], "inspect-"), ("fig3-dynamic", ["mtlrp", "lrp-2"], "inspect-dynamic-")];
+
+/// An encoder that [`inspect_encoders`] drew.
+pub struct Inspected {
+    pub figure: &'static str,
+    pub method: &'static str,
+    pub inspection: Inspection,
+}
+
+/// Fig. 4 and Fig. 6 of the [`INSPECTED`] encoders of `runs` (figure name, config, folder),
+/// of those whose jobs are finished, ran the method, and kept their final encoder (a record
+/// kept by `scripts/keep-run.sh` before it kept the dynamic cue's has none of those).
 fn inspect_encoders(
     out: &Path,
-    cfg: &Config,
-    dir: &Path,
+    runs: &[(&str, &Config, &Path)],
     unfinished: &[PathBuf],
     device: &Device,
-) -> Result<Vec<(String, PathBuf)>> {
-    let last = cfg.experiment.episodes_per_task;
-    let mut figures = Vec::new();
-    for method in ["mtlrp", "lrp-4"] {
-        let job = dir.join("jobs").join(method).join("rep00");
-        if unfinished.contains(&job) {
-            continue;
-        }
-        let encoder = LearnedEncoder::load(&job.join(format!("agent-r{last}/encoder")), device)?;
-        let data = collected_data(&job)?;
-        let dir = out.join(format!("inspect-{method}"));
-        for path in inspect(&encoder, &data, &dir)? {
-            figures.push((method.to_string(), path));
+) -> Result<Vec<Inspected>> {
+    let mut inspected = Vec::new();
+    for (figure, methods, prefix) in INSPECTED {
+        let Some((_, cfg, dir)) = runs.iter().find(|(name, _, _)| *name == figure) else { continue };
+        let last = cfg.experiment.episodes_per_task;
+        for method in methods {
+            let job = dir.join("jobs").join(method).join("rep00");
+            let checkpoint = job.join(format!("agent-r{last}/encoder"));
+            if unfinished.contains(&job) || !checkpoint.is_dir() {
+                continue;
+            }
+            let encoder = LearnedEncoder::load(&checkpoint, device)?;
+            let data = collected_data(&job)?;
+            let inspection = inspect(&encoder, &data, &out.join(format!("{prefix}{method}")))?;
+            inspected.push(Inspected { figure, method, inspection });
         }
     }
-    Ok(figures)
+    Ok(inspected)
 }

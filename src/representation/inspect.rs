@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 use mtlrp_model::{gate_metrics, Encoder, GateMetrics, Net};
 
+use super::geometry::{geometry, StateGeometry};
 use super::learned::{argmax_rows, LearnedEncoder};
 use super::position_fit::{mean_position_r2, min_position_r2, task_fits, TaskFit};
 use super::EncoderInput;
@@ -32,6 +33,9 @@ pub struct GateReport {
     /// The mean and the smallest of the per-task position R²; where known.
     pub position_r2: Option<f64>,
     pub min_position_r2: Option<f64>,
+    /// Whether each task's states form a ring, and how much of them the position and the task
+    /// explain (see [`super::geometry`]); None without ground-truth positions.
+    pub geometry: Option<StateGeometry>,
 }
 
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -58,12 +62,62 @@ pub fn gate_report(gates: &Array2<f32>, tasks: &[i64]) -> GateReport {
     for (g, &t) in argmax_rows(gates).into_iter().zip(tasks) {
         counts[g][t as usize] += 1;
     }
-    GateReport { n_gates, metrics, counts, per_task: Vec::new(), position_r2: None, min_position_r2: None }
+    GateReport {
+        n_gates,
+        metrics,
+        counts,
+        per_task: Vec::new(),
+        position_r2: None,
+        min_position_r2: None,
+        geometry: None,
+    }
+}
+
+/// What [`inspect`] measured and wrote.
+#[derive(Debug)]
+pub struct Inspection {
+    pub report: GateReport,
+    pub written: Vec<PathBuf>,
+}
+
+impl GateReport {
+    /// One line for the gate and one per task: the position fits and srl-zoo's scores.
+    pub fn summary(&self) -> Vec<String> {
+        let m = &self.metrics;
+        let mut lines =
+            vec![format!("gates: purity {:.3}, NMI {:.3}, {} of {} used", m.purity, m.nmi, m.gates_used, self.n_gates)];
+        for fit in &self.per_task {
+            let gtc: Vec<String> = fit.gtc.iter().map(|g| format!("{g:.3}")).collect();
+            lines.push(format!(
+                "task {}: {} rows, position R² {:.3} (kNN {:.3}), KNN-MSE {:.4}, GTC [{}] (mean {:.3})",
+                fit.task,
+                fit.rows,
+                fit.position_r2,
+                fit.position_knn_r2,
+                fit.knn_mse,
+                gtc.join(", "),
+                fit.gtc_mean
+            ));
+        }
+        if let Some(g) = &self.geometry {
+            lines.push(format!(
+                "states from the position: R² {:.3}; from the position and the task: {:.3}; ring centres {:.2} radii apart",
+                g.from_position_r2, g.from_position_and_task_r2, g.centre_separation
+            ));
+            for ring in &g.per_task {
+                lines.push(format!(
+                    "task {} states: radial spread {:.3}, lap phase coherence {:.3}, R² from its position {:.3}",
+                    ring.task, ring.radial_spread, ring.lap_phase_coherence, ring.from_position_r2
+                ));
+            }
+        }
+        lines
+    }
 }
 
 /// Writes `fig4-states.png`, `fig6-weights.png` (where φ is linear in the pixels, see
-/// [`phi_weights`]) and `gates.json` into `out`; returns the paths written.
-pub fn inspect(encoder: &LearnedEncoder, data: &Dataset, out: &Path) -> Result<Vec<PathBuf>> {
+/// [`phi_weights`]) and `gates.json` into `out`.
+pub fn inspect(encoder: &LearnedEncoder, data: &Dataset, out: &Path) -> Result<Inspection> {
     let tasks = data.tasks().map(|t| t.to_vec()).ok_or_else(|| {
         Error::input(
             "the dataset",
@@ -77,6 +131,7 @@ pub fn inspect(encoder: &LearnedEncoder, data: &Dataset, out: &Path) -> Result<V
         report.per_task = task_fits(&states, truth);
         report.position_r2 = Some(mean_position_r2(&report.per_task));
         report.min_position_r2 = Some(min_position_r2(&report.per_task));
+        report.geometry = geometry(&states, truth);
     }
     let gates_path = out.join("gates.json");
     write_json(&gates_path, &report)?;
@@ -90,7 +145,7 @@ pub fn inspect(encoder: &LearnedEncoder, data: &Dataset, out: &Path) -> Result<V
         annotated_image(&fig6, &img, (LABEL_WIDTH, LABEL_HEIGHT), &labels)?;
         written.insert(1, fig6);
     }
-    Ok(written)
+    Ok(Inspection { report, written })
 }
 
 /// Fig. 4: the states of every row (colour: most active gate, marker: true task), then one

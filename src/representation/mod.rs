@@ -8,6 +8,7 @@
 
 pub mod bench;
 pub mod checkpoint;
+pub mod geometry;
 pub mod inspect;
 pub mod learned;
 pub mod loss_report;

@@ -25,6 +25,17 @@ pub struct TaskFit {
     /// spaced rows): whether the states hold the position at all, affinely or not. The RL
     /// stage reads states through nearest neighbours too.
     pub position_knn_r2: f64,
+    /// srl-zoo's KNN-MSE: the mean squared Euclidean distance between a row's true position
+    /// and those of its k = 5 nearest other rows of the task in state space (on the rows of
+    /// `position_knn_r2`; srl-zoo draws a random sample instead). Lower is better; in the
+    /// square of the positions' unit. NaN with too few rows.
+    pub knn_mse: f64,
+    /// srl-zoo's ground-truth correlation (GTC): per column of the true position, the largest
+    /// absolute Pearson correlation with any state dimension over the task's rows (a constant
+    /// state dimension correlates with nothing). NaN for a constant column.
+    pub gtc: Vec<f64>,
+    /// The mean of `gtc` over its defined entries (NaN if none is).
+    pub gtc_mean: f64,
 }
 
 impl TaskFit {
@@ -44,16 +55,21 @@ pub fn task_fits(states: &Array2<f32>, truth: &GroundTruthArrays) -> Vec<TaskFit
             let rows: Vec<usize> = (0..tasks.len()).filter(|&r| tasks[r] == task as i64).collect();
             let distractor_r2 = match &truth.distractors {
                 Some(d) => (0..d.ncols() / 2)
-                    .map(|car| affine_r2(states, &rows, d.slice(ndarray::s![.., 2 * car..2 * car + 2])))
+                    .map(|car| affine_r2(states.view(), &rows, d.slice(ndarray::s![.., 2 * car..2 * car + 2])))
                     .collect(),
                 None => Vec::new(),
             };
+            let neighbours = Neighbours::of(states, &rows, KNN_K);
+            let gtc = ground_truth_correlation(states, &rows, positions.view());
             TaskFit {
                 task,
                 rows: rows.len(),
-                position_r2: affine_r2(states, &rows, positions.view()),
+                position_r2: affine_r2(states.view(), &rows, positions.view()),
                 distractor_r2,
-                position_knn_r2: knn_r2(states, &rows, positions.view()),
+                position_knn_r2: neighbours.as_ref().map_or(f64::NAN, |n| n.r2(positions.view())),
+                knn_mse: neighbours.as_ref().map_or(f64::NAN, |n| n.mse(positions.view(), SRL_ZOO_K)),
+                gtc_mean: mean_of_defined(&gtc),
+                gtc,
             }
         })
         .collect()
@@ -72,9 +88,9 @@ pub fn mean_position_r2(fits: &[TaskFit]) -> f64 {
     fits.iter().map(|f| f.position_r2).sum::<f64>() / fits.len() as f64
 }
 
-/// Mean over the columns of `targets` of the R² of a least-squares affine fit from the states
-/// of `rows`; NaN with no more rows than parameters.
-fn affine_r2(states: &Array2<f32>, rows: &[usize], targets: ArrayView2<f32>) -> f64 {
+/// Mean over the columns of `targets` of the R² of a least-squares affine fit from the
+/// `states` (any inputs) of `rows`; NaN with no more rows than parameters.
+pub(super) fn affine_r2(states: ArrayView2<f32>, rows: &[usize], targets: ArrayView2<f32>) -> f64 {
     let m = states.ncols();
     if rows.len() <= m + 1 {
         return f64::NAN;
@@ -104,32 +120,105 @@ fn mean_r2(n: usize, cols: usize, truth: impl Fn(usize, usize) -> f64, predicted
     }
 }
 
-/// Neighbours that predict a row in [`knn_r2`], and the most rows it judges.
+/// Neighbours that predict a row in [`Neighbours::r2`], srl-zoo's in [`Neighbours::mse`],
+/// and the most rows either judges.
 const KNN_K: usize = 10;
+const SRL_ZOO_K: usize = 5;
 const KNN_ROWS: usize = 2000;
 
-/// Mean over the columns of `targets` of the R² of predicting each of (up to [`KNN_ROWS`]
-/// evenly spaced) `rows` by the mean target of its [`KNN_K`] nearest other rows in state space;
-/// NaN with too few rows.
-fn knn_r2(states: &Array2<f32>, rows: &[usize], targets: ArrayView2<f32>) -> f64 {
-    if rows.len() <= KNN_K {
-        return f64::NAN;
-    }
-    let judged: Vec<usize> =
-        (0..rows.len().min(KNN_ROWS)).map(|i| rows[i * rows.len() / rows.len().min(KNN_ROWS)]).collect();
-    let cols = targets.ncols();
-    let mut predictions = Vec::with_capacity(judged.len());
-    for &r in &judged {
-        let mut near: Vec<(f32, usize)> = rows
+/// The k nearest other rows of a task in state space, nearest first, of up to [`KNN_ROWS`]
+/// evenly spaced rows of it.
+struct Neighbours {
+    judged: Vec<usize>,
+    nearest: Vec<Vec<usize>>,
+}
+
+impl Neighbours {
+    /// None with no more rows than `k`.
+    fn of(states: &Array2<f32>, rows: &[usize], k: usize) -> Option<Neighbours> {
+        if rows.len() <= k {
+            return None;
+        }
+        let n_judged = rows.len().min(KNN_ROWS);
+        let judged: Vec<usize> = (0..n_judged).map(|i| rows[i * rows.len() / n_judged]).collect();
+        let nearest = judged
             .iter()
-            .filter(|&&o| o != r)
-            .map(|&o| (states.row(o).iter().zip(states.row(r)).map(|(a, b)| (a - b) * (a - b)).sum(), o))
+            .map(|&r| {
+                let mut near: Vec<(f32, usize)> = rows
+                    .iter()
+                    .filter(|&&o| o != r)
+                    .map(|&o| (states.row(o).iter().zip(states.row(r)).map(|(a, b)| (a - b) * (a - b)).sum(), o))
+                    .collect();
+                near.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
+                near.truncate(k);
+                near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                near.into_iter().map(|(_, o)| o).collect()
+            })
             .collect();
-        near.select_nth_unstable_by(KNN_K - 1, |a, b| a.0.total_cmp(&b.0));
-        let mean = |j: usize| near[..KNN_K].iter().map(|&(_, o)| targets[[o, j]] as f64).sum::<f64>() / KNN_K as f64;
-        predictions.push((0..cols).map(mean).collect::<Vec<f64>>());
+        Some(Neighbours { judged, nearest })
     }
-    mean_r2(judged.len(), cols, |i, j| targets[[judged[i], j]] as f64, |i, j| predictions[i][j])
+
+    /// Mean over the columns of `targets` of the R² of predicting each judged row by the mean
+    /// target of its nearest rows.
+    fn r2(&self, targets: ArrayView2<f32>) -> f64 {
+        let predict = |i: usize, j: usize| {
+            let near = &self.nearest[i];
+            near.iter().map(|&o| targets[[o, j]] as f64).sum::<f64>() / near.len() as f64
+        };
+        mean_r2(self.judged.len(), targets.ncols(), |i, j| targets[[self.judged[i], j]] as f64, predict)
+    }
+
+    /// srl-zoo's KNN-MSE with its `k` nearest rows: the mean over judged rows and their
+    /// neighbours of the squared Euclidean distance between their targets.
+    fn mse(&self, targets: ArrayView2<f32>, k: usize) -> f64 {
+        let squared = |a: usize, b: usize| {
+            targets.row(a).iter().zip(targets.row(b)).map(|(x, y)| (*x as f64 - *y as f64).powi(2)).sum::<f64>()
+        };
+        let total: f64 = self
+            .judged
+            .iter()
+            .zip(&self.nearest)
+            .flat_map(|(&r, near)| near[..k].iter().map(move |&o| squared(r, o)))
+            .sum();
+        total / (self.judged.len() * k) as f64
+    }
+}
+
+/// srl-zoo's GTC on `rows`: per column of `targets`, the largest |Pearson r| with a column of
+/// `states`. srl-zoo's own code takes the maximum over the whole correlation row, so with
+/// several true columns it can also pick another true column; this takes state columns only.
+fn ground_truth_correlation(states: &Array2<f32>, rows: &[usize], targets: ArrayView2<f32>) -> Vec<f64> {
+    let centred = |column: &dyn Fn(usize) -> f64| {
+        let values: Vec<f64> = rows.iter().map(|&r| column(r)).collect();
+        let mean = values.iter().sum::<f64>() / values.len().max(1) as f64;
+        let deviations: Vec<f64> = values.iter().map(|v| v - mean).collect();
+        let norm = deviations.iter().map(|d| d * d).sum::<f64>().sqrt();
+        (deviations, norm)
+    };
+    let state_columns: Vec<(Vec<f64>, f64)> =
+        (0..states.ncols()).map(|j| centred(&|r| states[[r, j]] as f64)).filter(|(_, norm)| *norm > 0.0).collect();
+    (0..targets.ncols())
+        .map(|j| {
+            let (truth, truth_norm) = centred(&|r| targets[[r, j]] as f64);
+            if truth_norm == 0.0 {
+                return f64::NAN;
+            }
+            let correlation = |(s, norm): &(Vec<f64>, f64)| {
+                (truth.iter().zip(s).map(|(a, b)| a * b).sum::<f64>() / (truth_norm * norm)).abs()
+            };
+            state_columns.iter().map(correlation).fold(0.0, f64::max)
+        })
+        .collect()
+}
+
+/// The mean of the entries that are not NaN; NaN if none is.
+fn mean_of_defined(values: &[f64]) -> f64 {
+    let defined: Vec<f64> = values.iter().copied().filter(|v| !v.is_nan()).collect();
+    if defined.is_empty() {
+        f64::NAN
+    } else {
+        defined.iter().sum::<f64>() / defined.len() as f64
+    }
 }
 
 #[cfg(test)]
@@ -190,5 +279,41 @@ mod knn_tests {
         let fit = &task_fits(&states, &truth)[0];
         assert!(fit.position_r2 < 0.1, "{fit:?}");
         assert!(fit.position_knn_r2 > 0.99, "{fit:?}");
+    }
+}
+
+#[cfg(test)]
+mod srl_zoo_tests {
+    use super::*;
+    use ndarray::array;
+
+    /// States 0, 1, 3, 7 on a line; with k = 2 the neighbours are {1, 2}, {0, 2}, {1, 0} and
+    /// {2, 1}, whose squared position distances sum to 9 + 6 + 5 + 59 = 79 over 8 pairs.
+    #[test]
+    fn knn_mse_is_the_mean_squared_distance_to_the_neighbours_true_positions() {
+        let states = array![[0.0f32], [1.0], [3.0], [7.0]];
+        let positions = array![[0.0f32, 0.0], [2.0, 1.0], [2.0, 0.0], [5.0, 5.0]];
+        let neighbours = Neighbours::of(&states, &[0, 1, 2, 3], 2).unwrap();
+        assert_eq!(neighbours.nearest, vec![vec![1, 2], vec![0, 2], vec![1, 0], vec![2, 1]]);
+        assert_eq!(neighbours.mse(positions.view(), 2), 79.0 / 8.0);
+        // k = 1: 5 + 5 + 1 + 34 over 4 rows.
+        assert_eq!(neighbours.mse(positions.view(), 1), 45.0 / 4.0);
+        assert!(Neighbours::of(&states, &[0, 1], 2).is_none());
+    }
+
+    /// x = 1, 2, 3, 4 and y = 1, 0, 0, 1 against states s0 = 1, 3, 2, 4 (r(x, s0) = 4/5,
+    /// r(y, s0) = 0), s1 = 2, 0, 1, 1 (r(x, s1) = −1/√10, r(y, s1) = 1/√2) and a constant s2.
+    #[test]
+    fn gtc_takes_each_true_column_s_largest_absolute_correlation_with_a_state() {
+        let states = array![[1.0f32, 2.0, 5.0], [3.0, 0.0, 5.0], [2.0, 1.0, 5.0], [4.0, 1.0, 5.0]];
+        let truth = array![[1.0f32, 1.0], [2.0, 0.0], [3.0, 0.0], [4.0, 1.0]];
+        let gtc = ground_truth_correlation(&states, &[0, 1, 2, 3], truth.view());
+        assert!((gtc[0] - 0.8).abs() < 1e-12, "{gtc:?}");
+        assert!((gtc[1] - 0.5f64.sqrt()).abs() < 1e-12, "{gtc:?}");
+        assert!((mean_of_defined(&gtc) - (0.8 + 0.5f64.sqrt()) / 2.0).abs() < 1e-12);
+        // Rows 1 and 2 only: y is constant there, x correlates fully with s0 and s1.
+        let two = ground_truth_correlation(&states, &[1, 2], truth.view());
+        assert!((two[0] - 1.0).abs() < 1e-12 && two[1].is_nan(), "{two:?}");
+        assert_eq!(mean_of_defined(&two), two[0]);
     }
 }

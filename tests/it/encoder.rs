@@ -192,7 +192,7 @@ fn inspect_draws_fig6_only_where_phi_is_linear() {
         let encoder = LearnedEncoder::load(&ckpt, &ndarray_device()).unwrap();
         assert_eq!(encoder.checkpoint.meta.phi_pre, widths, "meta.json keeps φ_pre");
         let out = dir.path().join(format!("inspect-{}", widths.len()));
-        let written = mtlrp::representation::inspect::inspect(&encoder, &data, &out).unwrap();
+        let written = mtlrp::representation::inspect::inspect(&encoder, &data, &out).unwrap().written;
         let fig6 = out.join("fig6-weights.png");
         assert_eq!(written.contains(&fig6), drawn, "{widths:?}: {written:?}");
         assert_eq!(fig6.exists(), drawn, "{widths:?}");
@@ -209,6 +209,13 @@ fn inspect_draws_fig6_only_where_phi_is_linear() {
         let r2: Vec<f64> = per_task.iter().map(|t| t["position_r2"].as_f64().unwrap()).collect();
         assert_eq!(gates["min_position_r2"].as_f64().unwrap(), r2[0].min(r2[1]));
         assert!((gates["position_r2"].as_f64().unwrap() - (r2[0] + r2[1]) / 2.0).abs() < 1e-12);
+        // srl-zoo's scores per task: a KNN-MSE, and one GTC in [0, 1] per position column.
+        for t in per_task {
+            let gtc: Vec<f64> = t["gtc"].as_array().unwrap().iter().map(|g| g.as_f64().unwrap()).collect();
+            assert!(gtc.len() == 2 && gtc.iter().all(|g| (0.0..=1.0).contains(g)), "{t}");
+            assert!((t["gtc_mean"].as_f64().unwrap() - (gtc[0] + gtc[1]) / 2.0).abs() < 1e-12, "{t}");
+            assert!(t["knn_mse"].as_f64().unwrap() >= 0.0, "{t}");
+        }
     }
 }
 

@@ -175,6 +175,8 @@ fn reproduce_quick_writes_every_figure_and_sane_results() {
         "inspect-mtlrp/fig4-states.png",
         "inspect-mtlrp/fig6-weights.png",
         "inspect-lrp-4/fig6-weights.png",
+        "inspect-dynamic-lrp-2/fig6-weights.png",
+        "inspect-dynamic-mtlrp/fig4-states.png",
     ] {
         let img = image::open(out.join(figure)).unwrap_or_else(|e| panic!("{figure}: {e}"));
         assert!(img.width() >= 200 && img.height() >= 200, "{figure}");
@@ -193,6 +195,11 @@ fn reproduce_quick_writes_every_figure_and_sane_results() {
         report.contains("## Deviations from the paper") && report.contains("final MT-LRP encoders have every task")
     );
     assert!(report.contains("with all data (d = 2000; the paper: 8 000)"), "the quick run names its own data size");
+    // Fig. 6's numbers: a row per task of each 2-D inspected encoder, from its gates.json.
+    let gates: serde_json::Value = serde_json::from_str(&read(&out.join("inspect-dynamic-lrp-2/gates.json"))).unwrap();
+    let spread = gates["geometry"]["per_task"][1]["radial_spread"].as_f64().unwrap();
+    let expected = format!("| fig3-dynamic | lrp-2 | 1 | {spread:.3} |");
+    assert!(report.contains(&expected), "{expected} in {report}");
     // The quick scale judges no claim, and says why: its data are a quarter of the paper's,
     // and 2 repetitions give no interval. No "no" is an artefact of the scale.
     let verdicts = assert_tables_are_whole(&report);

@@ -20,3 +20,4 @@ mod layers;
 mod own_data;
 mod rl;
 mod simulator;
+mod srl_zoo;

@@ -128,7 +128,7 @@ pub fn dataset_cases(d: &Path, config: &str, out: &Path) -> Vec<Case> {
     );
     add("task-negative", with(&|gt| gt.tasks.as_mut().unwrap()[2] = -1), &["tasks", "row 2", "-1"]);
     add("task-huge", with(&|gt| gt.tasks.as_mut().unwrap()[4] = 1 << 40), &["tasks", "row 4"]);
-    add("positions-shape", with(&|gt| gt.positions = Some(Array2::zeros((n, 3)))), &["positions", "expected ["]);
+    add("positions-shape", with(&|gt| gt.positions = Some(Array2::zeros((n, 65)))), &["positions", "expected ["]);
     add("tasks-short", with(&|gt| gt.tasks = Some(Array1::zeros(n - 1))), &["tasks", "rows"]);
     add("progress-short", with(&|gt| gt.progress = Some(Array1::zeros(3))), &["progress", "rows"]);
     add("distractors-odd", with(&|gt| gt.distractors = Some(Array2::zeros((n, 3)))), &["distractor_positions", "2k"]);
