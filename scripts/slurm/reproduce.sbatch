@@ -4,7 +4,9 @@
 # then a merge job that runs once every shard has succeeded (--dependency=afterok).
 #
 # Usage, on the login node (it submits itself):
-#   SHARDS=4 bash scripts/slurm/reproduce.sbatch artifacts/reproduce [--quick] [--backend flex]
+#   SHARDS=4 bash scripts/slurm/reproduce.sbatch artifacts/reproduce [--quick] [--backend flex] \
+#       [--overlay configs/overlays/paper-settings.toml] [--set experiment.seed=3]
+# Every flag after OUT goes to each shard as it is; the merge reads them from reproduce.json.
 # Environment: MTLRP (the binary; default mtlrp on PATH), SHARDS (default 4). A shard that
 # fails or is killed is resubmitted as it was and resumes:
 #   SHARDS=4 sbatch --array=K scripts/slurm/reproduce.sbatch OUT [the same flags]
