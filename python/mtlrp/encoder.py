@@ -13,7 +13,9 @@ def observations_array(observations, n_inputs):
     datasets), and whether one observation was given rather than a batch."""
     obs = np.asarray(observations)
     obs = obs.astype(np.float32) / 255.0 if obs.dtype == np.uint8 else obs.astype(np.float32, copy=False)
-    single = obs.size == n_inputs and (obs.ndim != 2 or obs.shape[0] != 1)
+    # One observation: [d], [H, W] or [H, W, C]; a batch: [n, d] or [n, H, W, C], where a
+    # leading 1 is a batch of one (as `Agent.act` reads it).
+    single = obs.size == n_inputs and (obs.ndim in (1, 3) or (obs.ndim == 2 and obs.shape[0] != 1))
     rows = obs.reshape(1, -1) if single else obs.reshape(obs.shape[0], -1)
     if rows.shape[1] != n_inputs:
         raise ValueError(f"observations: the encoder takes {n_inputs} values per observation, got shape {list(obs.shape)}")

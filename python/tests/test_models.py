@@ -35,6 +35,9 @@ def test_an_encoder_gives_the_states_and_gates_of_mtlrp_encode(trained, method):
     states, gates = native.encode(obs)
     one_state, one_gates = native.encode(obs[5].reshape(16, 16, 3))
     assert np.array_equal(one_state, states[5]) and np.array_equal(one_gates, gates[5])
+    batch_states, batch_gates = native.encode(obs[5].reshape(1, 16, 16, 3))
+    assert batch_states.shape == (1, states.shape[1]) and np.array_equal(batch_states[0], states[5])
+    assert batch_gates.shape == (1, gates.shape[1])
 
 
 @pytest.mark.parametrize("method", ["mtlrp", "lrp"])
