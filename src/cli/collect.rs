@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use super::{say, ConfigArg, Overrides};
+use super::{say, ConfigArg, FlagOverrides};
 use mtlrp::sim::collect::collect;
 use mtlrp::sim::policy::RandomPolicy;
 use mtlrp::Error;
@@ -27,7 +27,7 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<(), Error> {
     let (mut cfg, source) = args.config.load()?;
-    let mut overrides = Overrides::default();
+    let mut overrides = FlagOverrides::default();
     overrides.set("--episodes-per-task", &mut cfg.collect.episodes_per_task, args.episodes_per_task);
     overrides.validate(&cfg, &source)?;
     let episodes = cfg.collect.episodes_per_task;

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{say, BackendArg, Overrides};
+use super::{say, BackendArg, FlagOverrides};
 use mtlrp::config::Config;
 use mtlrp::experiment::shard::Shard;
 use mtlrp::experiment::{claimed_run, merge_experiment, run_experiment, run_shard, Outcome};
@@ -56,7 +56,7 @@ pub fn run(args: Args) -> Result<(), Error> {
     }
     let (config, out) = (args.config.expect("clap requires --config"), args.out.expect("clap requires --out"));
     let mut cfg = Config::load(&config)?;
-    let mut overrides = Overrides::default();
+    let mut overrides = FlagOverrides::default();
     overrides.set("--repetitions", &mut cfg.experiment.repetitions, args.repetitions);
     overrides.set("--threads", &mut cfg.experiment.threads, args.threads);
     overrides.validate(&cfg, &config)?;

@@ -201,12 +201,13 @@ impl EncoderOnData {
     }
 }
 
-/// Command-line values that replace config keys, validated by the same rules as the file: a
-/// value the file may not hold is an error from a flag too.
+/// Command-line flags (`--epochs`, `--method`, …) that replace config keys, validated by the
+/// same rules as the file: a value the file may not hold is an error from a flag too. (Dotted
+/// keys from a sweep or `reproduce --set` are `mtlrp::config::Overrides`.)
 #[derive(Default)]
-pub struct Overrides(Vec<&'static str>);
+pub struct FlagOverrides(Vec<&'static str>);
 
-impl Overrides {
+impl FlagOverrides {
     /// `*key = value` where the flag was given.
     pub fn set<T>(&mut self, flag: &'static str, key: &mut T, value: Option<T>) {
         if let Some(value) = value {

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{say, ConfigArg, Overrides};
+use super::{say, ConfigArg, FlagOverrides};
 use mtlrp::config::{Config, Method};
 use mtlrp::dataset::Dataset;
 use mtlrp::progress::count;
@@ -64,7 +64,7 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<(), Error> {
     let (mut cfg, source) = args.config.load()?;
-    let mut overrides = Overrides::default();
+    let mut overrides = FlagOverrides::default();
     overrides.set("--test-episodes", &mut cfg.rl.test_episodes_per_task, args.test_episodes);
     overrides.validate(&cfg, &source)?;
     let dataset = Dataset::read_npz(&args.data)?;

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use super::{say, BackendArg, ConfigArg, Overrides};
+use super::{say, BackendArg, ConfigArg, FlagOverrides};
 use mtlrp::config::EncoderKind;
 use mtlrp::dataset::check::DataCheck;
 use mtlrp::dataset::Dataset;
@@ -56,7 +56,7 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<(), Error> {
     let (mut cfg, source) = args.config.load()?;
-    let mut overrides = Overrides::default();
+    let mut overrides = FlagOverrides::default();
     overrides.set("--epochs", &mut cfg.train.epochs, args.epochs);
     overrides.set("--method", &mut cfg.model.method, args.method);
     overrides.validate(&cfg, &source)?;

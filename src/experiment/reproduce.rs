@@ -100,6 +100,20 @@ struct ReproduceClaim {
     overrides: Overrides,
 }
 
+impl ReproduceClaim {
+    /// The report's first paragraph: the scale, what it means, and the keys replaced.
+    fn scale_paragraph(&self) -> String {
+        let mut text = self.scale.explain();
+        if !self.overrides.is_empty() {
+            text += &format!(
+                "\n\nEvery figure's config has these keys replaced (`--overlay`, `--set`): {}.",
+                self.overrides.describe()
+            );
+        }
+        text
+    }
+}
+
 /// What to reproduce: the scale, and keys laid over every figure's config (`--overlay`,
 /// `--set`; none for the paper's figures under mtlrp's defaults).
 #[derive(Debug, Clone, PartialEq)]
@@ -244,14 +258,7 @@ fn merge(out: &Path, partial: bool, wall: Option<String>) -> Result<Reproduced> 
         Some(wall) => wall,
         None => shards_wall_time(out)?,
     };
-    let mut scale = claim.scale.explain();
-    if !claim.overrides.is_empty() {
-        scale += &format!(
-            "\n\nEvery figure's config has these keys replaced (`--overlay`, `--set`): {}.",
-            claim.overrides.describe()
-        );
-    }
-    let report = render_report(&scale, out, &outcomes, &figures, &wall);
+    let report = render_report(&claim.scale_paragraph(), out, &outcomes, &figures, &wall);
     let path = out.join("report.md");
     write_text(&path, &report)?;
     Ok(Reproduced { report: path, verdicts: claims_summary(&outcomes) })
@@ -350,4 +357,27 @@ fn inspect_encoders(
         }
     }
     Ok(inspected)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_report_names_every_key_an_overlay_or_set_replaced() {
+        let mut overrides = Overrides::default();
+        for arg in ["train.lr=0.005", "experiment.seed=3"] {
+            let (key, value) = Overrides::parse_set(arg).unwrap();
+            overrides.insert(key, value);
+        }
+        let claim = ReproduceClaim { scale: Scale::Quick, overrides };
+        let text = claim.scale_paragraph();
+        assert!(text.starts_with(&Scale::Quick.explain()), "{text}");
+        assert!(
+            text.ends_with("keys replaced (`--overlay`, `--set`): experiment.seed = 3, train.lr = 0.005."),
+            "{text}"
+        );
+        let plain = ReproduceClaim { scale: Scale::Quick, overrides: Overrides::default() };
+        assert_eq!(plain.scale_paragraph(), Scale::Quick.explain());
+    }
 }
