@@ -12,6 +12,7 @@ use super::verdict::Verdict;
 use super::Outcome;
 use crate::config::{Config, Figure};
 use crate::progress::count;
+use crate::representation::inspect::decimals;
 
 fn fmt(p: Option<&Point>) -> String {
     p.map_or("—".into(), |p| format!("{:.2} ± {:.2}", p.reward, p.reward_sem))
@@ -119,16 +120,16 @@ fn inspected_section(out: &Path, figures: &[Inspected]) -> String {
     for f in figures {
         let Some(g) = &f.inspection.report.geometry else { continue };
         for ring in &g.per_task {
-            let whole = format!("{} / {}", number(g.from_position_r2, 3), number(g.from_position_and_task_r2, 3));
+            let whole = format!("{} / {}", decimals(g.from_position_r2, 3), decimals(g.from_position_and_task_r2, 3));
             md.push_str(&row(&[
                 f.figure,
                 f.method,
                 &ring.task.to_string(),
-                &number(ring.radial_spread, 3),
-                &number(ring.lap_phase_coherence, 3),
-                &number(ring.from_position_r2, 3),
+                &decimals(ring.radial_spread, 3),
+                &decimals(ring.lap_phase_coherence, 3),
+                &decimals(ring.from_position_r2, 3),
                 &whole,
-                &number(g.centre_separation, 2),
+                &decimals(g.centre_separation, 2),
             ]));
         }
     }
@@ -140,15 +141,6 @@ fn inspected_section(out: &Path, figures: &[Inspected]) -> String {
         }
     }
     md
-}
-
-/// `v` with `digits` decimals, or "–" where it is undefined (NaN).
-fn number(v: f64, digits: usize) -> String {
-    if v.is_nan() {
-        "–".into()
-    } else {
-        format!("{v:.digits$}")
-    }
 }
 
 const GEOMETRY_INTRO: &str = "The paper explains LRP-2's success on the dynamic cue by its states forming two circles, \

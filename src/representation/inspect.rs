@@ -87,31 +87,46 @@ impl GateReport {
         let mut lines =
             vec![format!("gates: purity {:.3}, NMI {:.3}, {} of {} used", m.purity, m.nmi, m.gates_used, self.n_gates)];
         for fit in &self.per_task {
-            let gtc: Vec<String> = fit.gtc.iter().map(|g| format!("{g:.3}")).collect();
+            let gtc: Vec<String> = fit.gtc.iter().map(|&g| decimals(g, 3)).collect();
             lines.push(format!(
-                "task {}: {} rows, position R² {:.3} (kNN {:.3}), KNN-MSE {:.4}, GTC [{}] (mean {:.3})",
+                "task {}: {} rows, position R² {} (kNN {}), KNN-MSE {}, GTC [{}] (mean {})",
                 fit.task,
                 fit.rows,
-                fit.position_r2,
-                fit.position_knn_r2,
-                fit.knn_mse,
+                decimals(fit.position_r2, 3),
+                decimals(fit.position_knn_r2, 3),
+                decimals(fit.knn_mse, 4),
                 gtc.join(", "),
-                fit.gtc_mean
+                decimals(fit.gtc_mean, 3)
             ));
         }
         if let Some(g) = &self.geometry {
             lines.push(format!(
-                "states from the position: R² {:.3}; from the position and the task: {:.3}; ring centres {:.2} radii apart",
-                g.from_position_r2, g.from_position_and_task_r2, g.centre_separation
+                "states from the position: R² {}; from the position and the task: {}; ring centres {} radii apart",
+                decimals(g.from_position_r2, 3),
+                decimals(g.from_position_and_task_r2, 3),
+                decimals(g.centre_separation, 2)
             ));
             for ring in &g.per_task {
                 lines.push(format!(
-                    "task {} states: radial spread {:.3}, lap phase coherence {:.3}, R² from its position {:.3}",
-                    ring.task, ring.radial_spread, ring.lap_phase_coherence, ring.from_position_r2
+                    "task {} states: radial spread {}, lap phase coherence {}, R² from its position {}",
+                    ring.task,
+                    decimals(ring.radial_spread, 3),
+                    decimals(ring.lap_phase_coherence, 3),
+                    decimals(ring.from_position_r2, 3)
                 ));
             }
         }
         lines
+    }
+}
+
+/// `v` with `digits` decimals, or "–" where it is undefined (NaN: too few rows, a state that is
+/// not 2-D, a constant column).
+pub fn decimals(v: f64, digits: usize) -> String {
+    if v.is_nan() {
+        "–".into()
+    } else {
+        format!("{v:.digits$}")
     }
 }
 
@@ -273,5 +288,26 @@ mod tests {
             }
             assert_eq!(*img.get_pixel(x0 + 60, y0 + 60), Rgb([255, 255, 255]), "zero weight is white");
         }
+    }
+
+    /// A 4-D state has no rings and one task no second centre: the summary says "–", not NaN.
+    #[test]
+    fn the_summary_prints_undefined_numbers_as_a_dash() {
+        let (n, m) = (40, 4);
+        let states = Array2::from_shape_fn((n, m), |(r, j)| ((r * (j + 2)) as f32 * 0.37).sin());
+        let truth = crate::dataset::GroundTruthArrays {
+            positions: Some(Array2::from_shape_fn((n, 2), |(r, j)| ((r + j) as f32 * 0.21).cos())),
+            tasks: Some(ndarray::Array1::zeros(n)),
+            progress: None,
+            distractors: None,
+        };
+        let mut report =
+            gate_report(&Array2::from_elem((n, 1), 1.0), truth.tasks.as_ref().unwrap().as_slice().unwrap());
+        report.per_task = task_fits(&states, &truth);
+        report.geometry = geometry(&states, &truth);
+        let lines = report.summary().join("\n");
+        assert!(lines.contains("ring centres – radii apart") && lines.contains("radial spread –"), "{lines}");
+        assert!(!lines.contains("NaN"), "{lines}");
+        assert_eq!(decimals(0.12345, 3), "0.123");
     }
 }
