@@ -17,8 +17,9 @@ pub struct Args {
     /// the record_NNN/ frames. Given several times, folder i becomes task i.
     #[arg(long = "srl-zoo", value_name = "DIR", required = true)]
     srl_zoo: Vec<PathBuf>,
-    /// The frames' side after area averaging (the simulator's is 16).
-    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u16).range(1..=1024))]
+    /// The frames' side after area averaging (the simulator's is 16). At most 512, whose
+    /// 512 × 512 × 3 inputs are within what an encoder takes.
+    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u16).range(1..=512))]
     size: u16,
     /// Where to write the dataset (.npz).
     #[arg(long)]

@@ -125,6 +125,8 @@ fn mean_r2(n: usize, cols: usize, truth: impl Fn(usize, usize) -> f64, predicted
 const KNN_K: usize = 10;
 const SRL_ZOO_K: usize = 5;
 const KNN_ROWS: usize = 2000;
+// srl-zoo's neighbours are the first of the ones searched for.
+const _: () = assert!(SRL_ZOO_K <= KNN_K);
 
 /// The k nearest other rows of a task in state space, nearest first, of up to [`KNN_ROWS`]
 /// evenly spaced rows of it.
