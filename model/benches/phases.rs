@@ -1,6 +1,7 @@
-//! `cargo bench -p mtlrp-model --bench phases [--features flex] [-- R] [shared] [lrp] [masks|listed] [flex]`:
+//! `cargo bench -p mtlrp-model --bench phases [--features flex] [-- R] [shared | groups=G] [actions=A] [lrp] [masks|listed] [flex]`:
 //! microseconds per training step of a population (R members, default 1, each with its own
-//! synthetic data unless `shared`; B = 100) spent gathering the batch, in forward + loss, in
+//! synthetic data unless `shared`, or in G groups of R / G members sharing a batch, the shape
+//! of a stage's population of G repetitions with R / G restarts each; B = 100) spent gathering the batch, in forward + loss, in
 //! backward and in Adam — the step as the training loop takes it
 //! (`first_layer::loss_and_grads`: x · Wᵀ outside autodiff, first-layer gradient by hand).
 //! "forward+loss" and "backward" are split by one extra loss evaluation without backward;
@@ -30,8 +31,15 @@ fn main() {
     };
     let backend = if has("flex") { Backend::Flex } else { Backend::Ndarray };
     let device = backend.device().expect("the backend is built").autodiff();
-    let groups = if shared { 1 } else { r };
-    let data: Vec<SyntheticData> = (0..groups).map(|g| SyntheticData::new(80, 100, 768, g as u64)).collect();
+    let groups =
+        args.iter().find_map(|a| a.strip_prefix("groups=")?.parse().ok()).unwrap_or(if shared { 1 } else { r });
+    assert!(groups >= 1 && r.is_multiple_of(groups), "groups=G must divide R = {r}");
+    let mut data: Vec<SyntheticData> = (0..groups).map(|g| SyntheticData::new(80, 100, 768, g as u64)).collect();
+    // `actions=A` folds the ten actions into A, so that about 1 / A of the pairs share one (greedy
+    // policies' data has 25–30 %, model/PERFORMANCE.md, "Listed pairs vs masks").
+    if let Some(a) = args.iter().find_map(|a| a.strip_prefix("actions=")?.parse::<i64>().ok()) {
+        data.iter_mut().for_each(|d| d.actions.iter_mut().for_each(|x| *x %= a.max(1)));
+    }
     let transitions: Vec<Transitions> = data.iter().map(|d| d.transitions()).collect();
     let stats: Vec<NormStats> = data
         .iter()
@@ -76,7 +84,7 @@ fn main() {
     println!(
         "R = {r}{} {form:?}: per step µs: gather {:.0}  forward+loss {:.0}  backward {:.0}  (loss+grads {:.0})  \
          adam {:.0}  => per member epoch {:.4}s",
-        if shared { " shared" } else { "" },
+        if groups == r { String::new() } else { format!(" in {groups} shared-batch groups") },
         us(t[0]),
         us(t[1]),
         us(t[2] - t[1]),

@@ -25,6 +25,7 @@ use rayon::prelude::*;
 use crate::config::{Config, EncoderKind, EnvConfig, Method};
 use crate::dataset::{Dataset, DatasetBuilder, GroundTruthArrays};
 use crate::error::{Error, Result};
+use crate::experiment::profile::{PopulationTime, RoundProfile};
 use crate::io::{read_json, write_json};
 use crate::representation::checkpoint;
 use crate::representation::inspect::gate_report;
@@ -241,7 +242,12 @@ impl<'a> Repetition<'a> {
 /// sweep each share a graph. A member's result does not depend on what it trains with, so a
 /// resumed run, whose jobs may stand at different stages, and a shard, which has only some of
 /// the jobs, give the same bits as an uninterrupted run of all of them.
-pub fn run_jobs(jobs: &[ExperimentJob], device: &Device, on_stage: &(dyn Fn(&StageRow) + Sync)) -> Result<()> {
+pub fn run_jobs(
+    jobs: &[ExperimentJob],
+    device: &Device,
+    on_stage: &(dyn Fn(&StageRow) + Sync),
+    on_round: &mut dyn FnMut(&RoundProfile) -> Result<()>,
+) -> Result<()> {
     let mut reps = jobs.iter().map(|&job| Repetition::resume(job, device)).collect::<Result<Vec<_>>>()?;
     let rounds: BTreeSet<usize> = jobs.iter().flat_map(|j| stage_rounds(j.cfg)).collect();
     for round in rounds {
@@ -249,9 +255,15 @@ pub fn run_jobs(jobs: &[ExperimentJob], device: &Device, on_stage: &(dyn Fn(&Sta
         if due.is_empty() {
             continue;
         }
+        let mut profile = RoundProfile { round, threads: rayon::current_num_threads(), ..RoundProfile::default() };
+        let started = Instant::now();
         due.par_iter_mut().for_each(|rep| rep.collect_until(round));
         let data: Vec<Dataset> = due.iter().map(|rep| rep.builder.snapshot()).collect();
-        let train_seconds = train_stage_populations(&due, &data, round, device)?;
+        profile.collect = started.elapsed().as_secs_f64();
+        let started = Instant::now();
+        let (train_seconds, populations) = train_stage_populations(&due, &data, round, device)?;
+        (profile.train_wall, profile.populations) = (started.elapsed().as_secs_f64(), populations);
+        let started = Instant::now();
         due.par_iter_mut()
             .zip(&data)
             .zip(train_seconds)
@@ -261,6 +273,8 @@ pub fn run_jobs(jobs: &[ExperimentJob], device: &Device, on_stage: &(dyn Fn(&Sta
                 Ok(())
             })
             .collect::<Result<Vec<()>>>()?;
+        profile.policies = started.elapsed().as_secs_f64();
+        on_round(&profile)?;
     }
     Ok(())
 }
@@ -268,13 +282,13 @@ pub fn run_jobs(jobs: &[ExperimentJob], device: &Device, on_stage: &(dyn Fn(&Sta
 /// Trains the encoders of the due repetitions that have one (MT-LRP, LRP) on their `data`,
 /// as populations of one [`Repetition::training_key`] each (see [`split_for_threads`]), side
 /// by side. Returns each repetition's share of its population's wall time (0 for those
-/// without an encoder).
+/// without an encoder), and each population's time.
 fn train_stage_populations(
     due: &[&mut Repetition],
     data: &[Dataset],
     round: usize,
     device: &Device,
-) -> Result<Vec<f64>> {
+) -> Result<(Vec<f64>, Vec<PopulationTime>)> {
     let mut by_key: Vec<(String, Vec<usize>)> = Vec::new();
     for (i, rep) in due.iter().enumerate().filter(|(_, rep)| rep.job.method.trains_encoder()) {
         let key = rep.training_key(data[i].observation_len());
@@ -291,16 +305,19 @@ fn train_stage_populations(
             members.iter().map(|&i| job(i)).collect()
         })
         .collect();
-    let shares = jobs
+    let trained = jobs
         .par_iter()
         .zip(&populations)
-        .map(|(jobs, (_, members))| Ok(members.iter().copied().zip(train_stage_encoders(jobs, round, device)?)))
+        .map(|(jobs, (_, members))| Ok((members, train_stage_encoders(jobs, round, device)?)))
         .collect::<Result<Vec<_>>>()?;
     let mut seconds = vec![0.0; due.len()];
-    for (i, share) in shares.into_iter().flatten() {
-        seconds[i] = share;
+    let mut times = Vec::with_capacity(trained.len());
+    for (members, time) in trained {
+        let share = time.seconds / members.len() as f64;
+        members.iter().for_each(|&i| seconds[i] = share);
+        times.push(time);
     }
-    Ok(seconds)
+    Ok((seconds, times))
 }
 
 /// Splits each key's repetitions into up to one population per worker thread, of at least
@@ -584,7 +601,7 @@ struct StageTraining<'a> {
 /// Trains the MT-LRP or LRP encoders of one stage of `jobs` (of one training key: see
 /// [`Repetition::training_key`]) as one population, into `agent-rN/encoder` of each job's
 /// folder. Returns each job's share of the wall time.
-fn train_stage_encoders(jobs: &[StageTraining], round: usize, device: &Device) -> Result<Vec<f64>> {
+fn train_stage_encoders(jobs: &[StageTraining], round: usize, device: &Device) -> Result<PopulationTime> {
     let started = Instant::now();
     let configs: Vec<(Config, EncoderKind)> = jobs.iter().map(|j| stage_config(j.cfg, j.job.method)).collect();
     let inputs: Vec<EncoderTraining> = jobs
@@ -594,14 +611,17 @@ fn train_stage_encoders(jobs: &[StageTraining], round: usize, device: &Device) -
         .collect();
     let kind = configs[0].1;
     let trained = train_encoders(kind, &inputs, device, &mut mtlrp_model::Silent)?;
+    let (mut members, mut steps) = (0, 0);
     for ((j, input), trained) in jobs.iter().zip(&inputs).zip(trained) {
         let trained = trained?;
+        members += trained.final_losses.len();
+        steps = trained.best.history.iter().map(|e| e.steps).sum();
         let ckpt = j.dir.join(format!("agent-r{round}")).join("encoder");
         let meta = meta_for(&trained, kind, j.data, input.seed);
         checkpoint::save(&ckpt, &trained.best.encoder, &meta, input.cfg)?;
     }
-    let share = started.elapsed().as_secs_f64() / jobs.len() as f64;
-    Ok(vec![share; jobs.len()])
+    let method = jobs[0].job.method.to_string();
+    Ok(PopulationTime { method, repetitions: jobs.len(), members, steps, seconds: started.elapsed().as_secs_f64() })
 }
 
 /// The encoder trained into `agent_dir/encoder`, as the agent names it, and what is measured

@@ -8,6 +8,7 @@ pub mod claims;
 pub mod compare;
 pub mod figure_rows;
 pub mod job;
+pub mod profile;
 pub mod report;
 pub mod reproduce;
 pub mod results;
@@ -83,7 +84,7 @@ pub fn run_shard(experiments: &[(&Config, &Path)], threads: usize, backend: Back
     if !shard.is_all() {
         title += &format!(", shard {shard}");
     }
-    run_dealt(&mine, &title, threads, backend)?;
+    run_dealt(&mine, &title, threads, backend, shard)?;
     Ok(mine.len())
 }
 
@@ -101,9 +102,11 @@ pub fn shard_jobs<'a>(experiments: &[(&'a Config, &'a Path)], shard: Shard) -> V
 }
 
 /// Runs (or resumes) `jobs` of claimed folders on `threads` worker threads (0: all cores),
-/// holding each job's lock while they run, with a progress bar named `title`.
-pub fn run_dealt(jobs: &[ExperimentJob], title: &str, threads: usize, backend: Backend) -> Result<()> {
+/// holding each job's lock while they run, with a progress bar named `title`; every round's
+/// profile goes to `shard`'s profile file in each job's experiment folder ([`profile`]).
+pub fn run_dealt(jobs: &[ExperimentJob], title: &str, threads: usize, backend: Backend, shard: Shard) -> Result<()> {
     let device = backend.open()?;
+    let mut log = profile::ProfileLog::open(jobs.iter().map(|j| j.out), &shard.profile_file_name())?;
     let _locks = jobs.iter().map(|j| JobLock::take(&j.dir())).collect::<Result<Vec<_>>>()?;
     let pending = jobs.iter().map(|j| j.pending_stages()).collect::<Result<Vec<usize>>>()?;
     let bar = crate::progress::bar(pending.iter().sum::<usize>() as u64, title, "stages");
@@ -112,7 +115,7 @@ pub fn run_dealt(jobs: &[ExperimentJob], title: &str, threads: usize, backend: B
         .build()
         .map_err(|err| Error::Training(format!("cannot start worker threads: {err}")))?;
     let on_stage = |_: &StageRow| bar.inc(1);
-    let ran = pool.install(|| run_jobs(jobs, &device, &on_stage));
+    let ran = pool.install(|| run_jobs(jobs, &device, &on_stage, &mut |round| log.add(round)));
     bar.finish_and_clear();
     ran
 }

@@ -206,7 +206,7 @@ pub fn reproduce_shard(
             title += &format!(" (shard {shard}: {} jobs)", jobs.len());
         }
         eprintln!("{title}");
-        run_dealt(&jobs, name, cfg.experiment.threads, backend)?;
+        run_dealt(&jobs, name, cfg.experiment.threads, backend, shard)?;
     }
     if !shard.is_all() {
         let record =

@@ -25,6 +25,16 @@ impl Shard {
     /// The whole run: one shard.
     pub const ALL: Shard = Shard { index: 0, count: 1 };
 
+    /// The file a run of this shard writes its [`super::profile`] to, in each experiment
+    /// folder: shards share the folders, so each has its own.
+    pub fn profile_file_name(self) -> String {
+        if self.is_all() {
+            "profile.csv".into()
+        } else {
+            format!("profile-shard-{}-of-{}.csv", self.index, self.count)
+        }
+    }
+
     /// Whether this shard is the whole run.
     pub fn is_all(self) -> bool {
         self.count == 1

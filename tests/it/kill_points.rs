@@ -66,8 +66,8 @@ impl Workload {
 }
 
 /// Every file under `dir` that a run writes the same way each time, with its bytes: all but the
-/// job locks (their holder's pid), `state.json` and `timings.csv` (seconds) and `train_log.csv`
-/// (seconds per epoch).
+/// job locks (their holder's pid), `state.json` and `timings.csv` (seconds), `train_log.csv`
+/// (seconds per epoch) and the `profile*.csv` of each round's seconds.
 fn deterministic_files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
     let mut files = Vec::new();
     let mut pending = vec![dir.to_path_buf()];
@@ -78,7 +78,9 @@ fn deterministic_files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
             assert!(!name.contains(".tmp"), "a temporary file was left behind: {}", path.display());
             if path.is_dir() {
                 pending.push(path);
-            } else if ![".lock", "state.json", "timings.csv", "train_log.csv"].contains(&name.as_str()) {
+            } else if ![".lock", "state.json", "timings.csv", "train_log.csv"].contains(&name.as_str())
+                && !name.starts_with("profile")
+            {
                 files.push((path.strip_prefix(dir).unwrap().to_path_buf(), std::fs::read(&path).unwrap()));
             }
         }
