@@ -141,9 +141,7 @@ pub fn bench_population(
         .map(|(g, d)| Group {
             data: d.transitions(),
             seed: g as u64,
-            members: (0..per_group)
-                .map(|k| Member { init_seed: (g * per_group + k) as u64, loss: LossConfig::new() })
-                .collect(),
+            members: (0..per_group).map(|k| Member::seeded((g * per_group + k) as u64, LossConfig::new())).collect(),
         })
         .collect();
     let train_config = TrainConfig::new().with_epochs(epochs).with_validation_fraction(0.0);

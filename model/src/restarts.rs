@@ -8,7 +8,7 @@
 use burn::tensor::Device;
 
 use crate::batch::Transitions;
-use crate::encoder::EncoderConfig;
+use crate::encoder::{Encoder, EncoderConfig};
 use crate::limits::MAX_POPULATION_PARAMETERS;
 use crate::loss::LossConfig;
 use crate::snapshot::Snapshot;
@@ -68,7 +68,7 @@ pub fn train_restart(
     device: &Device,
     observer: &mut dyn TrainObserver,
 ) -> Result<Trained, TrainError> {
-    let member = Member { init_seed: restart_seed(train_config.seed, r), loss: loss.clone() };
+    let member = Member::seeded(restart_seed(train_config.seed, r), loss.clone());
     let group = Group { data: *data, seed: train_config.seed, members: vec![member] };
     let mut trained = train_population(config, &[group], train_config, device, observer)?;
     trained.pop().expect("one member")
@@ -86,7 +86,7 @@ pub fn train_restarts(
     device: &Device,
     observer: &mut dyn TrainObserver,
 ) -> Result<Restarts, TrainError> {
-    let training = Training { data: *data, seed: train_config.seed, loss: loss.clone() };
+    let training = Training { data: *data, seed: train_config.seed, loss: loss.clone(), warm: None };
     let mut all = train_restarts_together(config, &[training], train_config, restarts, device, observer)?;
     all.pop().expect("one result per training")
 }
@@ -103,6 +103,9 @@ pub struct Training<'a> {
     pub seed: u64,
     /// The loss.
     pub loss: LossConfig,
+    /// An encoder for restart 0 to start from instead of its seed's weights (a warm start);
+    /// the other restarts start fresh, so that a wrong start cannot lock in.
+    pub warm: Option<Encoder>,
 }
 
 /// The restarts of several trainings of one shape (the repetitions of a stage, the points of
@@ -179,10 +182,14 @@ pub fn trainings_per_population(
     }
 }
 
-/// The group of `restarts` members that trains `training`'s restarts in a population.
+/// The group of `restarts` members that trains `training`'s restarts in a population
+/// (restart 0 from `training.warm` where there is one).
 fn group_of<'a>(training: &Training<'a>, restarts: usize) -> Group<'a> {
     let members = (0..restarts)
-        .map(|r| Member { init_seed: restart_seed(training.seed, r), loss: training.loss.clone() })
+        .map(|r| Member {
+            start: training.warm.clone().filter(|_| r == 0),
+            ..Member::seeded(restart_seed(training.seed, r), training.loss.clone())
+        })
         .collect();
     Group { data: training.data, seed: training.seed, members }
 }

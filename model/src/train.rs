@@ -243,8 +243,27 @@ pub(crate) fn check_data(data: &Transitions, n_inputs: usize) -> Result<(), Trai
 pub struct Member {
     /// Seeds the Glorot initial weights, as [`EncoderConfig::init`].
     pub init_seed: u64,
+    /// Weights to start from instead of the seed's (a warm start, e.g. from the encoder of an
+    /// earlier stage): an encoder of the population's shape. Its normalisation is not used;
+    /// the member trains on inputs normalised with its group's statistics.
+    pub start: Option<Encoder>,
     /// The loss it trains with (members may differ in the weights, not in ε).
     pub loss: LossConfig,
+}
+
+impl Member {
+    /// A member with the Glorot weights of `init_seed`.
+    pub fn seeded(init_seed: u64, loss: LossConfig) -> Self {
+        Self { init_seed, start: None, loss }
+    }
+
+    /// Its initial weights: the start's, or the seed's (with the identity normalisation).
+    fn initial(&self, config: &EncoderConfig, device: &Device) -> Encoder {
+        match &self.start {
+            Some(start) => start.clone(),
+            None => config.init(&NormStats::identity(config.n_inputs()), self.init_seed, device),
+        }
+    }
 }
 
 /// Members that train on the same data with the same minibatches.
@@ -421,10 +440,11 @@ impl State {
         epochs: usize,
         device: &Device,
     ) -> Self {
-        let seeds: Vec<u64> = members.iter().map(|m| m.init_seed).collect();
+        let initial: Vec<Encoder> = members.iter().map(|m| m.initial(config, device)).collect();
         Self {
             epoch: 0,
-            model: Population::init(config, &seeds, device).expect("at least one member"),
+            // A start loaded elsewhere is moved onto the autodiff device as new leaves.
+            model: Population::stack(&initial).to_device(device).into_new_leaves(),
             optim,
             histories: vec![Vec::with_capacity(epochs); members.len()],
             failed: (0..members.len()).map(|_| None).collect(),
@@ -528,6 +548,10 @@ fn prepare(config: &EncoderConfig, groups: &[Group], train_config: &TrainConfig)
     let k = groups.first().map_or(0, |g| g.members.len());
     if k == 0 || groups.iter().any(|g| g.members.len() != k) {
         return invalid("a population needs groups with the same, non-zero number of members".into());
+    }
+    let starts = groups.iter().flat_map(|g| &g.members).filter_map(|m| m.start.as_ref());
+    if let Some(other) = starts.map(Encoder::config).find(|c| c != config) {
+        return invalid(format!("a member starts from an encoder of shape {other:?}, the population's is {config:?}"));
     }
     let mut prepared = Vec::with_capacity(groups.len());
     for group in groups {

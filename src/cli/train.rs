@@ -71,7 +71,7 @@ pub fn run(args: Args) -> Result<(), Error> {
     check.warnings().iter().for_each(|w| eprintln!("warning: {w}"));
     let device = args.backend.open()?;
     stop_on_ctrl_c();
-    let input = EncoderTraining { cfg: &cfg, data: &dataset, seed: args.seed };
+    let input = EncoderTraining { cfg: &cfg, data: &dataset, seed: args.seed, warm: None };
     let trained = match train_into(input, kind, &device, &args.out, args.resume, args.force)? {
         Outcome::Trained(trained) => *trained,
         Outcome::AlreadyFinished => {

@@ -26,6 +26,14 @@ pub struct ExperimentConfig {
     pub threads: usize,
     /// `"curve"`: learning curves over d (Fig. 3, 5); `"bars"`: final rewards (Fig. 7).
     pub figure: Figure,
+    /// From the second stage on, train each encoder from the previous stage's kept one, plus
+    /// one fresh restart, on the shorter budget below (off: the paper's relearning from
+    /// scratch; see `docs/experiments.md`, "The warm start").
+    pub warm_start: bool,
+    /// Epochs of a warm-started training, at least.
+    pub warm_start_epochs: usize,
+    /// Adam steps of a warm-started training, at least.
+    pub warm_start_min_steps: usize,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -47,6 +55,9 @@ impl Default for ExperimentConfig {
             seed: 1,
             threads: 0,
             figure: Figure::Curve,
+            warm_start: false,
+            warm_start_epochs: 15,
+            warm_start_min_steps: 600,
         }
     }
 }
@@ -60,6 +71,8 @@ impl ExperimentConfig {
         check.count("experiment.repetitions", e.repetitions, 1, 1000)?;
         check.count("experiment.episodes_per_task", e.episodes_per_task, 1, 100_000)?;
         check.count("experiment.retrain_every", e.retrain_every, 1, 100_000)?;
+        check.count("experiment.warm_start_epochs", e.warm_start_epochs, 1, 100_000)?;
+        check.count("experiment.warm_start_min_steps", e.warm_start_min_steps, 0, 10_000_000)?;
         let expected = "0 (all cores) or a thread count up to 1 024";
         check.require(e.threads <= 1024, "experiment.threads", expected, e.threads)
     }

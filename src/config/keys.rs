@@ -78,6 +78,9 @@ pub const MEANINGS: &[(&str, &str)] = &[
     ("experiment.seed", "base seed of the repetitions"),
     ("experiment.threads", "worker threads (0: all cores); results do not depend on it"),
     ("experiment.figure", "\"curve\": learning curves over d (Fig. 3, 5); \"bars\": final rewards (Fig. 7)"),
+    ("experiment.warm_start", "from the second stage on, train each encoder from the previous stage's kept one plus one fresh restart, on the budget below (false: relearn from scratch, the paper)"),
+    ("experiment.warm_start_epochs", "epochs of a warm-started training, at least"),
+    ("experiment.warm_start_min_steps", "Adam steps of a warm-started training, at least"),
 ];
 
 /// The keys of `cfg` as written to TOML, each with its value, section by section in file order
@@ -227,6 +230,7 @@ mod tests {
             "experiment.title",
             "experiment.seed",
             "experiment.figure",
+            "experiment.warm_start",
         ];
         assert_eq!(without, free, "keys without a range");
     }

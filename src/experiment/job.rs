@@ -40,6 +40,7 @@ use crate::sim::env::SlotCarEnv;
 use crate::sim::policy::{EpsilonGreedy, Policy, RandomPolicy};
 use crate::sim::rollout::run_episode;
 use crate::stats::derive_seed;
+use mtlrp_model::Encoder;
 
 /// One row of results: a method's agent after a stage.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -221,10 +222,24 @@ impl<'a> Repetition<'a> {
         Ok(row)
     }
 
+    /// Whether this repetition's next encoder training starts warm: `experiment.warm_start`
+    /// and a stage before it, whose kept encoder is on disk.
+    fn warm_starts(&self) -> bool {
+        self.cfg.experiment.warm_start && !self.state.rows.is_empty()
+    }
+
+    /// The previous stage's kept encoder, as reloaded from its checkpoint (an uninterrupted
+    /// run and a resumed one start from the same bits), where the next training starts warm.
+    fn warm_start(&self, device: &Device) -> Result<Option<Encoder>> {
+        let Some(last) = self.state.rows.last().filter(|_| self.warm_starts()) else { return Ok(None) };
+        let path = self.dir.join(format!("agent-r{}", last.round)).join("encoder");
+        Ok(Some(LearnedEncoder::load(&path, device)?.encoder().clone()))
+    }
+
     /// What this repetition's encoder training shares with others it can train with as one
     /// population: the encoder's shape and the training settings (not the loss weights).
     fn training_key(&self, n_inputs: usize) -> String {
-        let (cfg, kind) = stage_config(self.cfg, self.job.method);
+        let (cfg, kind) = stage_config(self.cfg, self.job.method, self.warm_starts());
         let shape = serde_json::to_string(&cfg.model.encoder(kind, n_inputs)).expect("configs serialise");
         let train = serde_json::to_string(&cfg.train).expect("configs serialise");
         format!("{shape} {train} {}", cfg.loss.to_model().norm_epsilon)
@@ -301,10 +316,13 @@ fn train_stage_populations(
     let jobs: Vec<Vec<StageTraining>> = populations
         .iter()
         .map(|(_, members)| {
-            let job = |i: usize| StageTraining { cfg: due[i].cfg, job: due[i].job, dir: &due[i].dir, data: &data[i] };
-            members.iter().map(|&i| job(i)).collect()
+            let job = |i: usize| {
+                let (cfg, job, dir, data) = (due[i].cfg, due[i].job, &due[i].dir, &data[i]);
+                Ok(StageTraining { cfg, job, dir, data, warm: due[i].warm_start(device)? })
+            };
+            members.iter().map(|&i| job(i)).collect::<Result<Vec<_>>>()
         })
-        .collect();
+        .collect::<Result<_>>()?;
     let trained = jobs
         .par_iter()
         .zip(&populations)
@@ -571,10 +589,16 @@ struct Diagnostics {
 }
 
 /// The config `method` trains its encoder with in the protocol, and the encoder's kind.
-fn stage_config(cfg: &Config, method: Method) -> (Config, EncoderKind) {
+fn stage_config(cfg: &Config, method: Method, warm: bool) -> (Config, EncoderKind) {
     let mut cfg = cfg.clone();
     // The protocol relearns from all data so far: no episodes are held out.
     cfg.train.validation_fraction = 0.0;
+    if warm {
+        // The previous stage's encoder and one fresh restart, on the shorter budget.
+        cfg.train.epochs = cfg.experiment.warm_start_epochs;
+        cfg.train.min_steps = cfg.experiment.warm_start_min_steps;
+        cfg.train.restarts = 2;
+    }
     let kind = match method {
         Method::Mtlrp(tc) => {
             cfg.loss.task_coherence = tc;
@@ -596,6 +620,8 @@ struct StageTraining<'a> {
     job: Job,
     dir: &'a Path,
     data: &'a Dataset,
+    /// The encoder its first restart starts from (`experiment.warm_start`).
+    warm: Option<Encoder>,
 }
 
 /// Trains the MT-LRP or LRP encoders of one stage of `jobs` (of one training key: see
@@ -603,11 +629,15 @@ struct StageTraining<'a> {
 /// folder. Returns each job's share of the wall time.
 fn train_stage_encoders(jobs: &[StageTraining], round: usize, device: &Device) -> Result<PopulationTime> {
     let started = Instant::now();
-    let configs: Vec<(Config, EncoderKind)> = jobs.iter().map(|j| stage_config(j.cfg, j.job.method)).collect();
+    let configs: Vec<(Config, EncoderKind)> =
+        jobs.iter().map(|j| stage_config(j.cfg, j.job.method, j.warm.is_some())).collect();
     let inputs: Vec<EncoderTraining> = jobs
         .iter()
         .zip(&configs)
-        .map(|(j, (cfg, _))| EncoderTraining { cfg, data: j.data, seed: stage_seed(j.cfg, j.job, round) })
+        .map(|(j, (cfg, _))| {
+            let seed = stage_seed(j.cfg, j.job, round);
+            EncoderTraining { cfg, data: j.data, seed, warm: j.warm.as_ref() }
+        })
         .collect();
     let kind = configs[0].1;
     let trained = train_encoders(kind, &inputs, device, &mut mtlrp_model::Silent)?;

@@ -39,7 +39,7 @@ pub fn train_encoder(
     device: &Device,
     observer: &mut dyn TrainObserver,
 ) -> Result<Restarts> {
-    let mut trained = train_encoders(kind, &[EncoderTraining { cfg, data, seed }], device, observer)?;
+    let mut trained = train_encoders(kind, &[EncoderTraining { cfg, data, seed, warm: None }], device, observer)?;
     trained.pop().expect("one result per dataset")
 }
 
@@ -52,9 +52,10 @@ pub fn resume_encoder(
     observer: &mut dyn TrainObserver,
     snapshot: Snapshot,
 ) -> Result<Restarts> {
-    let EncoderTraining { cfg, data, seed } = input;
+    // The snapshot holds the weights: a warm start has nothing left to give.
+    let EncoderTraining { cfg, data, seed, .. } = input;
     let arrays = data.transition_arrays();
-    let training = Training { data: transitions(&arrays, data), seed, loss: cfg.loss.to_model() };
+    let training = Training { data: transitions(&arrays, data), seed, loss: cfg.loss.to_model(), warm: None };
     let encoder_cfg = cfg.model.encoder(kind, data.observation_len());
     let (train, restarts) = (cfg.train.to_model(seed), cfg.train.restarts);
     resume_restarts(&encoder_cfg, &training, &train, restarts, device, observer, snapshot).map_err(training_error)
@@ -66,6 +67,8 @@ pub struct EncoderTraining<'a> {
     pub cfg: &'a Config,
     pub data: &'a Dataset,
     pub seed: u64,
+    /// An encoder for the first restart to start from (a warm start); `None`: from the seed.
+    pub warm: Option<&'a Encoder>,
 }
 
 /// Trains the `kind` encoder of each input as [`train_encoder`] would, all of them (with their
@@ -90,6 +93,7 @@ pub fn train_encoders(
             data: transitions(arrays, input.data),
             seed: input.seed,
             loss: input.cfg.loss.to_model(),
+            warm: input.warm.cloned(),
         })
         .collect();
     let train = first.cfg.train.to_model(0);

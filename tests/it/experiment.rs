@@ -62,6 +62,73 @@ fn a_killed_experiment_resumes_to_the_uninterrupted_results_and_threads_do_not_m
     assert_eq!(read(&resumed.join("summary.json")), read(&reference.join("summary.json")));
 }
 
+const WARM: &str = r#"
+[experiment]
+title = "warm"
+methods = ["mtlrp", "lrp-2"]
+repetitions = 2
+episodes_per_task = 4
+retrain_every = 2
+warm_start = true
+warm_start_epochs = 2
+warm_start_min_steps = 50
+
+[train]
+min_steps = 200
+restarts = 3
+"#;
+
+#[test]
+fn a_warm_started_stage_trains_the_last_encoder_and_a_fresh_one_and_resumes_alike() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("warm.toml");
+    std::fs::write(&config, WARM).unwrap();
+    let reference = dir.path().join("reference");
+    assert!(experiment(&config, &reference, 2).status().unwrap().success());
+
+    // profile.csv: round 2 trains from scratch (2 repetitions × 3 restarts, ≥ 200 steps);
+    // round 4 the last encoder and one fresh restart (2 × 2) on the shorter budget.
+    let profile = read(&reference.join("profile.csv"));
+    let populations: Vec<Vec<&str>> =
+        profile.lines().map(|l| l.split(',').collect::<Vec<_>>()).filter(|f| f[1] == "train").collect();
+    assert_eq!(populations.len(), 4, "{profile}");
+    for p in &populations {
+        let (members, steps): (usize, usize) = (p[4].parse().unwrap(), p[5].parse().unwrap());
+        match p[0] {
+            "2" => assert!(members == 6 && steps >= 200, "{p:?}"),
+            "4" => assert!(members == 4 && (50..200).contains(&steps), "{p:?}"),
+            other => panic!("a population at round {other}"),
+        }
+    }
+    // Restart 0 continues the last stage's encoder: after 50-odd more steps its loss is below
+    // the fresh restart's, in every repetition and both methods.
+    for method in ["mtlrp", "lrp-2"] {
+        for rep in ["rep00", "rep01"] {
+            let encoder = reference.join("jobs").join(method).join(rep).join("agent-r4").join("encoder");
+            let meta: serde_json::Value = serde_json::from_str(&read(&encoder.join("meta.json"))).unwrap();
+            let losses: Vec<f64> =
+                meta["restart_final_losses"].as_array().unwrap().iter().map(|l| l.as_f64().unwrap()).collect();
+            assert!(losses.len() == 2 && losses[0] < losses[1], "{method} {rep}: {losses:?}");
+            let config: serde_json::Value = serde_json::from_str(&read(&encoder.join("config.json"))).unwrap();
+            assert_eq!(config["train"]["epochs"], 2, "the checkpoint records the warm budget");
+        }
+    }
+
+    // Killed once its first stage is on disk, the run resumes from that stage's encoder.
+    let resumed = dir.path().join("resumed");
+    let mut child = experiment(&config, &resumed, 2).spawn().unwrap();
+    let first_stage = resumed.join("jobs").join("lrp-2").join("rep01").join("state.json");
+    while !first_stage.exists() && child.try_wait().unwrap().is_none() {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let killed = child.try_wait().unwrap().is_none();
+    child.kill().ok();
+    child.wait().unwrap();
+    assert!(killed, "the run was killed before it finished");
+    assert!(experiment(&config, &resumed, 2).status().unwrap().success());
+    assert_eq!(read(&resumed.join("results.csv")), read(&reference.join("results.csv")));
+}
+
 #[test]
 fn an_experiment_split_over_two_concurrent_shards_merges_into_the_one_machine_results() {
     let dir = tempfile::tempdir().unwrap();

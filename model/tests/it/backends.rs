@@ -152,9 +152,7 @@ fn a_population_trains_alike_on_both_backends() {
                     .map(|(g, d)| mtlrp_model::Group {
                         data: d.transitions(),
                         seed: g as u64,
-                        members: (0..2)
-                            .map(|k| mtlrp_model::Member { init_seed: k, loss: LossConfig::new() })
-                            .collect(),
+                        members: (0..2).map(|k| mtlrp_model::Member::seeded(k, LossConfig::new())).collect(),
                     })
                     .collect();
                 let trained = mtlrp_model::train_population(&config, &groups, &train, device, &mut Silent).unwrap();

@@ -142,7 +142,7 @@ fn short_training() -> TrainConfig {
 }
 
 fn members(seeds: &[u64]) -> Vec<Member> {
-    seeds.iter().map(|&init_seed| Member { init_seed, loss: LossConfig::new() }).collect()
+    seeds.iter().map(|&init_seed| Member::seeded(init_seed, LossConfig::new())).collect()
 }
 
 /// Trains group g of `setup` (with seed `100 + first_seed + g`) with the members `seeds[g]`.
@@ -266,7 +266,12 @@ fn trainings_of_other_sizes_train_apart_and_give_what_each_gives_alone() {
     let trainings: Vec<mtlrp_model::Training> = data
         .iter()
         .enumerate()
-        .map(|(i, d)| mtlrp_model::Training { data: d.transitions(), seed: 50 + i as u64, loss: LossConfig::new() })
+        .map(|(i, d)| mtlrp_model::Training {
+            data: d.transitions(),
+            seed: 50 + i as u64,
+            loss: LossConfig::new(),
+            warm: None,
+        })
         .collect();
     let device = ndarray_device();
     let together =
@@ -318,7 +323,7 @@ fn a_stopped_training_resumes_to_the_bits_of_an_uninterrupted_one() {
     use mtlrp_model::{resume_restarts, train_restarts, Snapshot, TrainError, Training};
     let data = SyntheticData::new(4, 30, 48, 5);
     let train_config = short_training().with_epochs(5).with_seed(3);
-    let training = Training { data: data.transitions(), seed: 3, loss: LossConfig::new() };
+    let training = Training { data: data.transitions(), seed: 3, loss: LossConfig::new(), warm: None };
     let device = ndarray_device();
     for config in configs() {
         let stopper = |stop_after| Stopper { stop_after, signal: false.into(), snapshots: Vec::new() };

@@ -167,7 +167,7 @@ fn restarts_differ_in_their_start_and_the_lowest_final_loss_is_kept() {
     let alone = Group {
         data: data.transitions(),
         seed: train.seed,
-        members: vec![Member { init_seed: restart_seed(train.seed, 1), loss: loss.clone() }],
+        members: vec![Member::seeded(restart_seed(train.seed, 1), loss.clone())],
     };
     let one = train_population(&config(), &[alone], &train, &ndarray_device(), &mut Silent).unwrap();
     assert_eq!(one[0].as_ref().unwrap().final_loss.total, r.final_losses[1]);
@@ -176,6 +176,26 @@ fn restarts_differ_in_their_start_and_the_lowest_final_loss_is_kept() {
     assert_eq!(plain.final_loss.total, r.final_losses[1]);
     // The observer sees the population's epochs once, with its plan.
     assert_eq!(log.epochs, vec![1, 2]);
+}
+
+#[test]
+fn a_member_starts_from_the_weights_it_is_given() {
+    let data = SyntheticData::new(6, 50, 48, 1);
+    let (loss, train, device) = (LossConfig::new(), train_config().with_epochs(2), ndarray_device());
+    let group = |member: Member| Group { data: data.transitions(), seed: train.seed, members: vec![member] };
+    let run = |member: Member| train_population(&config(), &[group(member)], &train, &device, &mut Silent);
+    let final_loss = |member: Member| run(member).unwrap()[0].as_ref().unwrap().final_loss.total;
+    // Started from the weights seed 9 gives (under any normalisation: it is not used), it
+    // trains to the bits of the member seeded with 9, and not to those of its own seed.
+    let start = config().init(&NormStats::fit(&data.observations, 48, &[0, 1, 2]), 9, &device);
+    let seeded = final_loss(Member::seeded(9, loss.clone()));
+    let started = final_loss(Member { start: Some(start), ..Member::seeded(5, loss.clone()) });
+    assert_eq!(started, seeded);
+    assert_ne!(final_loss(Member::seeded(5, loss.clone())), seeded);
+    // A start of another shape is refused, naming both.
+    let lrp = EncoderConfig::Lrp(LrpConfig::new().with_n_inputs(48)).init(&NormStats::identity(48), 1, &device);
+    let err = run(Member { start: Some(lrp), ..Member::seeded(5, loss) }).unwrap_err().to_string();
+    assert!(err.contains("Lrp") && err.contains("Gated"), "{err}");
 }
 
 #[test]
