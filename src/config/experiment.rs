@@ -30,10 +30,8 @@ pub struct ExperimentConfig {
     /// one fresh restart, on the shorter budget below (off: the paper's relearning from
     /// scratch; see `docs/experiments.md`, "The warm start").
     pub warm_start: bool,
-    /// Epochs of a warm-started training, at least.
-    pub warm_start_epochs: usize,
-    /// Adam steps of a warm-started training, at least.
-    pub warm_start_min_steps: usize,
+    /// The share of `train.epochs` and `train.min_steps` a warm-started training gets.
+    pub warm_start_budget: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -56,8 +54,7 @@ impl Default for ExperimentConfig {
             threads: 0,
             figure: Figure::Curve,
             warm_start: false,
-            warm_start_epochs: 15,
-            warm_start_min_steps: 600,
+            warm_start_budget: 0.25,
         }
     }
 }
@@ -71,8 +68,8 @@ impl ExperimentConfig {
         check.count("experiment.repetitions", e.repetitions, 1, 1000)?;
         check.count("experiment.episodes_per_task", e.episodes_per_task, 1, 100_000)?;
         check.count("experiment.retrain_every", e.retrain_every, 1, 100_000)?;
-        check.count("experiment.warm_start_epochs", e.warm_start_epochs, 1, 100_000)?;
-        check.count("experiment.warm_start_min_steps", e.warm_start_min_steps, 0, 10_000_000)?;
+        let b = e.warm_start_budget;
+        check.require(b > 0.0 && b <= 1.0, "experiment.warm_start_budget", "a share in (0, 1]", b)?;
         let expected = "0 (all cores) or a thread count up to 1 024";
         check.require(e.threads <= 1024, "experiment.threads", expected, e.threads)
     }

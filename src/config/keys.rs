@@ -78,9 +78,8 @@ pub const MEANINGS: &[(&str, &str)] = &[
     ("experiment.seed", "base seed of the repetitions"),
     ("experiment.threads", "worker threads (0: all cores); results do not depend on it"),
     ("experiment.figure", "\"curve\": learning curves over d (Fig. 3, 5); \"bars\": final rewards (Fig. 7)"),
-    ("experiment.warm_start", "from the second stage on, train each encoder from the previous stage's kept one plus one fresh restart, on the budget below (false: relearn from scratch, the paper)"),
-    ("experiment.warm_start_epochs", "epochs of a warm-started training, at least"),
-    ("experiment.warm_start_min_steps", "Adam steps of a warm-started training, at least"),
+    ("experiment.warm_start", "from the second stage on, train each encoder from the previous stage's kept one plus one fresh restart, on a shorter budget (false: relearn from scratch, the paper)"),
+    ("experiment.warm_start_budget", "the share of train.epochs and train.min_steps a warm-started training gets (rounded up)"),
 ];
 
 /// The keys of `cfg` as written to TOML, each with its value, section by section in file order

@@ -595,8 +595,8 @@ fn stage_config(cfg: &Config, method: Method, warm: bool) -> (Config, EncoderKin
     cfg.train.validation_fraction = 0.0;
     if warm {
         // The previous stage's encoder and one fresh restart, on the shorter budget.
-        cfg.train.epochs = cfg.experiment.warm_start_epochs;
-        cfg.train.min_steps = cfg.experiment.warm_start_min_steps;
+        let share = |n: usize| (n as f64 * cfg.experiment.warm_start_budget).ceil() as usize;
+        (cfg.train.epochs, cfg.train.min_steps) = (share(cfg.train.epochs).max(1), share(cfg.train.min_steps));
         cfg.train.restarts = 2;
     }
     let kind = match method {

@@ -70,8 +70,7 @@ repetitions = 2
 episodes_per_task = 4
 retrain_every = 2
 warm_start = true
-warm_start_epochs = 2
-warm_start_min_steps = 50
+warm_start_budget = 0.25
 
 [train]
 min_steps = 200
@@ -86,8 +85,9 @@ fn a_warm_started_stage_trains_the_last_encoder_and_a_fresh_one_and_resumes_alik
     let reference = dir.path().join("reference");
     assert!(experiment(&config, &reference, 2).status().unwrap().success());
 
-    // profile.csv: round 2 trains from scratch (2 repetitions × 3 restarts, ≥ 200 steps);
-    // round 4 the last encoder and one fresh restart (2 × 2) on the shorter budget.
+    // profile.csv: round 2 trains from scratch, 2 repetitions × 3 restarts, on fewer than 400
+    // transitions (3 whole batches an epoch: 67 epochs for 200 steps); round 4 the last encoder
+    // and one fresh restart (2 × 2) on a quarter of the budget, 15 epochs of 7 (over 50 steps).
     let profile = read(&reference.join("profile.csv"));
     let populations: Vec<Vec<&str>> =
         profile.lines().map(|l| l.split(',').collect::<Vec<_>>()).filter(|f| f[1] == "train").collect();
@@ -95,12 +95,12 @@ fn a_warm_started_stage_trains_the_last_encoder_and_a_fresh_one_and_resumes_alik
     for p in &populations {
         let (members, steps): (usize, usize) = (p[4].parse().unwrap(), p[5].parse().unwrap());
         match p[0] {
-            "2" => assert!(members == 6 && steps >= 200, "{p:?}"),
-            "4" => assert!(members == 4 && (50..200).contains(&steps), "{p:?}"),
+            "2" => assert_eq!((members, steps), (6, 67 * 3), "{p:?}"),
+            "4" => assert_eq!((members, steps), (4, 15 * 7), "{p:?}"),
             other => panic!("a population at round {other}"),
         }
     }
-    // Restart 0 continues the last stage's encoder: after 50-odd more steps its loss is below
+    // Restart 0 continues the last stage's encoder: after 105 more steps its loss is below
     // the fresh restart's, in every repetition and both methods.
     for method in ["mtlrp", "lrp-2"] {
         for rep in ["rep00", "rep01"] {
@@ -110,7 +110,8 @@ fn a_warm_started_stage_trains_the_last_encoder_and_a_fresh_one_and_resumes_alik
                 meta["restart_final_losses"].as_array().unwrap().iter().map(|l| l.as_f64().unwrap()).collect();
             assert!(losses.len() == 2 && losses[0] < losses[1], "{method} {rep}: {losses:?}");
             let config: serde_json::Value = serde_json::from_str(&read(&encoder.join("config.json"))).unwrap();
-            assert_eq!(config["train"]["epochs"], 2, "the checkpoint records the warm budget");
+            let train = &config["train"];
+            assert_eq!((&train["epochs"], &train["min_steps"]), (&15.into(), &50.into()), "the warm budget: {train}");
         }
     }
 
