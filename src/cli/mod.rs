@@ -273,12 +273,13 @@ mod tests {
         assert!(missing.is_empty(), "commands without an example: {missing:?}");
     }
 
-    /// The commands of README.md's code blocks and of every `--help` example, each parsed by
+    /// The commands of the code blocks of README.md and docs/cluster.md and of every `--help` example, each parsed by
     /// the command line as written, so that neither can name a command or option that is not
     /// there. (What they do is run by the tests of each command.)
     #[test]
     fn every_command_in_the_readme_and_the_examples_parses() {
-        let readme = include_str!("../../README.md").lines().filter_map(|l| l.strip_prefix("    "));
+        let docs = [include_str!("../../README.md"), include_str!("../../docs/cluster.md")];
+        let readme = docs.iter().flat_map(|d| d.lines()).filter_map(|l| l.strip_prefix("    "));
         let help: Vec<String> = commands()
             .iter()
             .filter_map(|(_, cmd)| cmd.get_after_help().map(|h| h.to_string()))

@@ -1,5 +1,5 @@
 //! The layers of both crates, checked: a module may use only modules of the layers below its
-//! own (README, "Layout"). Every `crate::…` and `super::…` path in the code (comments left out)
+//! own (docs/layout.md). Every `crate::…` and `super::…` path in the code (comments left out)
 //! is resolved to the top-level module it names; one that points to the same or a higher rank
 //! is a back-reference. Every one is listed by
 //! `cargo test --release --workspace --features flex,wgpu --test it -- layers:: --nocapture`.
