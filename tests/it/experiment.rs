@@ -4,7 +4,7 @@
 
 use crate::common::{config_path, mtlrp};
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 const SMALL: &str = r#"
@@ -26,17 +26,23 @@ fn experiment(config: &Path, out: &Path, threads: usize) -> std::process::Comman
     cmd
 }
 
+/// A temporary folder holding the config `text` as `name`, and a finished run of it on two
+/// threads in `reference/`.
+fn finished_run(name: &str, text: &str) -> (tempfile::TempDir, PathBuf, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let (config, reference) = (dir.path().join(name), dir.path().join("reference"));
+    std::fs::write(&config, text).unwrap();
+    assert!(experiment(&config, &reference, 2).status().unwrap().success());
+    (dir, config, reference)
+}
+
 fn read(path: &Path) -> String {
     std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 #[test]
 fn a_killed_experiment_resumes_to_the_uninterrupted_results_and_threads_do_not_matter() {
-    let dir = tempfile::tempdir().unwrap();
-    let config = dir.path().join("small.toml");
-    std::fs::write(&config, SMALL).unwrap();
-    let reference = dir.path().join("reference");
-    assert!(experiment(&config, &reference, 2).status().unwrap().success());
+    let (dir, config, reference) = finished_run("small.toml", SMALL);
     let expected = read(&reference.join("results.csv"));
     assert_eq!(expected.lines().count(), 1 + 4 * 2 * 3, "header + methods × repetitions × stages");
 
@@ -79,11 +85,7 @@ restarts = 3
 
 #[test]
 fn a_warm_started_stage_trains_the_last_encoder_and_a_fresh_one_and_resumes_alike() {
-    let dir = tempfile::tempdir().unwrap();
-    let config = dir.path().join("warm.toml");
-    std::fs::write(&config, WARM).unwrap();
-    let reference = dir.path().join("reference");
-    assert!(experiment(&config, &reference, 2).status().unwrap().success());
+    let (dir, config, reference) = finished_run("warm.toml", WARM);
 
     // profile.csv: round 2 trains from scratch, 2 repetitions × 3 restarts, on fewer than 400
     // transitions (3 whole batches an epoch: 67 epochs for 200 steps); round 4 the last encoder
