@@ -78,9 +78,9 @@ impl<R: Read + Seek> ArrayReader<R> {
         Error::dataset(&self.path, name, format!("expected {expected}, got shape {shape:?}"))
     }
 
-    /// `name` as [n, d] floats. With `images`, also uint8 (scaled to [0, 1]) and [n, H, W, C]
-    /// or [n, H, W] images, flattened row-major: index (y·W + x)·C + c.
-    pub fn floats(&mut self, name: &str, images: bool) -> Result<Array2<f32>> {
+    /// `name` as [n, d] floats, in the shapes `accept` allows.
+    fn floats(&mut self, name: &str, accept: Accept) -> Result<Array2<f32>> {
+        let images = accept == Accept::Images;
         let (values, shape) = match self.numbers(name)? {
             Numbers::Float32(a) => {
                 let shape = a.shape().to_vec();
@@ -99,23 +99,35 @@ impl<R: Read + Seek> ArrayReader<R> {
         };
         match shape.as_slice() {
             [n, d] => Ok(Array2::from_shape_vec((*n, *d), values).expect("shape")),
+            [n] if accept == Accept::Column => Ok(Array2::from_shape_vec((*n, 1), values).expect("shape")),
             [n, rest @ ..] if images && rest.len() >= 2 => {
                 let d = rest.iter().product();
                 Ok(Array2::from_shape_vec((*n, d), values).expect("shape"))
             }
             _ => {
-                let expected = if images { "[n, d], [n, H, W] or [n, H, W, C]" } else { "a 2-D array [n, k]" };
+                let expected = match accept {
+                    Accept::Matrix => "a 2-D array [n, k]",
+                    Accept::Column => "a 2-D array [n, k] or a 1-D one [n]",
+                    Accept::Images => "[n, d], [n, H, W] or [n, H, W, C]",
+                };
                 Err(self.shape_error(name, expected, &shape))
             }
         }
     }
 
     pub fn float_2d(&mut self, name: &str) -> Result<Array2<f32>> {
-        self.floats(name, false)
+        self.floats(name, Accept::Matrix)
     }
 
+    /// `name` as [n, d] floats, a 1-D [n] as one column [n, 1].
+    pub fn float_columns(&mut self, name: &str) -> Result<Array2<f32>> {
+        self.floats(name, Accept::Column)
+    }
+
+    /// `name` as [n, d] floats, uint8 too (scaled to [0, 1]), and [n, H, W, C] or [n, H, W]
+    /// images flattened row-major: index (y·W + x)·C + c.
     pub fn images(&mut self, name: &str) -> Result<Array2<f32>> {
-        self.floats(name, true)
+        self.floats(name, Accept::Images)
     }
 
     pub fn float_1d(&mut self, name: &str) -> Result<Array1<f32>> {
@@ -195,6 +207,14 @@ impl<R: Read + Seek> ArrayReader<R> {
 }
 
 /// An array as read, by kind of dtype.
+/// The shapes [`ArrayReader::floats`] takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Accept {
+    Matrix,
+    Column,
+    Images,
+}
+
 enum Numbers {
     Float32(ArrayD<f32>),
     /// float64, and float32 where converted.

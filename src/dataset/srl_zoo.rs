@@ -6,7 +6,7 @@
 //! | file | arrays |
 //! | --- | --- |
 //! | `preprocessed_data.npz` | `episode_starts` [n] bool, `actions` [n] int, `rewards` [n]: the reward that followed `actions[t]` |
-//! | `ground_truth.npz` | `images_path` [n] str, `ground_truth_states` [n, d] (older files: `arm_states`), `target_positions` [episodes, d] |
+//! | `ground_truth.npz` | `images_path` [n] str, `ground_truth_states` [n, d] or [n] (older files: `arm_states`), `target_positions` [episodes, d] |
 //! | `record_000/frame000000.jpg`, … | the frame of each row; `images_path` names it relative to the folder above the dataset, without `.jpg` |
 //!
 //! The toolbox writes no frame after an episode's last action, so mtlrp, whose row t + 1
@@ -35,7 +35,7 @@ pub fn read(dir: &Path, task: i64, size: usize) -> Result<Dataset> {
     let mut truth = ArrayReader::open(&truth_path)?;
     let images_path = truth.strings("images_path")?;
     let states_key = ["ground_truth_states", "arm_states"].into_iter().find(|k| truth.has(k));
-    let positions = states_key.map(|k| truth.float_2d(k)).transpose()?;
+    let positions = states_key.map(|k| truth.float_columns(k)).transpose()?;
 
     let n = episode_starts.len();
     let lengths = [

@@ -76,6 +76,19 @@ fn an_srl_zoo_folder_converts_to_the_rows_worked_out_by_hand() {
     assert_eq!(d2.tasks().unwrap().to_vec(), [vec![0; 5], vec![1; 5]].concat());
     assert_eq!(d2.observations.slice(ndarray::s![5.., ..]), d.observations);
     assert_eq!(d2.n_episodes(), 4);
+
+    // A one-dimensional true state (older files' `arm_states`) is one column.
+    let script = "import numpy as np, sys\n\
+        paths = [f'toy/record_000/frame{i:06d}' for i in range(3)] + [f'toy/record_001/frame{i:06d}' for i in range(2)]\n\
+        np.savez(sys.argv[1] + '/ground_truth.npz', images_path=np.array(paths), arm_states=np.arange(5.0) * 2)\n";
+    let made =
+        std::process::Command::new("python3").args(["-c", script]).arg(root.path().join("toy")).output().unwrap();
+    assert!(made.status.success(), "{}", String::from_utf8_lossy(&made.stderr));
+    let one_d = root.path().join("one-d.npz");
+    convert(&[&root.path().join("toy")], &one_d).success();
+    let positions = Dataset::read_npz(&one_d).unwrap().positions().unwrap().to_owned();
+    assert_eq!(positions.shape(), [5, 1]);
+    assert_eq!(positions.column(0).to_vec(), vec![0.0, 2.0, 4.0, 6.0, 8.0]);
 }
 
 #[test]
