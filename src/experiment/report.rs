@@ -272,7 +272,7 @@ pub fn deviations_table(configs: &[(&str, &Config)]) -> String {
         (
             "causality weight ω_c",
             format!("{}", cfg.loss.causality),
-            "the paper's 1 lets most encoders on Fig. 5's three-car data, and many on the two-car data, settle on a state of an uncontrolled car, which only causality (a reward that differs under the same action) tells from the controlled one; 2 removed most of them on the final datasets of Fig. 3 and Fig. 5, 4 was worse (docs/experiments.md)",
+            "the paper's 1 lets most encoders on Fig. 5's three-car data, and many on the two-car data, settle on a state of an uncontrolled car, which only causality (a reward that differs under the same action) tells from the controlled one; 2 removed most of them on the final datasets of Fig. 3 and Fig. 5, 4 was worse (docs/experiments.md); the whole protocol under the paper's ω_c and learning rate: docs/results/paper-settings.md",
         ),
         (
             "Adam's learning rate",
@@ -281,7 +281,7 @@ pub fn deviations_table(configs: &[(&str, &Config)]) -> String {
             } else {
                 format!("{} at the first epoch, falling geometrically to {} at the last", t.lr, t.final_lr)
             },
-            "the paper's constant 0.005 leaves the weights noisy: the dynamic cue's states were a jittering ring (affine R² 0.67–0.80) whose priors are 5–7 × those of its own affine image; falling to 0.0005, with 60 epochs, no kept encoder had a task below 0.8 on 30 final two-car datasets (2 restarts) and 12 three-car ones (4 restarts; docs/experiments.md)",
+            "the paper's constant 0.005 leaves the weights noisy: the dynamic cue's states were a jittering ring (affine R² 0.67–0.80) whose priors are 5–7 × those of its own affine image; falling to 0.0005, with 60 epochs, no kept encoder had a task below 0.8 on 30 final two-car datasets (2 restarts) and 12 three-car ones (4 restarts; docs/experiments.md); under the paper's rate and ω_c on the whole protocol, 0 of 5 dynamic-cue and 1 of 5 three-car MT-LRP encoders tracked every task (docs/results/paper-settings.md)",
         ),
         (
             "training budget",

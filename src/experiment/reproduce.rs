@@ -106,7 +106,8 @@ impl ReproduceClaim {
         let mut text = self.scale.explain();
         if !self.overrides.is_empty() {
             text += &format!(
-                "\n\nEvery figure's config has these keys replaced (`--overlay`, `--set`): {}.",
+                "\n\nEvery figure's config has these keys replaced (`--overlay`, `--set`), which take \
+                 precedence over the scale above: {}.",
                 self.overrides.describe()
             );
         }
@@ -373,10 +374,7 @@ mod tests {
         let claim = ReproduceClaim { scale: Scale::Quick, overrides };
         let text = claim.scale_paragraph();
         assert!(text.starts_with(&Scale::Quick.explain()), "{text}");
-        assert!(
-            text.ends_with("keys replaced (`--overlay`, `--set`): experiment.seed = 3, train.lr = 0.005."),
-            "{text}"
-        );
+        assert!(text.ends_with("precedence over the scale above: experiment.seed = 3, train.lr = 0.005."), "{text}");
         let plain = ReproduceClaim { scale: Scale::Quick, overrides: Overrides::default() };
         assert_eq!(plain.scale_paragraph(), Scale::Quick.explain());
     }
