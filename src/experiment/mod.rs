@@ -106,8 +106,8 @@ pub fn shard_jobs<'a>(experiments: &[(&'a Config, &'a Path)], shard: Shard) -> V
 /// profile goes to `shard`'s profile file in each job's experiment folder ([`profile`]).
 pub fn run_dealt(jobs: &[ExperimentJob], title: &str, threads: usize, backend: Backend, shard: Shard) -> Result<()> {
     let device = backend.open()?;
-    let mut log = profile::ProfileLog::open(jobs.iter().map(|j| j.out), &shard.profile_file_name())?;
     let _locks = jobs.iter().map(|j| JobLock::take(&j.dir())).collect::<Result<Vec<_>>>()?;
+    let mut log = profile::ProfileLog::open(jobs.iter().map(|j| j.out), &shard.profile_file_name())?;
     let pending = jobs.iter().map(|j| j.pending_stages()).collect::<Result<Vec<usize>>>()?;
     let bar = crate::progress::bar(pending.iter().sum::<usize>() as u64, title, "stages");
     let pool = rayon::ThreadPoolBuilder::new()

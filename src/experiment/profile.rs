@@ -17,7 +17,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
-use crate::io::write_text;
+use crate::io::{remove_stale_temporaries, temporary_prefix, write_text};
 
 /// The header of `profile.csv`.
 pub const HEADER: &str = "round,phase,method,repetitions,members,steps,seconds";
@@ -72,15 +72,17 @@ impl RoundProfile {
 }
 
 /// The `profile.csv` files of a run's experiment folders, each rewritten atomically after
-/// every round: a killed run loses no row, and a resumed one appends its rounds to the rows
-/// already there.
+/// every round, and a resumed run appends its rounds to the rows already there. A run killed
+/// after a round's stages were written but before its rows loses those rows (they are
+/// seconds, not results; the resumed run has no such round left to time).
 #[derive(Debug)]
 pub struct ProfileLog {
     files: Vec<(PathBuf, String)>,
 }
 
 impl ProfileLog {
-    /// The log of `name` (e.g. `profile.csv`) in each of `folders`, continuing what each holds.
+    /// The log of `name` (e.g. `profile.csv`) in each of `folders`, continuing what each holds
+    /// (the run holds the locks of every job that writes to it).
     pub fn open<'a>(folders: impl IntoIterator<Item = &'a Path>, name: &str) -> Result<Self> {
         let mut files: Vec<(PathBuf, String)> = Vec::new();
         for folder in folders {
@@ -88,6 +90,9 @@ impl ProfileLog {
             if files.iter().any(|(p, _)| *p == path) {
                 continue;
             }
+            // A run killed while it wrote its last round's rows left a temporary that no
+            // later write would replace (found by the kill-point test).
+            remove_stale_temporaries(folder, &temporary_prefix(&path));
             let text = match std::fs::read_to_string(&path) {
                 Ok(text) if text.starts_with(HEADER) => text,
                 Ok(_) => return Err(Error::input(path.display().to_string(), format!("its header is not {HEADER:?}"))),
@@ -161,7 +166,10 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let mut log = ProfileLog::open([dir.path()], "profile.csv").unwrap();
         log.add(&round()).unwrap();
+        let stale = dir.path().join(".profile.csv.tmp-killed");
+        std::fs::write(&stale, "40,collect").unwrap();
         let mut resumed = ProfileLog::open([dir.path(), dir.path()], "profile.csv").unwrap();
+        assert!(!stale.exists(), "a killed write's temporary is removed");
         resumed.add(&RoundProfile { round: 41, ..round() }).unwrap();
         let text = std::fs::read_to_string(dir.path().join("profile.csv")).unwrap();
         assert_eq!(text.matches(HEADER).count(), 1);
