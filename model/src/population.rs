@@ -213,12 +213,13 @@ impl Population {
     /// The same parameters (ids included, which optimiser state is keyed by) as new leaves of
     /// the autodiff graph. A population loaded from a record onto an autodiff device needs
     /// this: trained as loaded, its first backward pass panics ("graph tape has already been
-    /// consumed", burn-autodiff 0.22.1).
+    /// consumed", burn-autodiff 0.22.1). Weights from a device without autodiff (a warm
+    /// start's encoder, loaded to encode) become autodiff tensors.
     pub(crate) fn into_new_leaves(self) -> Self {
         struct NewLeaves;
         impl ModuleMapper for NewLeaves {
             fn map_float<const D: usize>(&mut self, p: Param<Tensor<D>>) -> Param<Tensor<D>> {
-                Param::initialized(p.id, p.val().detach().require_grad())
+                Param::initialized(p.id, p.val().detach().autodiff().require_grad())
             }
         }
         self.map(&mut NewLeaves)
