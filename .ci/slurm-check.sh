@@ -92,8 +92,8 @@ done
 echo "array and merge done after $((SECONDS - started)) s"
 cd "$OLDPWD"
 
-# The one-machine run, and the comparison: every result file and figure byte for byte, the
-# report but for its line of wall time and output folder.
+# The one-machine run, and the comparison: every result file and figure byte for byte (not the
+# seconds of timings.csv and the profiles), the report but for its line of wall time and output folder.
 "$BIN" reproduce --quick --out "$W/one" >/dev/null 2>&1
 compared=0
 while IFS= read -r file; do
@@ -102,6 +102,6 @@ while IFS= read -r file; do
     *) cmp "$W/one/$file" "$W/work/sharded/$file" ;;
     esac
     compared=$((compared + 1))
-done < <(cd "$W/one" && find . -type f ! -path '*/jobs/*' ! -name 'timings.csv' ! -name '.*' | sed 's|^\./||' | sort)
+done < <(cd "$W/one" && find . -type f ! -path '*/jobs/*' ! -name 'timings.csv' ! -name 'profile*.csv' ! -name '.*' | sed 's|^\./||' | sort)
 [[ $compared -ge 20 ]] || { echo "only $compared files to compare"; exit 1; }
 echo "slurm check passed: $compared files of the sharded reproduce --quick equal the one-machine run's ($((SECONDS - started)) s in all)"
