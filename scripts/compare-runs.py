@@ -6,7 +6,8 @@ and docs/results/seed-3.md.
     python3 scripts/compare-runs.py DEFAULTS PAPER --paired --labels defaults "paper's settings"
 
 Each folder needs report.md and every figure's results.csv (a run, or `mtlrp reproduce --merge` of
-a kept record such as docs/results/run-record). Prints four tables:
+a kept record such as docs/results/run-record); with --partial, the figures one of them has not
+finished (`mtlrp reproduce --merge DIR --partial`) are left out. Prints four tables:
 
 1. the claims of both reports, side by side;
 2. per figure and encoder method, how many repetitions' final encoders track every task (every
@@ -22,6 +23,7 @@ differences. Without it (other experiment seeds) the repetitions are independent
 is the difference of the means, with Welch's interval."""
 import argparse
 import csv
+import re
 import statistics as st
 from pathlib import Path
 
@@ -55,6 +57,12 @@ def claims(report):
     return rows
 
 
+def claim_key(claim):
+    """A claim without the stages its data chose ("(d = 8000; the paper: 8 000)"), which differ
+    between runs of one claim."""
+    return re.sub(r"\s*\([^()]*d = [^()]*\)", "", claim)
+
+
 def results(folder, fig):
     path = folder / fig / "results.csv"
     if not path.is_file():
@@ -62,8 +70,23 @@ def results(folder, fig):
     return list(csv.DictReader(open(path)))
 
 
+def finished_in_both(a, b, partial):
+    """The figures both runs have finished; with `partial`, those that one of them has not are
+    left out (with a line that says so) instead of refused."""
+    figs = []
+    for fig in FIGS:
+        ends = [last_round(results(run, fig)) if (run / fig / "results.csv").is_file() else 0 for run in (a, b)]
+        if ends[0] == ends[1] > 0:
+            figs.append(fig)
+        elif partial:
+            print(f"Left out: {fig} (its last stage: round {ends[0]} in {a}, {ends[1]} in {b}).\n")
+        else:
+            raise SystemExit(f"{fig} has not run to the same last round in both ({ends}); --partial leaves it out")
+    return figs
+
+
 def last_round(rows):
-    return max(int(r["round"]) for r in rows)
+    return max((int(r["round"]) for r in rows), default=0)
 
 
 def final_rewards(rows):
@@ -137,23 +160,26 @@ def main():
     p.add_argument("b", type=Path)
     p.add_argument("--labels", nargs=2, default=["A", "B"], metavar=("A", "B"))
     p.add_argument("--paired", action="store_true", help="the runs share their repetitions' seeds")
+    p.add_argument("--partial", action="store_true", help="leave out the figures one run has not finished")
     args = p.parse_args()
     la, lb = args.labels
 
-    ca, cb = claims(args.a / "report.md"), claims(args.b / "report.md")
-    if [c.split(" (")[0] for c, _ in ca] != [c.split(" (")[0] for c, _ in cb]:
-        raise SystemExit("the two reports list other claims: compare runs of the same figures")
-    mark = lambda v: v if v in ("holds", "not judged at this scale") else f"**{v}**"
+    ca = claims(args.a / "report.md")
+    cb = {claim_key(c): v for c, v in claims(args.b / "report.md")}
+    mark = lambda v: f"**{v}**" if v in ("partly", "no") else v
     print(f"| claim (paper) | {la} | {lb} |\n| --- | --- | --- |")
-    for (claim, va), (_, vb) in zip(ca, cb):
-        print(f"| {claim} | {mark(va)} | {mark(vb)} |")
-    count = lambda rows, v: sum(x == v for _, x in rows)
-    for label, rows in ((la, ca), (lb, cb)):
-        print(f"\n{label}: {count(rows, 'holds')} hold, {count(rows, 'partly')} partly, {count(rows, 'no')} no.", end="")
+    for claim, va in ca:
+        print(f"| {claim} | {mark(va)} | {mark(cb.get(claim_key(claim), 'not in its report'))} |")
+    count = lambda verdicts, v: sum(x == v for x in verdicts)
+    for label, verdicts in ((la, [v for _, v in ca]), (lb, list(cb.values()))):
+        other = len(verdicts) - sum(count(verdicts, v) for v in ("holds", "partly", "no"))
+        rest = f", {other} not judged or not final" if other else ""
+        print(f"\n{label}: {count(verdicts, 'holds')} hold, {count(verdicts, 'partly')} partly, {count(verdicts, 'no')} no{rest}.", end="")
     print("\n")
 
-    ta = {fig: tracking(results(args.a, fig)) for fig in FIGS}
-    tb = {fig: tracking(results(args.b, fig)) for fig in FIGS}
+    figs = finished_in_both(args.a, args.b, args.partial)
+    ta = {fig: tracking(results(args.a, fig)) for fig in figs}
+    tb = {fig: tracking(results(args.b, fig)) for fig in figs}
     shared = lambda fig, m: set(ta[fig].get(m, {})) & set(tb[fig].get(m, {}))
     a_only = lambda fig, m: only(ta[fig][m], shared(fig, m)) if args.paired else ta[fig][m]
     for title, cell in (("final encoders tracking every task (worst task R²)", final_cell),
@@ -161,7 +187,7 @@ def main():
         extra = f" | {la}, the repetitions {lb} ran" if args.paired else ""
         print(f"| figure | encoder | {la}: {title}{extra} | {lb} |")
         print("| --- " * (5 if args.paired else 4) + "|")
-        for fig in FIGS:
+        for fig in figs:
             for m in ta[fig]:
                 both = f" | {cell(a_only(fig, m))}" if args.paired else ""
                 print(f"| {fig} | {m} | {cell(ta[fig][m])}{both} | {cell(tb[fig].get(m, {}))} |")
@@ -170,7 +196,7 @@ def main():
     kind = "paired: mean ± s.e." if args.paired else "difference of means ± s.e. (Welch)"
     print(f"| figure | method | {la}: mean ± s.e. (repetitions) | {lb} | {lb} − {la}, {kind}, 90 % interval |")
     print("| --- | --- | --- | --- | --- |")
-    for fig in FIGS:
+    for fig in figs:
         fa, fb = final_rewards(results(args.a, fig)), final_rewards(results(args.b, fig))
         for m in fa:
             a = only(fa[m], set(fb.get(m, {}))) if args.paired else fa[m]
