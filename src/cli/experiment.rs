@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{say, BackendArg, FlagOverrides};
+use super::{say, BackendArg, FlagOverrides, OverlayArgs};
 use mtlrp::config::Config;
 use mtlrp::experiment::shard::Shard;
 use mtlrp::experiment::{claimed_run, merge_experiment, run_experiment, run_shard, Outcome};
@@ -11,7 +11,7 @@ use mtlrp::Error;
 
 #[derive(clap::Args)]
 #[command(
-    after_help = "Examples:\n  mtlrp experiment --config configs/fig3-static.toml --out fig3\n  mtlrp experiment --config configs/fig3-static.toml --out fig3 --shard 1/4   # one of 4 machines\n  mtlrp experiment --merge fig3"
+    after_help = "Examples:\n  mtlrp experiment --config configs/fig3-static.toml --out fig3\n  mtlrp experiment --config configs/fig3-static.toml --out fig3 --shard 1/4   # one of 4 machines\n  mtlrp experiment --config configs/fig7-task-coherence.toml --set experiment.seed=3 --out fig7-seed-3\n  mtlrp experiment --merge fig3"
 )]
 pub struct Args {
     /// Config (TOML) with the methods and the protocol ([experiment]); not with --merge.
@@ -32,11 +32,17 @@ pub struct Args {
     shard: Option<Shard>,
     /// Gather the jobs in DIR into results.csv, summary.json and the figure (all of them must
     /// have finished, unless --partial).
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "out", "shard", "repetitions", "threads", "backend"])]
+    #[arg(
+        long,
+        value_name = "DIR",
+        conflicts_with_all = ["config", "out", "shard", "repetitions", "threads", "backend", "overlay", "set"]
+    )]
     merge: Option<PathBuf>,
     /// With --merge: gather the stages finished so far, even if some jobs have not finished.
     #[arg(long, requires = "merge")]
     partial: bool,
+    #[command(flatten)]
+    keys: OverlayArgs,
     #[command(flatten)]
     backend: BackendArg,
 }
@@ -55,7 +61,7 @@ pub fn run(args: Args) -> Result<(), Error> {
         return Ok(());
     }
     let (config, out) = (args.config.expect("clap requires --config"), args.out.expect("clap requires --out"));
-    let mut cfg = Config::load(&config)?;
+    let mut cfg = load_config(&config, &args.keys)?;
     let mut overrides = FlagOverrides::default();
     overrides.set("--repetitions", &mut cfg.experiment.repetitions, args.repetitions);
     overrides.set("--threads", &mut cfg.experiment.threads, args.threads);
@@ -69,6 +75,12 @@ pub fn run(args: Args) -> Result<(), Error> {
             Ok(())
         }
     }
+}
+
+/// The config at `path` with the `--overlay` and `--set` keys laid over it.
+fn load_config(path: &Path, keys: &OverlayArgs) -> Result<Config, Error> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::read(path, e))?;
+    keys.overrides()?.apply(&text, path)
 }
 
 fn run_one_shard(cfg: &Config, out: &Path, shard: Shard, backend: BackendArg) -> Result<(), Error> {
@@ -94,5 +106,43 @@ fn print_final(outcome: &Outcome) {
                 p.repetitions
             );
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Keys {
+        #[command(flatten)]
+        keys: OverlayArgs,
+    }
+
+    fn keys(args: &[&str]) -> OverlayArgs {
+        Keys::parse_from(std::iter::once("test").chain(args.iter().copied())).keys
+    }
+
+    /// `--set` replaces only its key, over `--overlay`'s; a key no config has is refused.
+    #[test]
+    fn overlay_and_set_replace_only_their_keys_of_the_config() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let config = root.join("configs/fig7-task-coherence.toml");
+        let overlay = root.join("configs/overlays/paper-settings.toml");
+        let file = Config::load(&config).unwrap();
+        let overlay = overlay.to_str().unwrap();
+        let cfg = load_config(
+            &config,
+            &keys(&["--overlay", overlay, "--set", "experiment.seed=3", "--set", "loss.causality=3"]),
+        )
+        .unwrap();
+        assert_eq!((file.experiment.seed, cfg.experiment.seed), (1, 3));
+        assert_eq!((cfg.loss.causality, cfg.train.final_lr), (3.0, 0.005));
+        let mut expected = file.clone();
+        (expected.experiment.seed, expected.loss.causality) = (3, 3.0);
+        (expected.train.lr, expected.train.final_lr) = (0.005, 0.005);
+        assert_eq!(cfg, expected);
+        assert!(load_config(&config, &keys(&["--set", "experiment.sed=3"])).is_err());
     }
 }

@@ -26,7 +26,7 @@ use clap::{CommandFactory, Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use mtlrp::config::Config;
+use mtlrp::config::{Config, Overrides};
 use mtlrp::dataset::Dataset;
 use mtlrp::representation::learned::LearnedEncoder;
 use mtlrp::Error;
@@ -198,6 +198,34 @@ impl EncoderOnData {
     /// The checkpoint, loaded on the backend, and the dataset.
     pub fn load(&self) -> Result<(LearnedEncoder, Dataset), Error> {
         Ok((LearnedEncoder::load(&self.encoder, &self.backend.open()?)?, Dataset::read_npz(&self.data)?))
+    }
+}
+
+/// `--overlay FILE` and `--set KEY=VALUE`…: the dotted keys a command lays over its configs,
+/// the overlay's first and each `--set` after it, checked on their own before anything runs.
+#[derive(clap::Args)]
+pub struct OverlayArgs {
+    /// A partial config whose keys replace the config's, every figure's for reproduce (e.g.
+    /// configs/overlays/paper-settings.toml: the paper's hyperparameters).
+    #[arg(long, value_name = "FILE")]
+    overlay: Option<PathBuf>,
+    /// Replace one key of the config, after --overlay (repeatable; VALUE in TOML, e.g.
+    /// experiment.seed=3, train.final_lr=0.005, env.cue=dynamic).
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = Overrides::parse_set)]
+    set: Vec<(String, toml::Value)>,
+}
+
+impl OverlayArgs {
+    pub fn overrides(&self) -> Result<Overrides, Error> {
+        let mut overrides = match &self.overlay {
+            Some(path) => Overrides::load_overlay(path)?,
+            None => Overrides::default(),
+        };
+        for (key, value) in &self.set {
+            overrides.insert(key.clone(), value.clone());
+        }
+        overrides.validate("--overlay and --set")?;
+        Ok(overrides)
     }
 }
 

@@ -3,8 +3,7 @@
 
 use std::path::PathBuf;
 
-use super::{say, BackendArg};
-use mtlrp::config::Overrides;
+use super::{say, BackendArg, OverlayArgs};
 use mtlrp::experiment::reproduce::{merge_reproduction, reproduce, reproduce_shard, Protocol, Scale};
 use mtlrp::experiment::shard::Shard;
 use mtlrp::Error;
@@ -32,14 +31,8 @@ pub struct Args {
     /// have finished, unless --partial).
     #[arg(long, value_name = "DIR", conflicts_with_all = ["quick", "out", "shard", "threads", "backend", "overlay", "set"])]
     merge: Option<PathBuf>,
-    /// A partial config whose keys replace those of every figure's config (e.g.
-    /// configs/overlays/paper-settings.toml: the paper's hyperparameters).
-    #[arg(long, value_name = "FILE")]
-    overlay: Option<PathBuf>,
-    /// Replace one key of every figure's config, after --overlay (repeatable; VALUE in TOML,
-    /// e.g. experiment.seed=3, train.final_lr=0.005, env.cue=dynamic).
-    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = Overrides::parse_set)]
-    set: Vec<(String, toml::Value)>,
+    #[command(flatten)]
+    keys: OverlayArgs,
     /// With --merge: gather the stages finished so far, even if some jobs have not finished.
     #[arg(long, requires = "merge")]
     partial: bool,
@@ -56,13 +49,7 @@ pub fn run(args: Args) -> Result<(), Error> {
     let (scale, default) =
         if args.quick { (Scale::Quick, "artifacts/reproduce-quick") } else { (Scale::Full, "artifacts/reproduce") };
     let mut protocol = Protocol::at(scale);
-    if let Some(path) = &args.overlay {
-        protocol.overrides = Overrides::load_overlay(path)?;
-    }
-    for (key, value) in args.set {
-        protocol.overrides.insert(key, value);
-    }
-    protocol.overrides.validate("--overlay and --set")?;
+    protocol.overrides = args.keys.overrides()?;
     let out = args.out.unwrap_or_else(|| PathBuf::from(default));
     let threads = args.threads.map(|t| t as usize);
     match args.shard {

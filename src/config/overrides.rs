@@ -1,6 +1,6 @@
 //! Config keys replaced by dotted name (`experiment.seed = 3`) over a config's own text: a
-//! sweep's `[set]` and grid, and `mtlrp reproduce --overlay FILE --set KEY=VALUE`, which lays
-//! the same keys over every figure's embedded config.
+//! sweep's `[set]` and grid, and `--overlay FILE --set KEY=VALUE` of `mtlrp experiment` (over
+//! its config) and of `mtlrp reproduce` (over every figure's embedded config).
 //!
 //! An overlay is a partial config file: the keys it names replace the figure's, every other key
 //! keeps the figure's value.
