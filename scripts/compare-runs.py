@@ -23,6 +23,7 @@ differences. Without it (other experiment seeds) the repetitions are independent
 is the difference of the means, with Welch's interval."""
 import argparse
 import csv
+import functools
 import re
 import statistics as st
 from pathlib import Path
@@ -63,6 +64,7 @@ def claim_key(claim):
     return re.sub(r"\s*\([^()]*d = [^()]*\)", "", claim)
 
 
+@functools.cache  # each figure's rows are read once, whichever table asks first
 def results(folder, fig):
     path = folder / fig / "results.csv"
     if not path.is_file():
