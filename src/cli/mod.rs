@@ -187,7 +187,7 @@ pub struct EncoderOnData {
     /// Checkpoint folder (written by `mtlrp train`).
     #[arg(long)]
     pub encoder: PathBuf,
-    /// Dataset (.npz) in the layout of README "Files".
+    /// Dataset (.npz) in the layout of README "Your own data".
     #[arg(long)]
     pub data: PathBuf,
     #[command(flatten)]
