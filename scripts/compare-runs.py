@@ -166,14 +166,18 @@ def main():
     args = p.parse_args()
     la, lb = args.labels
 
-    ca = claims(args.a / "report.md")
-    cb = {claim_key(c): v for c, v in claims(args.b / "report.md")}
+    ca, cb = claims(args.a / "report.md"), claims(args.b / "report.md")
+    by_key = {claim_key(c): v for c, v in cb}
     mark = lambda v: f"**{v}**" if v in ("partly", "no") else v
     print(f"| claim (paper) | {la} | {lb} |\n| --- | --- | --- |")
     for claim, va in ca:
-        print(f"| {claim} | {mark(va)} | {mark(cb.get(claim_key(claim), 'not in its report'))} |")
+        print(f"| {claim} | {mark(va)} | {mark(by_key.get(claim_key(claim), 'not in its report'))} |")
+    in_a = {claim_key(c) for c, _ in ca}
+    for claim, vb in cb:
+        if claim_key(claim) not in in_a:
+            print(f"| {claim} | not in its report | {mark(vb)} |")
     count = lambda verdicts, v: sum(x == v for x in verdicts)
-    for label, verdicts in ((la, [v for _, v in ca]), (lb, list(cb.values()))):
+    for label, verdicts in ((la, [v for _, v in ca]), (lb, [v for _, v in cb])):
         other = len(verdicts) - sum(count(verdicts, v) for v in ("holds", "partly", "no"))
         rest = f", {other} not judged or not final" if other else ""
         print(f"\n{label}: {count(verdicts, 'holds')} hold, {count(verdicts, 'partly')} partly, {count(verdicts, 'no')} no{rest}.", end="")

@@ -79,8 +79,7 @@ pub fn run(args: Args) -> Result<(), Error> {
 
 /// The config at `path` with the `--overlay` and `--set` keys laid over it.
 fn load_config(path: &Path, keys: &OverlayArgs) -> Result<Config, Error> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::read(path, e))?;
-    keys.overrides()?.apply(&text, path)
+    Config::load_with(path, &keys.overrides()?)
 }
 
 fn run_one_shard(cfg: &Config, out: &Path, shard: Shard, backend: BackendArg) -> Result<(), Error> {
@@ -143,6 +142,7 @@ mod tests {
         (expected.experiment.seed, expected.loss.causality) = (3, 3.0);
         (expected.train.lr, expected.train.final_lr) = (0.005, 0.005);
         assert_eq!(cfg, expected);
-        assert!(load_config(&config, &keys(&["--set", "experiment.sed=3"])).is_err());
+        let misspelt = load_config(&config, &keys(&["--set", "experiment.sed=3"])).unwrap_err().to_string();
+        assert!(misspelt.contains("experiment.sed"), "{misspelt}");
     }
 }

@@ -45,8 +45,13 @@ pub struct Config {
 impl Config {
     /// Reads and validates a config file.
     pub fn load(path: &Path) -> Result<Config, Error> {
+        Self::load_with(path, &Overrides::default())
+    }
+
+    /// Reads a config file, lays `overrides` over its keys and validates the result.
+    pub fn load_with(path: &Path, overrides: &Overrides) -> Result<Config, Error> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::read(path, e))?;
-        Self::parse(&text, path)
+        overrides.apply(&text, path)
     }
 
     /// Parses and validates config text; `path` only names the source in errors.
