@@ -17,6 +17,8 @@
 
 use burn::tensor::{Device, Tensor, TensorData};
 
+use crate::device::ndarray_device;
+
 /// A group's same-action pairs are listed while at most this fraction of the batch's
 /// unordered pairs share an action; beyond it the `[B, B]` masks are cheaper. Chosen by
 /// measurement on the default backend: see model/PERFORMANCE.md, "Listed pairs vs masks" (the
@@ -27,9 +29,39 @@ pub const MAX_LISTED_FRACTION: f64 = 0.2;
 /// small (16 MB of f32).
 pub const MAX_DIFFERENCE_ENTRIES: usize = 1 << 22;
 
-/// Listed pair counts are padded to a multiple of this (with pairs of weight 0), so that
-/// populations whose groups have nearly the same number of pairs share a shape.
-const PAIR_PADDING: usize = 8;
+/// The padded pair count P of a batch whose longest list has `most` pairs, on `device`: the
+/// weight-0 pairs appended to a group's list must leave every bit of its terms as they are,
+/// whatever the other groups of its population hold — else a member's numbers would change
+/// with the threads, a shard or a resumed run, by rounding (tested on every CPU backend built,
+/// `model/tests/it/population.rs`). ndarray sums and multiplies along P in index order, with
+/// fixed blocks, so a multiple of 8 does; the other backends get [`kernel_stable_pair_count`].
+fn padded_pair_count(most: usize, device: &Device) -> usize {
+    if *device == ndarray_device() {
+        most.max(1).next_multiple_of(8)
+    } else {
+        kernel_stable_pair_count(most)
+    }
+}
+
+/// A multiple of 128 from 384 up to 512, a power of two beyond: each rule keeps one of flex's
+/// kernels on the same path whatever the padding.
+///
+/// - The means sum along P in eight accumulators of up to 16 lanes (AVX-512), 128 values a
+///   stride, so appended strides of zeros add exactly 0 (a length that is not a multiple of
+///   128 would send some pairs through the tail loop).
+/// - The column sums `[P, 2M + 1] · [2M + 1, 1]`: gemm computes a product of at most 256
+///   outputs with other kernels than a larger one, so P stays above 256.
+/// - The gradient of `difference · rows` is a product that sums over P: gemm cuts such a sum
+///   into ⌈P / ⌈P / c⌉⌉-long blocks, c ≥ 512 a power of two set by the CPU's caches, which is
+///   one block up to 512 and blocks of c beyond for P a power of two.
+///
+/// GPU backends reduce in trees of their own and promise nothing of the kind.
+fn kernel_stable_pair_count(most: usize) -> usize {
+    match most.max(1) {
+        p if p <= 512 => p.next_multiple_of(128).max(384),
+        p => p.next_power_of_two(),
+    }
+}
 
 /// Which form the same-action pairs take.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -88,9 +120,9 @@ impl ListedPairs {
     /// order of [`Self::weights`]), `[G, K, 1, 3]`: one product and one sum along the pairs.
     ///
     /// The pairs are the last, contiguous dimension: ndarray sums such a run in eight lanes
-    /// (a sum along another dimension is a loop over its entries, an array operation each),
-    /// and P is a multiple of eight, so that appending weight-0 pairs (the padding) leaves
-    /// every bit of the result as it is.
+    /// (a sum along another dimension is a loop over its entries, an array operation each);
+    /// P is padded so that appending weight-0 pairs leaves every bit of the result as it is
+    /// ([`padded_pair_count`]).
     pub fn means(&self, x: Tensor<4>) -> Tensor<4> {
         let [g, k, _, _] = x.dims();
         (x * self.weights.clone()).sum_dim(3).reshape([g, k, 1, 3])
@@ -236,8 +268,8 @@ fn action_masks<'a>(
     ActionMasks { same_action: stacked_mask(same, g, b, device), other_reward: stacked_mask(other, g, b, device) }
 }
 
-/// Each group's pairs `pairs_of(g)` listed, padded to a common P with pairs (0, 0) of weight 0
-/// (at least one, so that no tensor has a zero-length dimension).
+/// Each group's pairs `pairs_of(g)` listed, padded to a common P ([`padded_pair_count`]) with
+/// pairs (0, 0) of weight 0.
 fn listed_pairs<'a>(
     g: usize,
     b: usize,
@@ -245,7 +277,7 @@ fn listed_pairs<'a>(
     device: &Device,
 ) -> ListedPairs {
     let most = (0..g).map(|group| pairs_of(group).len()).max().unwrap_or(0);
-    let p = most.max(1).next_multiple_of(PAIR_PADDING);
+    let p = padded_pair_count(most, device);
     let (mut difference, mut same, mut other) = (vec![0.0f32; g * p * b], vec![0.0f32; g * p], vec![0.0f32; g * p]);
     for group in 0..g {
         let pairs = pairs_of(group);
@@ -264,5 +296,20 @@ fn listed_pairs<'a>(
     ListedPairs {
         difference: Tensor::from_data(TensorData::new(difference, [g, 1, p, b]), device),
         weights: Tensor::from_data(TensorData::new(weights, [g, 1, 3, p]), device),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{kernel_stable_pair_count, padded_pair_count};
+    use crate::device::ndarray_device;
+
+    #[test]
+    fn pair_lists_pad_to_multiples_of_8_on_ndarray_and_to_kernel_stable_lengths_elsewhere() {
+        let device = ndarray_device().autodiff();
+        let on_ndarray = [0, 1, 8, 9, 495, 513].map(|p| padded_pair_count(p, &device));
+        assert_eq!(on_ndarray, [8, 8, 8, 16, 496, 520]);
+        let stable = [0, 1, 256, 384, 385, 512, 513, 1024, 1025].map(kernel_stable_pair_count);
+        assert_eq!(stable, [384, 384, 384, 384, 512, 512, 1024, 1024, 2048]);
     }
 }

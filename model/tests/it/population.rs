@@ -145,8 +145,16 @@ fn members(seeds: &[u64]) -> Vec<Member> {
     seeds.iter().map(|&init_seed| Member::seeded(init_seed, LossConfig::new())).collect()
 }
 
-/// Trains group g of `setup` (with seed `100 + first_seed + g`) with the members `seeds[g]`.
-fn train_groups(config: &EncoderConfig, setup: &Setup, seeds: &[&[u64]], first_seed: u64) -> Vec<Trained> {
+/// Trains group g of `setup` (with seed `100 + first_seed + g`) with the members `seeds[g]`,
+/// on `device` under `train`.
+fn train_groups_on(
+    config: &EncoderConfig,
+    setup: &Setup,
+    seeds: &[&[u64]],
+    first_seed: u64,
+    train: &TrainConfig,
+    device: &Device,
+) -> Vec<Trained> {
     let transitions: Vec<_> = setup.data.iter().map(|d| d.transitions()).collect();
     let groups: Vec<Group> = transitions
         .iter()
@@ -154,8 +162,20 @@ fn train_groups(config: &EncoderConfig, setup: &Setup, seeds: &[&[u64]], first_s
         .enumerate()
         .map(|(g, (data, s))| Group { data: *data, seed: 100 + first_seed + g as u64, members: members(s) })
         .collect();
-    let results = train_population(config, &groups, &short_training(), &ndarray_device(), &mut Silent).unwrap();
+    let results = train_population(config, &groups, train, device, &mut Silent).unwrap();
     results.into_iter().map(Result::unwrap).collect()
+}
+
+fn train_groups(config: &EncoderConfig, setup: &Setup, seeds: &[&[u64]], first_seed: u64) -> Vec<Trained> {
+    train_groups_on(config, setup, seeds, first_seed, &short_training(), &ndarray_device())
+}
+
+/// Trained `all` member `r` and `alone` member 0 are the same, bit for bit.
+fn assert_same_member(all: &[Trained], r: usize, alone: &[Trained], what: &str) {
+    assert_eq!(weights_of(&all[r].encoder), weights_of(&alone[0].encoder), "{what}");
+    assert_eq!(all[r].final_loss, alone[0].final_loss, "{what}");
+    let curve = |t: &Trained| t.history.iter().map(|r| (r.train, r.validation)).collect::<Vec<_>>();
+    assert_eq!(curve(&all[r]), curve(&alone[0]), "{what}");
 }
 
 #[test]
@@ -166,10 +186,41 @@ fn a_member_trains_to_the_same_bits_whatever_else_is_in_its_population() {
         // Group 1 alone, with its first member only: the same member as all[2].
         let second_group = Setup { data: vec![setup.data[1].clone()], stats: vec![setup.stats[1].clone()] };
         let alone = train_groups(&config, &second_group, &[&[9]], 1);
-        assert_eq!(weights_of(&all[2].encoder), weights_of(&alone[0].encoder), "{config:?}");
-        assert_eq!(all[2].final_loss, alone[0].final_loss);
-        let curve = |t: &Trained| t.history.iter().map(|r| (r.train, r.validation)).collect::<Vec<_>>();
-        assert_eq!(curve(&all[2]), curve(&alone[0]));
+        assert_same_member(&all, 2, &alone, &format!("{config:?}"));
+    }
+}
+
+/// The same on every CPU backend built, at B = 100, with groups whose same-action pairs are
+/// listed in numbers on both sides of the padding's steps (`pairs::padded_pair_count`): 30
+/// actions (about 3 % of the pairs share one), 10 (about 10 %, near 512) and 6 (about 17 %,
+/// beyond 512). Alone, a group pads its list to its own length; in the population, to the
+/// longest.
+#[test]
+fn a_member_trains_to_the_same_bits_on_every_cpu_backend_whatever_the_pair_counts() {
+    let n_actions = [30, 10, 6];
+    let data: Vec<SyntheticData> = n_actions
+        .iter()
+        .enumerate()
+        .map(|(g, &actions)| {
+            let mut d = SyntheticData::new(8, 60, 48, 20 + g as u64);
+            d.actions.iter_mut().enumerate().for_each(|(i, a)| *a = (i * 7 + i / 3) as i64 % actions);
+            d
+        })
+        .collect();
+    let stats = data.iter().map(|d| NormStats::fit(&d.observations, 48, &d.transitions().observation_rows())).collect();
+    let setup = Setup { data, stats };
+    let train = TrainConfig::new().with_batch_size(100).with_epochs(3).with_validation_fraction(0.25);
+    let cpu_backends = mtlrp_model::Backend::built().into_iter().filter(|b| b.runs_on_cpu());
+    for device in cpu_backends.map(|b| b.device().unwrap()) {
+        for config in [gated(), lrp()] {
+            let all = train_groups_on(&config, &setup, &[&[7, 8], &[9, 10], &[11, 12]], 0, &train, &device);
+            for g in 0..3 {
+                let one = Setup { data: vec![setup.data[g].clone()], stats: vec![setup.stats[g].clone()] };
+                let seeds: [&[u64]; 1] = [&[[7, 9, 11][g]]];
+                let alone = train_groups_on(&config, &one, &seeds, g as u64, &train, &device);
+                assert_same_member(&all, 2 * g, &alone, &format!("{device:?} {config:?}, group {g}"));
+            }
+        }
     }
 }
 
