@@ -70,6 +70,12 @@ impl Backend {
         }
     }
 
+    /// Whether the backend computes on the CPU's cores, which threads running side by side
+    /// share out (ndarray, flex), rather than on one GPU that queues what every thread sends.
+    pub fn runs_on_cpu(self) -> bool {
+        matches!(self, Backend::Ndarray | Backend::Flex)
+    }
+
     /// The backends built into this binary.
     pub fn built() -> Vec<Backend> {
         Backend::ALL.into_iter().filter(|b| b.is_built()).collect()

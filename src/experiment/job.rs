@@ -40,7 +40,7 @@ use crate::sim::env::SlotCarEnv;
 use crate::sim::policy::{EpsilonGreedy, Policy, RandomPolicy};
 use crate::sim::rollout::run_episode;
 use crate::stats::derive_seed;
-use mtlrp_model::Encoder;
+use mtlrp_model::{Backend, Encoder};
 
 /// One row of results: a method's agent after a stage.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -247,8 +247,9 @@ impl<'a> Repetition<'a> {
 }
 
 /// Runs (or resumes) `jobs` (methods and repetitions of one or several experiments), stage by
-/// stage, training encoders on `device`; calls `on_stage` for every stage a job finishes now.
-/// The rows are in each job's `state.json` (see [`experiment_rows`]).
+/// stage, training encoders on `device` (of `backend`, which decides how far populations are
+/// split over the worker threads: [`split_for_threads`]); calls `on_stage` for every stage a
+/// job finishes now. The rows are in each job's `state.json` (see [`experiment_rows`]).
 ///
 /// All jobs go through the stage rounds together. At each, the due ones collect their episodes
 /// and learn their policies in parallel, and their encoders train as populations
@@ -260,6 +261,7 @@ impl<'a> Repetition<'a> {
 pub fn run_jobs(
     jobs: &[ExperimentJob],
     device: &Device,
+    backend: Backend,
     on_stage: &(dyn Fn(&StageRow) + Sync),
     on_round: &mut dyn FnMut(&RoundProfile) -> Result<()>,
 ) -> Result<()> {
@@ -276,7 +278,7 @@ pub fn run_jobs(
         let data: Vec<Dataset> = due.iter().map(|rep| rep.builder.snapshot()).collect();
         profile.collect = started.elapsed().as_secs_f64();
         let started = Instant::now();
-        let (train_seconds, populations) = train_stage_populations(&due, &data, round, device)?;
+        let (train_seconds, populations) = train_stage_populations(&due, &data, round, device, backend)?;
         (profile.train_wall, profile.populations) = (started.elapsed().as_secs_f64(), populations);
         let started = Instant::now();
         due.par_iter_mut()
@@ -303,6 +305,7 @@ fn train_stage_populations(
     data: &[Dataset],
     round: usize,
     device: &Device,
+    backend: Backend,
 ) -> Result<(Vec<f64>, Vec<PopulationTime>)> {
     let mut by_key: Vec<(String, Vec<usize>)> = Vec::new();
     for (i, rep) in due.iter().enumerate().filter(|(_, rep)| rep.job.method.trains_encoder()) {
@@ -312,7 +315,7 @@ fn train_stage_populations(
             None => by_key.push((key, vec![i])),
         }
     }
-    let populations = split_for_threads(by_key, rayon::current_num_threads());
+    let populations = split_for_threads(by_key, rayon::current_num_threads(), backend.runs_on_cpu());
     let jobs: Vec<Vec<StageTraining>> = populations
         .iter()
         .map(|(_, members)| {
@@ -338,18 +341,28 @@ fn train_stage_populations(
     Ok((seconds, times))
 }
 
-/// Splits each key's repetitions into up to one population per worker thread, of at least
-/// [`MIN_SHARE`] repetitions, in balanced shares, interleaved (the first share of every key,
-/// then the second, ...) so that rayon's halving gives each thread a share of every key. One
-/// population per key left a core idle once the cheaper key (LRP) had finished: the machine
-/// was 88 % busy in a Fig. 5 run, and a stage of MT-LRP and LRP-4 took 0.90 of the time split
-/// (README, "Where the time goes"). A member trains to the same bits in any population, so the
-/// split changes no result.
-fn split_for_threads(by_key: Vec<(String, Vec<usize>)>, threads: usize) -> Vec<(String, Vec<usize>)> {
+/// Splits each key's repetitions into up to one population per worker thread, in balanced
+/// shares, interleaved (the first share of every key, then the second, ...) so that rayon's
+/// halving gives each thread a share of every key. A share holds at least [`MIN_SHARE`]
+/// repetitions, unless `fill_threads` (a CPU backend) and the shares so formed would leave
+/// threads without a population: then each key gets about its part of the threads, in
+/// proportion to its repetitions, down to one repetition a population. One population per key
+/// left a core idle once the cheaper key (LRP) had finished: the machine was 88 % busy in a
+/// Fig. 5 run, and a stage of MT-LRP and LRP-4 took 0.90 of the time split (README, "Where the
+/// time goes"). A member trains to the same bits in any population, so the split changes no
+/// result.
+fn split_for_threads(
+    by_key: Vec<(String, Vec<usize>)>,
+    threads: usize,
+    fill_threads: bool,
+) -> Vec<(String, Vec<usize>)> {
+    let threads = threads.max(1);
+    let total: usize = by_key.iter().map(|(_, members)| members.len()).sum();
     let shares: Vec<Vec<(String, Vec<usize>)>> = by_key
         .into_iter()
         .map(|(key, members)| {
-            let n = (members.len() / MIN_SHARE).clamp(1, threads.max(1));
+            let its_threads = if fill_threads { (threads * members.len()).div_ceil(total) } else { 1 };
+            let n = (members.len() / MIN_SHARE).max(its_threads).clamp(1, threads.min(members.len()));
             let bound = |t: usize| members.len() * t / n;
             (0..n).map(|t| (key.clone(), members[bound(t)..bound(t + 1)].to_vec())).collect()
         })
@@ -358,10 +371,10 @@ fn split_for_threads(by_key: Vec<(String, Vec<usize>)>, threads: usize) -> Vec<(
     (0..most).flat_map(|s| shares.iter().filter_map(move |key| key.get(s).cloned())).collect()
 }
 
-/// The fewest repetitions a population of a stage is split to. Fewer members pay Burn's cost
-/// per operation for fewer of them (it is amortised up to about 8, README, Populations), and on
-/// a GPU many small populations would only queue on one device; 4 still splits a figure's 10
-/// repetitions in two for two cores.
+/// The fewest repetitions a population of a stage is split to while every thread has one.
+/// Fewer members pay Burn's cost per operation for fewer of them (it is amortised up to about
+/// 8, README, Populations), and on a GPU many small populations would only queue on one
+/// device; 4 still splits a figure's 10 repetitions in two for two cores.
 const MIN_SHARE: usize = 4;
 
 /// All data a job has collected up to its last finished stage.
@@ -700,12 +713,26 @@ mod tests {
         let by_key = vec![key("mtlrp", 0..10), key("lrp", 10..20), key("few", 20..25)];
         let expected =
             vec![key("mtlrp", 0..5), key("lrp", 10..15), key("few", 20..25), key("mtlrp", 5..10), key("lrp", 15..20)];
-        assert_eq!(split_for_threads(by_key.clone(), 2), expected, "5 repetitions stay one population");
-        let many = split_for_threads(vec![key("fig7", 0..40)], 3);
-        assert_eq!(many, vec![key("fig7", 0..13), key("fig7", 13..26), key("fig7", 26..40)], "balanced shares");
-        assert_eq!(split_for_threads(vec![key("mtlrp", 0..10)], 16).len(), 2, "at least 4 repetitions a share");
-        assert_eq!(split_for_threads(by_key.clone(), 1), by_key, "one thread: one population per key");
-        assert_eq!(split_for_threads(by_key.clone(), 0), by_key, "no thread count: as one thread");
-        assert!(split_for_threads(Vec::new(), 4).is_empty());
+        for cpu in [false, true] {
+            assert_eq!(split_for_threads(by_key.clone(), 2, cpu), expected, "5 repetitions stay one population");
+            let many = split_for_threads(vec![key("fig7", 0..40)], 3, cpu);
+            assert_eq!(many, vec![key("fig7", 0..13), key("fig7", 13..26), key("fig7", 26..40)], "balanced shares");
+            assert_eq!(split_for_threads(by_key.clone(), 1, cpu), by_key, "one thread: one population per key");
+            assert_eq!(split_for_threads(by_key.clone(), 0, cpu), by_key, "no thread count: as one thread");
+            assert!(split_for_threads(Vec::new(), 4, cpu).is_empty());
+        }
+        let sizes = |split: Vec<(String, Vec<usize>)>| split.iter().map(|(_, m)| m.len()).collect::<Vec<_>>();
+        // On a GPU every share keeps at least 4 repetitions, however many threads there are.
+        assert_eq!(sizes(split_for_threads(vec![key("mtlrp", 0..10)], 16, false)), [5, 5]);
+        assert_eq!(sizes(split_for_threads(vec![key("mtlrp", 0..4)], 2, false)), [4]);
+        // On a CPU idle threads take smaller shares: 4 repetitions on 2 cores, 10 on 16.
+        assert_eq!(sizes(split_for_threads(vec![key("mtlrp", 0..4)], 2, true)), [2, 2]);
+        assert_eq!(sizes(split_for_threads(vec![key("mtlrp", 0..10)], 16, true)), [1; 10]);
+        // Two keys of 10 on 16 cores: 8 threads each, in proportion to their repetitions.
+        let two = split_for_threads(vec![key("mtlrp", 0..10), key("lrp", 10..20)], 16, true);
+        assert_eq!(two.len(), 16);
+        assert_eq!(two.iter().filter(|(k, _)| k == "mtlrp").map(|(_, m)| m.len()).sum::<usize>(), 10);
+        assert_eq!(two[0], key("mtlrp", 0..1), "interleaved, the first share of each key first");
+        assert_eq!(two[1], key("lrp", 10..11));
     }
 }

@@ -115,7 +115,7 @@ pub fn run_dealt(jobs: &[ExperimentJob], title: &str, threads: usize, backend: B
         .build()
         .map_err(|err| Error::Training(format!("cannot start worker threads: {err}")))?;
     let on_stage = |_: &StageRow| bar.inc(1);
-    let ran = pool.install(|| run_jobs(jobs, &device, &on_stage, &mut |round| log.add(round)));
+    let ran = pool.install(|| run_jobs(jobs, &device, backend, &on_stage, &mut |round| log.add(round)));
     bar.finish_and_clear();
     ran
 }
