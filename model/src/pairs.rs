@@ -43,23 +43,33 @@ fn padded_pair_count(most: usize, device: &Device) -> usize {
     }
 }
 
-/// A multiple of 128 from 384 up to 512, a power of two beyond: each rule keeps one of flex's
-/// kernels on the same path whatever the padding.
+/// A multiple of 128, at least 384: each rule keeps one of flex's kernels on the same path
+/// whatever the padding.
 ///
 /// - The means sum along P in eight accumulators of up to 16 lanes (AVX-512), 128 values a
 ///   stride, so appended strides of zeros add exactly 0 (a length that is not a multiple of
 ///   128 would send some pairs through the tail loop).
 /// - The column sums `[P, 2M + 1] · [2M + 1, 1]`: gemm computes a product of at most 256
 ///   outputs with other kernels than a larger one, so P stays above 256.
-/// - The gradient of `difference · rows` is a product that sums over P: gemm cuts such a sum
-///   into ⌈P / ⌈P / c⌉⌉-long blocks, c ≥ 512 a power of two set by the CPU's caches, which is
-///   one block up to 512 and blocks of c beyond for P a power of two.
+/// - The gradient of the row differences sums over P: gemm cuts the sum of a product with
+///   more than 64 rows or columns into blocks whose length depends on P and on the CPU's caches,
+///   but that of a product of at most 64 × 64 outputs into blocks of 512 from its start,
+///   whatever P. So the difference product is cut along B into [`batch_chunks`] of at most 64
+///   columns, and holds for states of 2M + 1 ≤ 64 columns (M ≤ 31).
 ///
 /// GPU backends reduce in trees of their own and promise nothing of the kind.
 fn kernel_stable_pair_count(most: usize) -> usize {
-    match most.max(1) {
-        p if p <= 512 => p.next_multiple_of(128).max(384),
-        p => p.next_power_of_two(),
+    most.max(1).next_multiple_of(128).max(384)
+}
+
+/// The chunks C the difference product is cut into along a batch of `b`: one on ndarray
+/// (whose sums do not depend on the product's shape), else chunks of at most 64 transitions
+/// (see [`kernel_stable_pair_count`]).
+fn batch_chunks(b: usize, device: &Device) -> usize {
+    if *device == ndarray_device() {
+        1
+    } else {
+        b.div_ceil(64).max(1)
     }
 }
 
@@ -105,10 +115,11 @@ impl PairMask {
 /// the ordered pairs (i ≠ j) of Eq. 1 equals the mean over these unordered ones.
 #[derive(Debug, Clone)]
 pub struct ListedPairs {
-    /// `[G, 1, P, B]`, row p = e_i − e_j for pair p = {i, j}: `difference · x` is every
+    /// `[G, 1, C, P, B / C]`, row p = e_i − e_j for pair p = {i, j}, its B columns cut into C
+    /// chunks (C = 1 on ndarray; see [`batch_chunks`]): [`Self::differences`] is every
     /// x_i − x_j in one matmul, and its gradient is one more (cheaper than a gather by index:
     /// model/PERFORMANCE.md, "Why ops are fused").
-    pub difference: Tensor<4>,
+    pub difference: Tensor<5>,
     /// `[G, 1, 3, P]`: the weights of the three means, per pair: `1 / count` for every pair
     /// (proportionality, row 0; repeatability, row 2), and `1 / other_reward_count` for the
     /// pairs with r_i ≠ r_j, 0 for the others (causality, row 1).
@@ -116,6 +127,22 @@ pub struct ListedPairs {
 }
 
 impl ListedPairs {
+    /// Every pair's row difference x_i − x_j of every member's `x` `[G, K, B, D]`, `[G, K, P, D]`
+    /// (exact: each is one subtraction, whatever the chunks).
+    pub fn differences(&self, x: Tensor<4>) -> Tensor<4> {
+        let [g, k, b, d] = x.dims();
+        let [_, _, c, p, chunk] = self.difference.dims();
+        let x = match c * chunk - b {
+            0 => x,
+            missing => Tensor::cat(vec![x.clone(), Tensor::zeros([g, k, missing, d], &x.device())], 2),
+        };
+        let per_chunk = self.difference.clone().matmul(x.reshape([g, k, c, chunk, d])); // [G, K, C, P, D]
+        match c {
+            1 => per_chunk.reshape([g, k, p, d]),
+            _ => per_chunk.sum_dim(2).reshape([g, k, p, d]),
+        }
+    }
+
     /// Every member's means of the three pair quantities `x` `[G, K, 3, P]` (rows in the
     /// order of [`Self::weights`]), `[G, K, 1, 3]`: one product and one sum along the pairs.
     ///
@@ -278,13 +305,16 @@ fn listed_pairs<'a>(
 ) -> ListedPairs {
     let most = (0..g).map(|group| pairs_of(group).len()).max().unwrap_or(0);
     let p = padded_pair_count(most, device);
-    let (mut difference, mut same, mut other) = (vec![0.0f32; g * p * b], vec![0.0f32; g * p], vec![0.0f32; g * p]);
+    let c = batch_chunks(b, device);
+    let chunk = b.div_ceil(c).max(1);
+    let (mut difference, mut same, mut other) =
+        (vec![0.0f32; g * c * p * chunk], vec![0.0f32; g * p], vec![0.0f32; g * p]);
     for group in 0..g {
         let pairs = pairs_of(group);
         for (q, &(i, j, other_reward)) in pairs.iter().enumerate() {
-            let row = (group * p + q) * b;
-            difference[row + i] += 1.0;
-            difference[row + j] -= 1.0;
+            let at = |t: usize| ((group * c + t / chunk) * p + q) * chunk + t % chunk;
+            difference[at(i)] += 1.0;
+            difference[at(j)] -= 1.0;
             same[group * p + q] = 1.0;
             other[group * p + q] = if other_reward { 1.0 } else { 0.0 };
         }
@@ -294,22 +324,28 @@ fn listed_pairs<'a>(
     let rows = |group: usize| [&same, &other, &same].map(|w| &w[group * p..(group + 1) * p]);
     let weights: Vec<f32> = (0..g).flat_map(rows).flatten().copied().collect();
     ListedPairs {
-        difference: Tensor::from_data(TensorData::new(difference, [g, 1, p, b]), device),
+        difference: Tensor::from_data(TensorData::new(difference, [g, 1, c, p, chunk]), device),
         weights: Tensor::from_data(TensorData::new(weights, [g, 1, 3, p]), device),
     }
 }
 
 #[cfg(test)]
 mod tests {
-    use super::{kernel_stable_pair_count, padded_pair_count};
+    use super::{batch_chunks, kernel_stable_pair_count, padded_pair_count};
     use crate::device::ndarray_device;
 
     #[test]
     fn pair_lists_pad_to_multiples_of_8_on_ndarray_and_to_kernel_stable_lengths_elsewhere() {
+        assert_eq!(batch_chunks(100, &ndarray_device()), 1);
+        #[cfg(feature = "flex")]
+        {
+            let flex = crate::Backend::Flex.device().unwrap();
+            assert_eq!([1, 64, 65, 100, 129].map(|b| batch_chunks(b, &flex)), [1, 1, 2, 2, 3]);
+        }
         let device = ndarray_device().autodiff();
         let on_ndarray = [0, 1, 8, 9, 495, 513].map(|p| padded_pair_count(p, &device));
         assert_eq!(on_ndarray, [8, 8, 8, 16, 496, 520]);
-        let stable = [0, 1, 256, 384, 385, 512, 513, 1024, 1025].map(kernel_stable_pair_count);
-        assert_eq!(stable, [384, 384, 384, 384, 512, 512, 1024, 1024, 2048]);
+        let stable = [0, 1, 256, 384, 385, 512, 513, 1025].map(kernel_stable_pair_count);
+        assert_eq!(stable, [384, 384, 384, 384, 512, 512, 640, 1152]);
     }
 }

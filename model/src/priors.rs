@@ -45,7 +45,7 @@ pub fn robotic_priors(s: Tensor<4>, s_next: Tensor<4>, pairs: &PairSets, norm_ep
 fn listed_terms(s: Tensor<4>, ds: Tensor<4>, n: Tensor<4>, pairs: &ListedPairs) -> Tensor<4> {
     let m = s.dims()[3];
     let rows = Tensor::cat(vec![s, ds, n], 3); // [G, K, B, 2M + 1]
-    let diff_sq = pairs.difference.clone().matmul(rows).square(); // [G, K, P, 2M + 1]
+    let diff_sq = pairs.differences(rows).square(); // [G, K, P, 2M + 1]
     let device = diff_sq.device();
     let sum_of = |columns: std::ops::Range<usize>| diff_sq.clone().matmul(selector(2 * m + 1, columns, &device));
     let state_dist = sum_of(0..m); // ‖s_j − s_i‖², [G, K, P, 1]

@@ -192,12 +192,12 @@ fn a_member_trains_to_the_same_bits_whatever_else_is_in_its_population() {
 
 /// The same on every CPU backend built, at B = 100, with groups whose same-action pairs are
 /// listed in numbers on both sides of the padding's steps (`pairs::padded_pair_count`): 30
-/// actions (about 3 % of the pairs share one), 10 (about 10 %, near 512) and 6 (about 17 %,
-/// beyond 512). Alone, a group pads its list to its own length; in the population, to the
-/// longest.
+/// actions (about 3 % of the pairs share one, under 256), 10 (about 10 %, near 512), 7 and 6
+/// (about 14 % and 17 %, past 512 by different lengths). Alone, a group pads its list to its
+/// own length; in the population, to the longest.
 #[test]
 fn a_member_trains_to_the_same_bits_on_every_cpu_backend_whatever_the_pair_counts() {
-    let n_actions = [30, 10, 6];
+    let n_actions = [30, 10, 7, 6];
     let data: Vec<SyntheticData> = n_actions
         .iter()
         .enumerate()
@@ -213,10 +213,11 @@ fn a_member_trains_to_the_same_bits_on_every_cpu_backend_whatever_the_pair_count
     let cpu_backends = mtlrp_model::Backend::built().into_iter().filter(|b| b.runs_on_cpu());
     for device in cpu_backends.map(|b| b.device().unwrap()) {
         for config in [gated(), lrp()] {
-            let all = train_groups_on(&config, &setup, &[&[7, 8], &[9, 10], &[11, 12]], 0, &train, &device);
-            for g in 0..3 {
+            let seeds: [&[u64]; 4] = [&[7, 8], &[9, 10], &[11, 12], &[13, 14]];
+            let all = train_groups_on(&config, &setup, &seeds, 0, &train, &device);
+            for g in 0..4 {
                 let one = Setup { data: vec![setup.data[g].clone()], stats: vec![setup.stats[g].clone()] };
-                let seeds: [&[u64]; 1] = [&[[7, 9, 11][g]]];
+                let seeds: [&[u64]; 1] = [&[[7, 9, 11, 13][g]]];
                 let alone = train_groups_on(&config, &one, &seeds, g as u64, &train, &device);
                 assert_same_member(&all, 2 * g, &alone, &format!("{device:?} {config:?}, group {g}"));
             }
