@@ -33,10 +33,10 @@ pub const MAX_DIFFERENCE_ENTRIES: usize = 1 << 22;
 /// weight-0 pairs appended to a group's list must leave every bit of its terms as they are,
 /// whatever the other groups of its population hold — else a member's numbers would change
 /// with the threads, a shard or a resumed run, by rounding (tested on every CPU backend built,
-/// `model/tests/it/population.rs`). ndarray sums and multiplies along P in index order, with
-/// fixed blocks, so a multiple of 8 does; the other backends get [`kernel_stable_pair_count`].
+/// `model/tests/it/population.rs`). ndarray ([`sums_in_index_order`]) needs a multiple of 8;
+/// the other backends get [`kernel_stable_pair_count`].
 fn padded_pair_count(most: usize, device: &Device) -> usize {
-    if *device == ndarray_device() {
+    if sums_in_index_order(device) {
         most.max(1).next_multiple_of(8)
     } else {
         kernel_stable_pair_count(most)
@@ -66,11 +66,18 @@ fn kernel_stable_pair_count(most: usize) -> usize {
 /// (whose sums do not depend on the product's shape), else chunks of at most 64 transitions
 /// (see [`kernel_stable_pair_count`]).
 fn batch_chunks(b: usize, device: &Device) -> usize {
-    if *device == ndarray_device() {
+    if sums_in_index_order(device) {
         1
     } else {
         b.div_ceil(64).max(1)
     }
+}
+
+/// Whether `device` is ndarray's, which sums and multiplies along P in index order, with blocks
+/// of a fixed length whatever the product's shape: weight-0 pairs appended anywhere past a
+/// group's own then change no bit.
+fn sums_in_index_order(device: &Device) -> bool {
+    *device == ndarray_device()
 }
 
 /// Which form the same-action pairs take.
