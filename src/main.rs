@@ -4,6 +4,7 @@ mod cli;
 
 fn main() -> std::process::ExitCode {
     single_threaded_gemm();
+    retain_freed_memory();
     quiet_vulkan_loader();
     cli::main()
 }
@@ -17,6 +18,26 @@ fn main() -> std::process::ExitCode {
 fn single_threaded_gemm() {
     if std::env::var_os("MATMUL_NUM_THREADS").is_none() {
         std::env::set_var("MATMUL_NUM_THREADS", "1");
+    }
+}
+
+/// Keeps freed memory in the process instead of handing it back to the kernel. A training step
+/// allocates and frees tensors of hundreds of kB (a population's pair matrices, a batch of
+/// 2B × 768 inputs, the first layer's gradient), and glibc serves many of them from fresh
+/// `mmap`ed pages: each page faults in on first touch, and each `munmap` interrupts the other
+/// core to flush its TLB. With a fixed 32 MiB threshold (the largest glibc accepts) and
+/// trimming only past 512 MiB free, they come from the heap again. Measured on 2 cores
+/// (model/PERFORMANCE.md, "Freed memory stays in the process"): a population of 8 trains
+/// about 8 % faster in `mtlrp bench train`, a stage of the protocol as fast as before; the
+/// results are the same bits, since only where memory comes from changes. Set before any
+/// thread allocates.
+fn retain_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets two of glibc's allocator parameters; it is called before any
+    // other thread exists, and a refused value (return 0) leaves glibc's default in place.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 512 << 20);
     }
 }
 
