@@ -21,9 +21,10 @@ use crate::device::ndarray_device;
 
 /// A group's same-action pairs are listed while at most this fraction of the batch's
 /// unordered pairs share an action; beyond it the `[B, B]` masks are cheaper. Chosen by
-/// measurement on the default backend: see model/PERFORMANCE.md, "Listed pairs vs masks" (the
-/// break-even points, and how many pairs share an action in random and in greedy data).
-pub const MAX_LISTED_FRACTION: f64 = 0.2;
+/// measurement on ndarray and flex: see model/PERFORMANCE.md, "Listed pairs vs masks" (the
+/// break-even points, and how many pairs share an action in random and in greedy data). One
+/// value for every population: a group's form must follow from its own batch alone.
+pub const MAX_LISTED_FRACTION: f64 = 0.15;
 
 /// A group's pairs are listed only while its difference matrix (P · B entries) stays this
 /// small (16 MB of f32).

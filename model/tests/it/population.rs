@@ -191,13 +191,13 @@ fn a_member_trains_to_the_same_bits_whatever_else_is_in_its_population() {
 }
 
 /// The same on every CPU backend built, at B = 100, with groups whose same-action pairs are
-/// listed in numbers on both sides of the padding's steps (`pairs::padded_pair_count`): 30
-/// actions (about 3 % of the pairs share one, under 256), 10 (about 10 %, near 512), 7 and 6
-/// (about 14 % and 17 %, past 512 by different lengths). Alone, a group pads its list to its
-/// own length; in the population, to the longest.
+/// listed in numbers on both sides of the padding's steps (`pairs::padded_pair_count`): with
+/// 30, 12, 9 and 7 actions, a batch's list holds about 174, 449, 541 and 698 pairs, which
+/// flex pads to 384, 512, 640 and 768 (all under `pairs::MAX_LISTED_FRACTION`, 742). Alone, a
+/// group pads its list to its own length; in the population, to the longest.
 #[test]
 fn a_member_trains_to_the_same_bits_on_every_cpu_backend_whatever_the_pair_counts() {
-    let n_actions = [30, 10, 7, 6];
+    let n_actions = [30, 12, 9, 7];
     let data: Vec<SyntheticData> = n_actions
         .iter()
         .enumerate()
@@ -207,6 +207,11 @@ fn a_member_trains_to_the_same_bits_on_every_cpu_backend_whatever_the_pair_count
             d
         })
         .collect();
+    // A batch's expected list length, and the length flex pads it to: four different ones.
+    let pairs: Vec<f64> = data.iter().map(|d| expected_same_action_pairs(&d.actions, 100)).collect();
+    let padded: Vec<f64> = pairs.iter().map(|p| (p / 128.0).ceil().max(3.0) * 128.0).collect();
+    assert_eq!(padded, [384.0, 512.0, 640.0, 768.0], "{pairs:?}");
+    assert!(pairs[3] < mtlrp_model::pairs::MAX_LISTED_FRACTION * 4950.0, "{pairs:?}");
     let stats = data.iter().map(|d| NormStats::fit(&d.observations, 48, &d.transitions().observation_rows())).collect();
     let setup = Setup { data, stats };
     let train = TrainConfig::new().with_batch_size(100).with_epochs(3).with_validation_fraction(0.25);
@@ -223,6 +228,16 @@ fn a_member_trains_to_the_same_bits_on_every_cpu_backend_whatever_the_pair_count
             }
         }
     }
+}
+
+/// The expected number of unordered pairs with the same action in a batch of `b` transitions
+/// drawn from `actions` without replacement.
+fn expected_same_action_pairs(actions: &[i64], b: usize) -> f64 {
+    let n = actions.len() as f64;
+    let mut counts = std::collections::BTreeMap::new();
+    actions.iter().for_each(|a| *counts.entry(a).or_insert(0.0) += 1.0);
+    let sharing: f64 = counts.values().map(|c| c * (c - 1.0) / 2.0).sum();
+    sharing / (n * (n - 1.0) / 2.0) * (b * (b - 1) / 2) as f64
 }
 
 #[test]
