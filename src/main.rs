@@ -27,10 +27,10 @@ fn single_threaded_gemm() {
 /// `mmap`ed pages: each page faults in on first touch, and each `munmap` interrupts the other
 /// core to flush its TLB. With a fixed 32 MiB threshold (the largest glibc accepts) and
 /// trimming only past 512 MiB free, they come from the heap again. Measured on 2 cores
-/// (model/PERFORMANCE.md, "Freed memory stays in the process"): a population of 8 trains
-/// about 8 % faster in `mtlrp bench train`, a stage of the protocol as fast as before; the
-/// results are the same bits, since only where memory comes from changes. Set before any
-/// thread allocates.
+/// (model/PERFORMANCE.md, "Freed memory stays in the process"): a third fewer page faults,
+/// a population of 8 up to 10 % faster in `mtlrp bench train`, a stage of the protocol as fast
+/// as before; the results are the same bits, since only where memory comes from changes. Set
+/// before any thread allocates.
 fn retain_freed_memory() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     // SAFETY: mallopt only sets two of glibc's allocator parameters; it is called before any
