@@ -41,11 +41,7 @@ fn main() {
         data.iter_mut().for_each(|d| d.actions.iter_mut().for_each(|x| *x %= a.max(1)));
     }
     let transitions: Vec<Transitions> = data.iter().map(|d| d.transitions()).collect();
-    let stats: Vec<NormStats> = data
-        .iter()
-        .zip(&transitions)
-        .map(|(d, t)| NormStats::fit(&d.observations, 768, &t.observation_rows()))
-        .collect();
+    let stats: Vec<NormStats> = data.iter().map(SyntheticData::stats).collect();
     let cfg = if has("lrp") { EncoderConfig::Lrp(LrpConfig::new()) } else { EncoderConfig::Gated(GatedConfig::new()) };
     let seeds: Vec<u64> = (0..r as u64).collect();
     let mut model = Population::init(&cfg, &seeds, &device).unwrap();

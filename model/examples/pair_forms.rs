@@ -31,11 +31,7 @@ fn main() {
         data.iter_mut().for_each(|d| d.actions.iter_mut().for_each(|x| *x %= a.max(1) as i64));
     }
     let transitions: Vec<Transitions> = data.iter().map(|d| d.transitions()).collect();
-    let stats: Vec<NormStats> = data
-        .iter()
-        .zip(&transitions)
-        .map(|(d, t)| NormStats::fit(&d.observations, 768, &t.observation_rows()))
-        .collect();
+    let stats: Vec<NormStats> = data.iter().map(SyntheticData::stats).collect();
     let indices: Vec<usize> = (0..8000).collect();
     let batches_as = |form: PairForm| -> Vec<Batch> {
         (0..BATCHES)

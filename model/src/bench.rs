@@ -9,6 +9,7 @@ use rand::{RngExt, SeedableRng};
 use crate::batch::Transitions;
 use crate::encoder::EncoderConfig;
 use crate::loss::LossConfig;
+use crate::normalization::NormStats;
 use crate::train::{train_population, Group, Member, Silent, TrainConfig};
 
 /// Synthetic transitions owned in memory; [`Self::transitions`] borrows them.
@@ -65,6 +66,11 @@ impl SyntheticData {
             rewards: &self.rewards,
             episodes: &self.episodes,
         }
+    }
+
+    /// The input statistics of every observation its transitions use.
+    pub fn stats(&self) -> NormStats {
+        NormStats::fit(&self.observations, self.n_inputs, &self.transitions().observation_rows())
     }
 }
 

@@ -60,13 +60,7 @@ struct Setup {
 impl Setup {
     fn new(groups: usize) -> Self {
         let data: Vec<SyntheticData> = (0..groups).map(|g| SyntheticData::new(4, 30, 48, 10 + g as u64)).collect();
-        let stats = data
-            .iter()
-            .map(|d| {
-                let t = d.transitions();
-                NormStats::fit(&d.observations, 48, &t.observation_rows())
-            })
-            .collect();
+        let stats = data.iter().map(SyntheticData::stats).collect();
         Self { data, stats }
     }
 
@@ -212,7 +206,7 @@ fn a_member_trains_to_the_same_bits_on_every_cpu_backend_whatever_the_pair_count
     let padded: Vec<f64> = pairs.iter().map(|p| (p / 128.0).ceil().max(3.0) * 128.0).collect();
     assert_eq!(padded, [384.0, 512.0, 640.0, 768.0], "{pairs:?}");
     assert!(pairs[3] < mtlrp_model::pairs::MAX_LISTED_FRACTION * 4950.0, "{pairs:?}");
-    let stats = data.iter().map(|d| NormStats::fit(&d.observations, 48, &d.transitions().observation_rows())).collect();
+    let stats = data.iter().map(SyntheticData::stats).collect();
     let setup = Setup { data, stats };
     let train = TrainConfig::new().with_batch_size(100).with_epochs(3).with_validation_fraction(0.25);
     let cpu_backends = mtlrp_model::Backend::built().into_iter().filter(|b| b.runs_on_cpu());
