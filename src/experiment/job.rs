@@ -372,9 +372,10 @@ fn split_for_threads(
 }
 
 /// The fewest repetitions a population of a stage is split to, unless threads of a CPU backend
-/// would idle (see [`split_for_threads`]). Fewer members pay Burn's cost per operation for fewer of them (it is amortised up to about
-/// 8, README, Populations), and on a GPU many small populations would only queue on one
-/// device; 4 still splits a figure's 10 repetitions in two for two cores.
+/// would idle (see [`split_for_threads`]). Fewer members pay Burn's cost per operation for
+/// fewer of them (it is amortised up to about 8, README, Populations), and on a GPU many small
+/// populations would only queue on one device; 4 still splits a figure's 10 repetitions in two
+/// for two cores.
 const MIN_SHARE: usize = 4;
 
 /// All data a job has collected up to its last finished stage.
