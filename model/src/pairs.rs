@@ -15,15 +15,16 @@
 //! from its own form, the other's weights being zero for it. So a member's numbers do not
 //! depend on the other groups of its population.
 
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Device, Int, Tensor, TensorData};
 
 use crate::device::ndarray_device;
 
 /// A group's same-action pairs are listed while at most this fraction of the batch's
 /// unordered pairs share an action; beyond it the `[B, B]` masks are cheaper. Chosen by
-/// measurement on ndarray and flex: see model/PERFORMANCE.md, "Listed pairs vs masks" (the
-/// break-even points, and how many pairs share an action in random and in greedy data). One
-/// value for every population: a group's form must follow from its own batch alone.
+/// measurement on ndarray: see model/PERFORMANCE.md, "Listed pairs vs masks" (the break-even
+/// points, and how many pairs share an action in random and in greedy data; flex, which selects
+/// the listed rows, breaks even later). One value for every population: a group's form must
+/// follow from its own batch alone.
 pub const MAX_LISTED_FRACTION: f64 = 0.15;
 
 /// A group's pairs are listed only while its difference matrix (P · B entries) stays this
@@ -52,26 +53,12 @@ fn padded_pair_count(most: usize, device: &Device) -> usize {
 ///   128 would send some pairs through the tail loop).
 /// - The column sums `[P, 2M + 1] · [2M + 1, 1]`: gemm computes a product of at most 256
 ///   outputs with other kernels than a larger one, so P stays above 256.
-/// - The gradient of the row differences sums over P: gemm cuts the sum of a product with
-///   more than 64 rows or columns into blocks whose length depends on P and on the CPU's caches,
-///   but that of a product of at most 64 × 64 outputs into blocks of 512 from its start,
-///   whatever P. So the difference product is cut along B into [`batch_chunks`] of at most 64
-///   columns, and holds for states of 2M + 1 ≤ 64 columns (M ≤ 31).
 ///
-/// GPU backends reduce in trees of their own and promise nothing of the kind.
+/// The row differences themselves are two selects on flex ([`selects_rows`]), exact, and their
+/// gradient adds into each row in pair order, the padding's zeros last. GPU backends reduce in
+/// trees of their own and promise nothing of the kind.
 fn kernel_stable_pair_count(most: usize) -> usize {
     most.max(1).next_multiple_of(128).max(384)
-}
-
-/// The chunks C the difference product is cut into along a batch of `b`: one on ndarray
-/// (whose sums do not depend on the product's shape), else chunks of at most 64 transitions
-/// (see [`kernel_stable_pair_count`]).
-fn batch_chunks(b: usize, device: &Device) -> usize {
-    if sums_in_index_order(device) {
-        1
-    } else {
-        b.div_ceil(64).max(1)
-    }
 }
 
 /// Whether `device` is ndarray's, which sums and multiplies along P in index order, with blocks
@@ -79,6 +66,20 @@ fn batch_chunks(b: usize, device: &Device) -> usize {
 /// group's own then change no bit.
 fn sums_in_index_order(device: &Device) -> bool {
     *device == ndarray_device()
+}
+
+/// Whether [`ListedPairs::differences`] takes the pairs' rows by index on `device` rather than
+/// by a product with the `[P, B]` difference matrix: on flex, where two selects and their
+/// gradient took 0.3 × the product's time (model/PERFORMANCE.md, "Listed pairs by index on
+/// flex"). ndarray's selects cost four times its product, and a GPU's sums into rows by index
+/// need not add in a fixed order.
+fn selects_rows(device: &Device) -> bool {
+    #[cfg(feature = "flex")]
+    if let Ok(flex) = crate::Backend::Flex.device() {
+        return *device == flex;
+    }
+    let _ = device;
+    false
 }
 
 /// Which form the same-action pairs take.
@@ -123,31 +124,43 @@ impl PairMask {
 /// the ordered pairs (i ≠ j) of Eq. 1 equals the mean over these unordered ones.
 #[derive(Debug, Clone)]
 pub struct ListedPairs {
-    /// `[G, 1, C, P, B / C]`, row p = e_i − e_j for pair p = {i, j}, its B columns cut into C
-    /// chunks (C = 1 on ndarray; see [`batch_chunks`]): [`Self::differences`] is every
-    /// x_i − x_j in one matmul, and its gradient is one more (cheaper than a gather by index:
-    /// model/PERFORMANCE.md, "Why ops are fused").
-    pub difference: Tensor<5>,
+    /// How [`Self::differences`] takes each pair's rows.
+    rows: PairRows,
     /// `[G, 1, 3, P]`: the weights of the three means, per pair: `1 / count` for every pair
     /// (proportionality, row 0; repeatability, row 2), and `1 / other_reward_count` for the
     /// pairs with r_i ≠ r_j, 0 for the others (causality, row 1).
     pub weights: Tensor<4>,
 }
 
+/// A listed pair set's rows, in the form that is cheaper on its backend ([`selects_rows`]).
+#[derive(Debug, Clone)]
+enum PairRows {
+    /// `[G, 1, P, B]`, row p = e_i − e_j for pair p = {i, j}: every x_i − x_j in one matmul,
+    /// and its gradient in one more (on ndarray cheaper than a select by index:
+    /// model/PERFORMANCE.md, "Why ops are fused").
+    Difference(Box<Tensor<4>>),
+    /// The i and the j of every group's P pairs, group by group (`[G·P]` each).
+    Indices { first: Vec<usize>, second: Vec<usize> },
+}
+
 impl ListedPairs {
     /// Every pair's row difference x_i − x_j of every member's `x` `[G, K, B, D]`, `[G, K, P, D]`
-    /// (exact: each is one subtraction, whatever the chunks).
+    /// (exact: each is one subtraction, in either form).
     pub fn differences(&self, x: Tensor<4>) -> Tensor<4> {
         let [g, k, b, d] = x.dims();
-        let [_, _, c, p, chunk] = self.difference.dims();
-        let x = match c * chunk - b {
-            0 => x,
-            missing => Tensor::cat(vec![x.clone(), Tensor::zeros([g, k, missing, d], &x.device())], 2),
-        };
-        let per_chunk = self.difference.clone().matmul(x.reshape([g, k, c, chunk, d])); // [G, K, C, P, D]
-        match c {
-            1 => per_chunk.reshape([g, k, p, d]),
-            _ => per_chunk.sum_dim(2).reshape([g, k, p, d]),
+        match &self.rows {
+            PairRows::Difference(difference) => difference.as_ref().clone().matmul(x),
+            PairRows::Indices { first, second } => {
+                let p = first.len() / g.max(1);
+                // Row i of member (g, k) is row (g·K + k)·B + i of the flattened x.
+                let rows_of = |pairs: &[usize]| -> Tensor<1, Int> {
+                    let at = (0..g * k * p).map(|n| ((n / p) * b + pairs[(n / (k * p)) * p + n % p]) as i64);
+                    Tensor::from_data(TensorData::new(at.collect::<Vec<_>>(), [g * k * p]), &x.device())
+                };
+                let flat = x.clone().reshape([g * k * b, d]);
+                let difference = flat.clone().select(0, rows_of(first)) - flat.select(0, rows_of(second));
+                difference.reshape([g, k, p, d])
+            }
         }
     }
 
@@ -313,47 +326,99 @@ fn listed_pairs<'a>(
 ) -> ListedPairs {
     let most = (0..g).map(|group| pairs_of(group).len()).max().unwrap_or(0);
     let p = padded_pair_count(most, device);
-    let c = batch_chunks(b, device);
-    let chunk = b.div_ceil(c).max(1);
-    let (mut difference, mut same, mut other) =
-        (vec![0.0f32; g * c * p * chunk], vec![0.0f32; g * p], vec![0.0f32; g * p]);
+    let (mut first, mut second) = (vec![0usize; g * p], vec![0usize; g * p]);
+    let (mut same, mut other) = (vec![0.0f32; g * p], vec![0.0f32; g * p]);
     for group in 0..g {
-        let pairs = pairs_of(group);
-        for (q, &(i, j, other_reward)) in pairs.iter().enumerate() {
-            let at = |t: usize| ((group * c + t / chunk) * p + q) * chunk + t % chunk;
-            difference[at(i)] += 1.0;
-            difference[at(j)] -= 1.0;
-            same[group * p + q] = 1.0;
-            other[group * p + q] = if other_reward { 1.0 } else { 0.0 };
+        for (q, &(i, j, other_reward)) in pairs_of(group).iter().enumerate() {
+            let at = group * p + q;
+            (first[at], second[at]) = (i, j);
+            same[at] = 1.0;
+            other[at] = if other_reward { 1.0 } else { 0.0 };
         }
         normalise(&mut same[group * p..(group + 1) * p]);
         normalise(&mut other[group * p..(group + 1) * p]);
     }
     let rows = |group: usize| [&same, &other, &same].map(|w| &w[group * p..(group + 1) * p]);
     let weights: Vec<f32> = (0..g).flat_map(rows).flatten().copied().collect();
-    ListedPairs {
-        difference: Tensor::from_data(TensorData::new(difference, [g, 1, c, p, chunk]), device),
-        weights: Tensor::from_data(TensorData::new(weights, [g, 1, 3, p]), device),
-    }
+    let rows = if selects_rows(device) {
+        PairRows::Indices { first, second }
+    } else {
+        let mut difference = vec![0.0f32; g * p * b];
+        for (at, (&i, &j)) in first.iter().zip(&second).enumerate() {
+            // A padding pair (0, 0) adds 1 and takes it away: its row stays 0.
+            difference[at * b + i] += 1.0;
+            difference[at * b + j] -= 1.0;
+        }
+        PairRows::Difference(Box::new(Tensor::from_data(TensorData::new(difference, [g, 1, p, b]), device)))
+    };
+    ListedPairs { rows, weights: Tensor::from_data(TensorData::new(weights, [g, 1, 3, p]), device) }
 }
 
 #[cfg(test)]
 mod tests {
-    use super::{batch_chunks, kernel_stable_pair_count, padded_pair_count};
+    use super::{kernel_stable_pair_count, listed_pairs, padded_pair_count, selects_rows};
     use crate::device::ndarray_device;
+    use crate::values::f32_values;
+    use burn::tensor::{Device, Tensor, TensorData};
 
     #[test]
     fn pair_lists_pad_to_multiples_of_8_on_ndarray_and_to_kernel_stable_lengths_elsewhere() {
-        assert_eq!(batch_chunks(100, &ndarray_device()), 1);
-        #[cfg(feature = "flex")]
-        {
-            let flex = crate::Backend::Flex.device().unwrap();
-            assert_eq!([1, 64, 65, 100, 129].map(|b| batch_chunks(b, &flex)), [1, 1, 2, 2, 3]);
-        }
         let device = ndarray_device().autodiff();
+        assert!(!selects_rows(&device));
         let on_ndarray = [0, 1, 8, 9, 495, 513].map(|p| padded_pair_count(p, &device));
         assert_eq!(on_ndarray, [8, 8, 8, 16, 496, 520]);
         let stable = [0, 1, 256, 384, 385, 512, 513, 1025].map(kernel_stable_pair_count);
         assert_eq!(stable, [384, 384, 384, 384, 512, 512, 640, 1152]);
+    }
+
+    /// `[G, K, B, D]` of distinct values, and the row differences of two groups' pairs (one
+    /// group with fewer, so that the padding shows) with their gradient against weights `c`.
+    fn differences_and_gradient(device: &Device) -> (Vec<f32>, Vec<f32>, usize) {
+        let (g, k, b, d) = (2, 3, 7, 2);
+        let pairs: [&[(usize, usize, bool)]; 2] = [&[(0, 1, true), (2, 6, false), (3, 4, true)], &[(1, 5, false)]];
+        let listed = listed_pairs(g, b, |group| pairs[group], device);
+        let values: Vec<f32> = (0..g * k * b * d).map(|v| (v as f32 * 0.37).sin()).collect();
+        let x = Tensor::<4>::from_data(TensorData::new(values, [g, k, b, d]), device).require_grad();
+        let diff = listed.differences(x.clone());
+        let [_, _, p, _] = diff.dims();
+        // c depends on (member, pair, column), not on P: the same on every backend's padding.
+        let c: Vec<f32> =
+            (0..g * k * p * d).map(|v| 1.0 + (v / (p * d)) as f32 * 0.1 + (v % (p * d)) as f32 * 0.01).collect();
+        let c = Tensor::<4>::from_data(TensorData::new(c, [g, k, p, d]), device);
+        let grads = (diff.clone().square() * c).sum().backward();
+        let grad = x.grad(&grads).expect("x reaches the loss");
+        (f32_values(diff.without_autodiff()), f32_values(grad), p)
+    }
+
+    #[test]
+    fn listed_row_differences_are_exact_and_both_forms_give_the_same_gradient() {
+        let ndarray = ndarray_device().autodiff();
+        let (diff, grad, p) = differences_and_gradient(&ndarray);
+        assert_eq!(p, 8);
+        // Group 0, member 0, pair (2, 6): x_2 − x_6, rows of D = 2 values at 2i and 2i + 1.
+        let x = |v: usize| (v as f32 * 0.37).sin();
+        assert_eq!(&diff[2..4], &[x(4) - x(12), x(5) - x(13)]);
+        // Member (1, 2) (the last), its one pair (1, 5): the padding pairs after it are 0.
+        let last = &diff[diff.len() - diff.len() / 6..];
+        let base = 5 * 14;
+        assert_eq!(&last[..2], &[x(base + 2) - x(base + 10), x(base + 3) - x(base + 11)]);
+        assert!(last[2..].iter().all(|&v| v == 0.0));
+        // ∂/∂x_2 of c (x_2 − x_6)² at member 0's pair 1, column 0 (c = 1 + 0.01 · 2): its one pair.
+        let want = 2.0 * 1.02 * (x(4) - x(12));
+        assert!((grad[4] - want).abs() < 1e-6, "{} vs {want}", grad[4]);
+        #[cfg(feature = "flex")]
+        {
+            let flex = crate::Backend::Flex.device().unwrap().autodiff();
+            assert!(selects_rows(&flex));
+            let (flex_diff, flex_grad, flex_p) = differences_and_gradient(&flex);
+            assert_eq!(flex_p, 384);
+            // Every member's first three pairs (the real ones and padding) hold the same bits.
+            for member in 0..6 {
+                let first = |v: &[f32], p: usize| v[member * p * 2..][..6].to_vec();
+                assert_eq!(first(&flex_diff, 384), first(&diff, 8), "member {member}");
+            }
+            let worst = flex_grad.iter().zip(&grad).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+            assert!(worst < 1e-6, "select and product gradients differ by {worst}");
+        }
     }
 }
