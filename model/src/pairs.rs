@@ -28,7 +28,8 @@ use crate::device::ndarray_device;
 pub const MAX_LISTED_FRACTION: f64 = 0.15;
 
 /// A group's pairs are listed only while its difference matrix (P · B entries) stays this
-/// small (16 MB of f32).
+/// small (16 MB of f32). flex, which selects the rows instead, keeps the same bound, so that
+/// a batch's form does not depend on whether the backend builds the matrix.
 pub const MAX_DIFFERENCE_ENTRIES: usize = 1 << 22;
 
 /// The padded pair count P of a batch whose longest list has `most` pairs, on `device`: the
