@@ -193,12 +193,12 @@ fn train_one(cfg: &Config, data: &Dataset, d: usize, budget: usize, r: usize, de
     let states = ndarray::Array2::from_shape_vec((data.len(), encoder.state_dim()), states).unwrap();
     let fits = task_fits(&states, data.ground_truth.as_ref().unwrap());
     let min_knn_r2 = fits.iter().map(|f| f.position_knn_r2).fold(f64::INFINITY, f64::min);
-    let max_distractor_r2 = fits.iter().map(|f| f.worst_distractor()).fold(f64::NAN, f64::max);
+    let max_distractor_r2 = fits.iter().map(|f| f.affine.worst_distractor()).fold(f64::NAN, f64::max);
     let weighted = weighted_terms(&trained.final_loss, &loss.weights(encoder.n_gates()));
     Run {
         loss: trained.final_loss.total,
         weighted,
-        min_r2: min_position_r2(&fits),
+        min_r2: min_position_r2(fits.iter().map(|f| &f.affine)),
         min_knn_r2,
         max_distractor_r2,
         seconds,

@@ -30,7 +30,7 @@ use crate::io::{read_json, write_json};
 use crate::representation::checkpoint;
 use crate::representation::inspect::gate_report;
 use crate::representation::learned::LearnedEncoder;
-use crate::representation::position_fit::{min_position_r2, task_fits, TaskFit};
+use crate::representation::position_fit::{affine_fits, min_position_r2, AffineFit};
 use crate::representation::training::{meta_for, train_encoders, EncoderTraining};
 use crate::representation::{EncoderInput, StateEncoder};
 use crate::rl::learn::{evaluate_fixed, fitted_representation, fixed_policy, learn_and_evaluate};
@@ -599,7 +599,7 @@ type GateStats = (f64, f64, usize);
 #[derive(Debug, Default)]
 struct Diagnostics {
     gates: Option<GateStats>,
-    fits: Vec<TaskFit>,
+    fits: Vec<AffineFit>,
 }
 
 /// The config `method` trains its encoder with in the protocol, and the encoder's kind.
@@ -686,7 +686,7 @@ fn judge_encoder(
     });
     Ok((
         EncoderSpec::Checkpoint { path: PathBuf::from("encoder") },
-        Diagnostics { gates, fits: task_fits(&states, truth) },
+        Diagnostics { gates, fits: affine_fits(&states, truth) },
     ))
 }
 

@@ -90,9 +90,9 @@ impl GateReport {
             let gtc: Vec<String> = fit.gtc.iter().map(|&g| decimals(g, 3)).collect();
             lines.push(format!(
                 "task {}: {} rows, position R² {} (kNN {}), KNN-MSE {}, GTC [{}] (mean {})",
-                fit.task,
-                fit.rows,
-                decimals(fit.position_r2, 3),
+                fit.affine.task,
+                fit.affine.rows,
+                decimals(fit.affine.position_r2, 3),
                 decimals(fit.position_knn_r2, 3),
                 decimals(fit.knn_mse, 4),
                 gtc.join(", "),
@@ -144,8 +144,9 @@ pub fn inspect(encoder: &LearnedEncoder, data: &Dataset, out: &Path) -> Result<I
     // The position fits need the true positions too; purity and NMI only the tasks.
     if let Some(truth) = data.ground_truth.as_ref().filter(|g| g.positions.is_some()) {
         report.per_task = task_fits(&states, truth);
-        report.position_r2 = Some(mean_position_r2(&report.per_task));
-        report.min_position_r2 = Some(min_position_r2(&report.per_task));
+        let affine = report.per_task.iter().map(|f| &f.affine);
+        report.position_r2 = Some(mean_position_r2(affine.clone()));
+        report.min_position_r2 = Some(min_position_r2(affine));
         report.geometry = geometry(&states, truth);
     }
     let gates_path = out.join("gates.json");

@@ -9,9 +9,9 @@ use serde::Serialize;
 
 use crate::dataset::GroundTruthArrays;
 
-/// The fits of one task's rows.
+/// The affine fits of one task's rows: what an experiment records of every stage's encoder.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct TaskFit {
+pub struct AffineFit {
     pub task: usize,
     pub rows: usize,
     /// R² of the controlled car's (x, y) from the states (mean over x and y; 1: the states are
@@ -20,6 +20,21 @@ pub struct TaskFit {
     /// The same for each uncontrolled car, in car order (empty where the data do not say
     /// where they are).
     pub distractor_r2: Vec<f64>,
+}
+
+impl AffineFit {
+    /// The largest distractor R² (NaN without distractors).
+    pub fn worst_distractor(&self) -> f64 {
+        self.distractor_r2.iter().copied().fold(f64::NAN, f64::max)
+    }
+}
+
+/// Every fit of one task's rows: the affine ones and the scores of nearest neighbours and
+/// correlations, which cost the most.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TaskFit {
+    #[serde(flatten)]
+    pub affine: AffineFit,
     /// R² of the controlled car's position predicted from the states' nearest neighbours
     /// (the mean position of the k = 10 nearest other rows of the task, on up to 2 000 evenly
     /// spaced rows): whether the states hold the position at all, affinely or not. The RL
@@ -38,34 +53,48 @@ pub struct TaskFit {
     pub gtc_mean: f64,
 }
 
-impl TaskFit {
-    /// The largest distractor R² (NaN without distractors).
-    pub fn worst_distractor(&self) -> f64 {
-        self.distractor_r2.iter().copied().fold(f64::NAN, f64::max)
-    }
+/// The rows of each task of the ground truth, in task order, with its true positions; None
+/// without true tasks and positions.
+fn rows_per_task(truth: &GroundTruthArrays) -> Option<(Vec<Vec<usize>>, &Array2<f32>)> {
+    let (Some(tasks), Some(positions)) = (&truth.tasks, &truth.positions) else { return None };
+    let n_tasks = tasks.iter().copied().max().map_or(0, |m| m.max(-1) + 1) as usize;
+    let rows = (0..n_tasks).map(|task| (0..tasks.len()).filter(|&r| tasks[r] == task as i64).collect()).collect();
+    Some((rows, positions))
 }
 
-/// One [`TaskFit`] per task of the ground truth, in task order.
-/// None without true tasks and positions.
+/// One [`AffineFit`] per task of the ground truth, in task order; none without true tasks and
+/// positions.
+pub fn affine_fits(states: &Array2<f32>, truth: &GroundTruthArrays) -> Vec<AffineFit> {
+    let Some((rows_per_task, positions)) = rows_per_task(truth) else { return Vec::new() };
+    let fit = |(task, rows): (usize, &Vec<usize>)| {
+        let distractor_r2 = match &truth.distractors {
+            Some(d) => (0..d.ncols() / 2)
+                .map(|car| affine_r2(states.view(), rows, d.slice(ndarray::s![.., 2 * car..2 * car + 2])))
+                .collect(),
+            None => Vec::new(),
+        };
+        AffineFit {
+            task,
+            rows: rows.len(),
+            position_r2: affine_r2(states.view(), rows, positions.view()),
+            distractor_r2,
+        }
+    };
+    rows_per_task.iter().enumerate().map(fit).collect()
+}
+
+/// One [`TaskFit`] per task of the ground truth, in task order; none without true tasks and
+/// positions.
 pub fn task_fits(states: &Array2<f32>, truth: &GroundTruthArrays) -> Vec<TaskFit> {
-    let (Some(tasks), Some(positions)) = (&truth.tasks, &truth.positions) else { return Vec::new() };
-    let n_tasks = tasks.iter().copied().max().map_or(0, |m| m.max(-1) + 1) as usize;
-    (0..n_tasks)
-        .map(|task| {
-            let rows: Vec<usize> = (0..tasks.len()).filter(|&r| tasks[r] == task as i64).collect();
-            let distractor_r2 = match &truth.distractors {
-                Some(d) => (0..d.ncols() / 2)
-                    .map(|car| affine_r2(states.view(), &rows, d.slice(ndarray::s![.., 2 * car..2 * car + 2])))
-                    .collect(),
-                None => Vec::new(),
-            };
-            let neighbours = Neighbours::of(states, &rows, KNN_K);
-            let gtc = ground_truth_correlation(states, &rows, positions.view());
+    let Some((rows_per_task, positions)) = rows_per_task(truth) else { return Vec::new() };
+    affine_fits(states, truth)
+        .into_iter()
+        .zip(&rows_per_task)
+        .map(|(affine, rows)| {
+            let neighbours = Neighbours::of(states, rows, KNN_K);
+            let gtc = ground_truth_correlation(states, rows, positions.view());
             TaskFit {
-                task,
-                rows: rows.len(),
-                position_r2: affine_r2(states.view(), &rows, positions.view()),
-                distractor_r2,
+                affine,
                 position_knn_r2: neighbours.as_ref().map_or(f64::NAN, |n| n.r2(positions.view())),
                 knn_mse: neighbours.as_ref().map_or(f64::NAN, |n| n.mse(positions.view(), SRL_ZOO_K)),
                 gtc_mean: mean_of_defined(&gtc),
@@ -76,16 +105,18 @@ pub fn task_fits(states: &Array2<f32>, truth: &GroundTruthArrays) -> Vec<TaskFit
 }
 
 /// The smallest position R² over tasks (NaN if any task could not be fitted, or none exist).
-pub fn min_position_r2(fits: &[TaskFit]) -> f64 {
-    if fits.is_empty() || fits.iter().any(|f| f.position_r2.is_nan()) {
+pub fn min_position_r2<'a>(fits: impl IntoIterator<Item = &'a AffineFit>) -> f64 {
+    let r2: Vec<f64> = fits.into_iter().map(|f| f.position_r2).collect();
+    if r2.is_empty() || r2.iter().any(|r| r.is_nan()) {
         return f64::NAN;
     }
-    fits.iter().map(|f| f.position_r2).fold(f64::INFINITY, f64::min)
+    r2.into_iter().fold(f64::INFINITY, f64::min)
 }
 
 /// The mean position R² over tasks.
-pub fn mean_position_r2(fits: &[TaskFit]) -> f64 {
-    fits.iter().map(|f| f.position_r2).sum::<f64>() / fits.len() as f64
+pub fn mean_position_r2<'a>(fits: impl IntoIterator<Item = &'a AffineFit>) -> f64 {
+    let r2: Vec<f64> = fits.into_iter().map(|f| f.position_r2).collect();
+    r2.iter().sum::<f64>() / r2.len() as f64
 }
 
 /// Mean over the columns of `targets` of the R² of a least-squares affine fit from the
@@ -247,13 +278,15 @@ mod tests {
             progress: None,
             distractors: Some(distractors),
         };
-        let fits = task_fits(&states, &truth);
+        let all = task_fits(&states, &truth);
+        let fits = affine_fits(&states, &truth);
+        assert_eq!(fits, all.iter().map(|f| f.affine.clone()).collect::<Vec<_>>());
         assert_eq!(fits.len(), 2);
         assert!((fits[0].position_r2 - 1.0).abs() < 1e-9, "{fits:?}");
         assert!((fits[1].distractor_r2[0] - 1.0).abs() < 1e-9, "{fits:?}");
         assert!(fits[1].position_r2 < 0.5, "{fits:?}");
         assert_eq!(min_position_r2(&fits), fits[1].position_r2);
-        assert!(fits[0].position_knn_r2 > 0.9, "{fits:?}");
+        assert!(all[0].position_knn_r2 > 0.9, "{all:?}");
         assert!(mean_position_r2(&fits) > min_position_r2(&fits));
     }
 }
@@ -279,7 +312,7 @@ mod knn_tests {
             distractors: None,
         };
         let fit = &task_fits(&states, &truth)[0];
-        assert!(fit.position_r2 < 0.1, "{fit:?}");
+        assert!(fit.affine.position_r2 < 0.1, "{fit:?}");
         assert!(fit.position_knn_r2 > 0.99, "{fit:?}");
     }
 }

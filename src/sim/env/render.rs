@@ -112,13 +112,25 @@ fn tarmac_mask(track: &Track, hi: usize, half_width: f64) -> Vec<bool> {
     let samples = 8 * hi;
     let line: Vec<[f64; 2]> = (0..samples).map(|i| track.point(i as f64 / samples as f64, 0.0)).collect();
     let r2 = half_width * half_width;
-    (0..hi * hi)
-        .map(|i| {
-            let (y, x) = (i / hi, i % hi);
-            let p = [(x as f64 + 0.5) / hi as f64, (y as f64 + 0.5) / hi as f64];
-            line.iter().any(|q| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) <= r2)
-        })
-        .collect()
+    let centre = |i: usize| (i as f64 + 0.5) / hi as f64;
+    // The pixels whose centres can lie within half_width of a coordinate, with a pixel to
+    // spare on each side: each vertex tests only the square around it (a renderer is built
+    // for every episode run, and testing every pixel against every vertex took most of that).
+    let near = |c: f64| {
+        let first = ((c - half_width) * hi as f64 - 1.5).floor().max(0.0) as usize;
+        let end = ((c + half_width) * hi as f64 + 1.5).ceil().max(0.0) as usize;
+        first..end.min(hi)
+    };
+    let mut mask = vec![false; hi * hi];
+    for q in &line {
+        for y in near(q[1]) {
+            for x in near(q[0]) {
+                let tarmac = &mut mask[y * hi + x];
+                *tarmac = *tarmac || (centre(x) - q[0]).powi(2) + (centre(y) - q[1]).powi(2) <= r2;
+            }
+        }
+    }
+    mask
 }
 
 /// Area-averages an `(size · scale)²` RGB image down to `size²`.
@@ -149,6 +161,28 @@ fn fill_square(img: &mut [f32], size: usize, side: usize, colour: [f32; 3]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn tarmac_is_every_pixel_within_half_a_track_of_a_vertex_of_the_centre_line() {
+        for (n_cars, lane_spacing, margin) in [(2, 0.07, 0.04), (3, 0.07, 0.04), (1, 0.07, 0.0), (4, 0.05, 0.2)] {
+            let cfg = EnvConfig { n_cars, lane_spacing, track_margin: margin, ..EnvConfig::default() };
+            let track = Track::new(&cfg.track);
+            let half_width = cfg.max_lane_offset() + cfg.car_radius + cfg.track_margin;
+            let hi = cfg.image_size * cfg.render_scale;
+            let samples = 8 * hi;
+            let line: Vec<[f64; 2]> = (0..samples).map(|i| track.point(i as f64 / samples as f64, 0.0)).collect();
+            let every_vertex: Vec<bool> = (0..hi * hi)
+                .map(|i| {
+                    let p = [((i % hi) as f64 + 0.5) / hi as f64, ((i / hi) as f64 + 0.5) / hi as f64];
+                    line.iter().any(|q| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) <= half_width * half_width)
+                })
+                .collect();
+            let mask = tarmac_mask(&track, hi, half_width);
+            assert_eq!(mask, every_vertex, "{n_cars} cars, margin {margin}");
+            let tarmac = mask.iter().filter(|&&t| t).count();
+            assert!(tarmac > hi * hi / 20 && tarmac < hi * hi, "{tarmac} of {} pixels", hi * hi);
+        }
+    }
 
     #[test]
     fn observation_is_the_area_average_of_the_high_resolution_scene() {
