@@ -66,42 +66,42 @@ fn rows_per_task(truth: &GroundTruthArrays) -> Option<(Vec<Vec<usize>>, &Array2<
 /// positions.
 pub fn affine_fits(states: &Array2<f32>, truth: &GroundTruthArrays) -> Vec<AffineFit> {
     let Some((rows_per_task, positions)) = rows_per_task(truth) else { return Vec::new() };
-    let fit = |(task, rows): (usize, &Vec<usize>)| {
-        let distractor_r2 = match &truth.distractors {
-            Some(d) => (0..d.ncols() / 2)
-                .map(|car| affine_r2(states.view(), rows, d.slice(ndarray::s![.., 2 * car..2 * car + 2])))
-                .collect(),
-            None => Vec::new(),
-        };
-        AffineFit {
-            task,
-            rows: rows.len(),
-            position_r2: affine_r2(states.view(), rows, positions.view()),
-            distractor_r2,
-        }
-    };
-    rows_per_task.iter().enumerate().map(fit).collect()
+    rows_per_task.iter().enumerate().map(|(task, rows)| affine_fit(states, truth, positions, task, rows)).collect()
 }
 
 /// One [`TaskFit`] per task of the ground truth, in task order; none without true tasks and
 /// positions.
 pub fn task_fits(states: &Array2<f32>, truth: &GroundTruthArrays) -> Vec<TaskFit> {
     let Some((rows_per_task, positions)) = rows_per_task(truth) else { return Vec::new() };
-    affine_fits(states, truth)
-        .into_iter()
-        .zip(&rows_per_task)
-        .map(|(affine, rows)| {
-            let neighbours = Neighbours::of(states, rows, KNN_K);
-            let gtc = ground_truth_correlation(states, rows, positions.view());
-            TaskFit {
-                affine,
-                position_knn_r2: neighbours.as_ref().map_or(f64::NAN, |n| n.r2(positions.view())),
-                knn_mse: neighbours.as_ref().map_or(f64::NAN, |n| n.mse(positions.view(), SRL_ZOO_K)),
-                gtc_mean: mean_of_defined(&gtc),
-                gtc,
-            }
-        })
-        .collect()
+    let fit = |(task, rows): (usize, &Vec<usize>)| {
+        let neighbours = Neighbours::of(states, rows, KNN_K);
+        let gtc = ground_truth_correlation(states, rows, positions.view());
+        TaskFit {
+            affine: affine_fit(states, truth, positions, task, rows),
+            position_knn_r2: neighbours.as_ref().map_or(f64::NAN, |n| n.r2(positions.view())),
+            knn_mse: neighbours.as_ref().map_or(f64::NAN, |n| n.mse(positions.view(), SRL_ZOO_K)),
+            gtc_mean: mean_of_defined(&gtc),
+            gtc,
+        }
+    };
+    rows_per_task.iter().enumerate().map(fit).collect()
+}
+
+/// The affine fits of task `task`'s `rows`.
+fn affine_fit(
+    states: &Array2<f32>,
+    truth: &GroundTruthArrays,
+    positions: &Array2<f32>,
+    task: usize,
+    rows: &[usize],
+) -> AffineFit {
+    let distractor_r2 = match &truth.distractors {
+        Some(d) => (0..d.ncols() / 2)
+            .map(|car| affine_r2(states.view(), rows, d.slice(ndarray::s![.., 2 * car..2 * car + 2])))
+            .collect(),
+        None => Vec::new(),
+    };
+    AffineFit { task, rows: rows.len(), position_r2: affine_r2(states.view(), rows, positions.view()), distractor_r2 }
 }
 
 /// The smallest position R² over tasks (NaN if any task could not be fitted, or none exist).

@@ -107,10 +107,7 @@ impl Renderer {
 
 /// Which pixels of a `hi × hi` image lie within `half_width` of the centre line.
 fn tarmac_mask(track: &Track, hi: usize, half_width: f64) -> Vec<bool> {
-    // A dense polyline of the centre line; pixels are tested against its vertices, which are
-    // much closer together than a pixel.
-    let samples = 8 * hi;
-    let line: Vec<[f64; 2]> = (0..samples).map(|i| track.point(i as f64 / samples as f64, 0.0)).collect();
+    let line = centre_line(track, hi);
     let r2 = half_width * half_width;
     let centre = |i: usize| (i as f64 + 0.5) / hi as f64;
     // The pixels whose centres can lie within half_width of a coordinate, with a pixel to
@@ -131,6 +128,13 @@ fn tarmac_mask(track: &Track, hi: usize, half_width: f64) -> Vec<bool> {
         }
     }
     mask
+}
+
+/// A dense polyline of the centre line for a `hi × hi` scene: pixels are tested against its
+/// vertices, which are much closer together than a pixel.
+fn centre_line(track: &Track, hi: usize) -> Vec<[f64; 2]> {
+    let samples = 8 * hi;
+    (0..samples).map(|i| track.point(i as f64 / samples as f64, 0.0)).collect()
 }
 
 /// Area-averages an `(size · scale)²` RGB image down to `size²`.
@@ -169,8 +173,7 @@ mod tests {
             let track = Track::new(&cfg.track);
             let half_width = cfg.max_lane_offset() + cfg.car_radius + cfg.track_margin;
             let hi = cfg.image_size * cfg.render_scale;
-            let samples = 8 * hi;
-            let line: Vec<[f64; 2]> = (0..samples).map(|i| track.point(i as f64 / samples as f64, 0.0)).collect();
+            let line = centre_line(&track, hi);
             let every_vertex: Vec<bool> = (0..hi * hi)
                 .map(|i| {
                     let p = [((i % hi) as f64 + 0.5) / hi as f64, ((i / hi) as f64 + 0.5) / hi as f64];
